@@ -1,0 +1,1 @@
+"""The task executive: CLI, runner, tree factories, blackboard keys, services, run reports."""

@@ -1,0 +1,147 @@
+"""The `imagine` command line. ``main()`` parses arguments and calls functions tests call too.
+
+Exit codes: 0 ok (fetch: fetched), 1 not found (fetch only), 2 bad input or usage,
+3 failed. Errors are one line on stderr; ``--debug`` shows the traceback as well.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import traceback
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+EXIT_OK, EXIT_NOT_FOUND, EXIT_BAD_INPUT, EXIT_FAILED = 0, 1, 2, 3
+
+
+class UsageError(Exception):
+    """Bad input from the user: exit code 2 with a one-line message."""
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse that reports usage errors as one line and exit code 2."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        raise UsageError(f"{self.prog}: {message} (see --help)")
+
+
+def _cmd_scene(args: argparse.Namespace) -> int:
+    from executive.scene import write_scene
+
+    files = write_scene(args.scenario, Path(args.out))
+    for path in (files.top_down, files.camera, files.lidar):
+        print(path)
+    return EXIT_OK
+
+
+def _not_built(name: str) -> Callable[[argparse.Namespace], int]:
+    def run(args: argparse.Namespace) -> int:
+        raise UsageError(f"imagine {name}: not built yet; see the project's open issues")
+
+    return run
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of `imagine` and its sub-commands."""
+    parser = _Parser(prog="imagine", description="A home-service robot that fetches what you "
+                     "ask for by imagining it.")
+    parser.add_argument("--debug", action="store_true", help="show tracebacks on errors")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    sub.required = True
+
+    p = sub.add_parser("fetch", help="run the fetch mission in the simulator")
+    p.add_argument("text", metavar="COMMAND", nargs="?",
+                   help='e.g. "get me an apple from the hall"')
+    p.add_argument("--scenario", help="scenario TOML (default: the shipped one)")
+    p.add_argument("--audio", help="a WAV file of the spoken command")
+    p.add_argument("--seed", type=int, help="override the scenario's seed")
+    p.add_argument("--snapshots", choices=("change", "every", "final", "none"), default="change")
+    p.add_argument("--out", help="run folder")
+    p.add_argument("--gui", action="store_true", help="open the pybullet GUI")
+    p.set_defaults(run=_not_built("fetch"))
+
+    p = sub.add_parser("scene", help="top-down picture, camera frame and lidar plot")
+    p.add_argument("--scenario", help="scenario TOML (default: the shipped one)")
+    p.add_argument("--out", required=True, help="output folder")
+    p.set_defaults(run=_cmd_scene)
+
+    p = sub.add_parser("map", help="build the occupancy map (PGM + YAML)")
+    p.add_argument("--scenario")
+    p.add_argument("--out", required=True, help="FILE.yaml")
+    p.set_defaults(run=_not_built("map"))
+
+    p = sub.add_parser("hear", help="speech to text")
+    p.add_argument("wav", metavar="WAV")
+    p.set_defaults(run=_not_built("hear"))
+
+    p = sub.add_parser("parse", help="split a command into room and description")
+    p.add_argument("text", metavar="TEXT")
+    p.set_defaults(run=_not_built("parse"))
+
+    p = sub.add_parser("picture", help="imagine a description as a grid of images")
+    p.add_argument("description", metavar="DESCRIPTION")
+    p.add_argument("-n", type=int, default=8, help="how many images")
+    p.add_argument("--out", required=True, help="FILE.png")
+    p.set_defaults(run=_not_built("picture"))
+
+    p = sub.add_parser("dataset", help="render the training set")
+    p.add_argument("--out", required=True)
+    p.set_defaults(run=_not_built("dataset"))
+
+    p = sub.add_parser("train", help="train a text-to-image GAN")
+    p.add_argument("--out", required=True)
+    p.set_defaults(run=_not_built("train"))
+
+    p = sub.add_parser("tree", help="print the fetch tree (no simulator)")
+    p.add_argument("--format", choices=("ascii", "unicode", "dot"), default="ascii")
+    p.set_defaults(run=_not_built("tree"))
+
+    p = sub.add_parser("evaluate", help="run scenario suites and write a report")
+    p.add_argument("suites", nargs="+", metavar="SUITE_OR_FILES")
+    p.add_argument("--seeds", type=int, default=1)
+    p.add_argument("--workers", type=int)
+    p.add_argument("--out", required=True)
+    p.set_defaults(run=_not_built("evaluate"))
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run `imagine`; returns the exit code (the console script exits with it)."""
+    from sim_world.scenario import ScenarioError
+
+    args_list = list(sys.argv[1:] if argv is None else argv)
+    debug = "--debug" in args_list
+    try:
+        parser = build_parser()
+        try:
+            args = parser.parse_args(args_list)
+        except SystemExit as e:  # --help, or argparse's own exit
+            return int(e.code or 0)
+        code: int = args.run(args)
+        return code
+    except (UsageError, ScenarioError) as e:
+        _report(e, debug)
+        return EXIT_BAD_INPUT
+    except OSError as e:
+        _report(f"imagine: {e.strerror or e}: {e.filename or ''}".rstrip(": "), debug, e)
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        print("imagine: interrupted", file=sys.stderr)
+        return EXIT_FAILED
+    except Exception as e:  # a bug: still one line, the traceback only with --debug
+        _report(f"imagine: failed: {type(e).__name__}: {e} (rerun with --debug for the "
+                "traceback)", debug, e)
+        return EXIT_FAILED
+
+
+def _report(message: object, debug: bool, exc: BaseException | None = None) -> None:
+    if exc is None and isinstance(message, BaseException):
+        exc = message
+    if debug and exc is not None:
+        traceback.print_exception(exc)
+    print(" ".join(str(message).split()), file=sys.stderr)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

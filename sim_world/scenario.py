@@ -1,0 +1,426 @@
+"""Scenarios: TOML files that say what is where, what the person asks for, and what to expect.
+
+Format (see shared/DESIGN.md)::
+
+    name = "kitchen-orange"
+    seed = 7                                   # one seed drives every random choice
+    [robot]
+    start = [1.0, 1.0, 90.0]                   # x m, y m, yaw degrees; optional
+    [[objects]]
+    kind = "orange"                            # apple | orange | banana
+    variant = "greenish"
+    room = "kitchen"
+    position = [6.2, 3.1]                      # optional; else placed at random in the room
+    support = "floor"                          # floor | table
+    yaw = 30.0                                 # optional, degrees; else random
+    [command]
+    text = "bring me an orange with a greenish tinge from the kitchen"   # or: audio = "cmd.wav"
+    [expect]
+    target = 0                                 # index into objects, or "none"
+    [lighting]
+    randomise = true                           # optional
+
+Every problem is a :class:`ScenarioError` whose one-line message names the file, the key
+and what is allowed.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import tomllib
+from collections.abc import Mapping
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from sim_world.fruit import VARIANTS, nominal_footprint_radius_m
+from sim_world.house import DEFAULT_HOUSE, Furniture, HouseLayout
+
+ROBOT_RADIUS_M = 0.2
+SUPPORTS = ("floor", "table")
+_WALL_MARGIN_M = 0.12  # fruit centre to wall centre line, at least
+_TOP_KEYS = ("name", "seed", "robot", "objects", "command", "expect", "lighting")
+_OBJECT_KEYS = ("kind", "variant", "room", "position", "support", "yaw")
+
+
+class ScenarioError(ValueError):
+    """A scenario file is malformed or inconsistent; the message is one line."""
+
+
+@dataclass(frozen=True)
+class ObjectSpec:
+    """A fruit as the scenario file states it (position may be left to the seed)."""
+
+    kind: str
+    variant: str
+    room: str
+    support: str = "floor"
+    position_xy_m: tuple[float, float] | None = None
+    yaw_deg: float | None = None
+
+
+@dataclass(frozen=True)
+class PlacedObject:
+    """A fruit with its resolved pose: ground truth, for the world and for scoring.
+
+    Attributes:
+        index: Index into the scenario's objects.
+        kind: apple, orange or banana.
+        variant: Its variant.
+        room: Canonical room name.
+        support: ``floor`` or ``table``.
+        support_name: The furniture it stands on, or None on the floor.
+        x_m: Centre x in the world frame.
+        y_m: Centre y in the world frame.
+        base_z_m: Height of the surface it rests on.
+        yaw_rad: Heading about z.
+        instance_seed: Seed of its mesh and texture jitter.
+    """
+
+    index: int
+    kind: str
+    variant: str
+    room: str
+    support: str
+    support_name: str | None
+    x_m: float
+    y_m: float
+    base_z_m: float
+    yaw_rad: float
+    instance_seed: int
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A validated scenario.
+
+    Attributes:
+        name: Scenario name.
+        seed: The one seed behind every random choice of a run.
+        robot_start: (x m, y m, yaw deg).
+        objects: The fruit as written.
+        placed: The fruit with resolved poses (same order).
+        command_text: What the person says, if given as text.
+        command_audio: A WAV file of the command, if given as audio.
+        expect_target: Index of the commanded object, None if it is absent, or -1 when
+            the file says nothing.
+        randomise_lighting: Randomise lighting and furniture colours from the seed.
+        source: Where it was read from (for messages).
+        layout: The house.
+    """
+
+    name: str
+    seed: int
+    robot_start: tuple[float, float, float]
+    objects: tuple[ObjectSpec, ...]
+    placed: tuple[PlacedObject, ...]
+    command_text: str | None = None
+    command_audio: Path | None = None
+    expect_target: int | None = -1
+    randomise_lighting: bool = False
+    source: str = "<scenario>"
+    layout: HouseLayout = DEFAULT_HOUSE
+
+    def with_seed(self, seed: int) -> Scenario:
+        """The same scenario under another seed (random placements are redrawn)."""
+        return _build(dataclasses.replace(self, seed=seed, placed=()))
+
+    def with_command(self, text: str) -> Scenario:
+        """The same scenario with another spoken command."""
+        return dataclasses.replace(self, command_text=text, command_audio=None)
+
+
+DEFAULT_SCENARIO = "default.toml"
+
+
+def default_scenario_path() -> Path:
+    """The default scenario shipped inside the package."""
+    return Path(str(resources.files("sim_world") / "scenarios" / DEFAULT_SCENARIO))
+
+
+def load_scenario(path: str | Path | None = None, layout: HouseLayout = DEFAULT_HOUSE) -> Scenario:
+    """Read and validate a scenario file (the shipped default when ``path`` is None).
+
+    Args:
+        path: A TOML file, or None for the default scenario.
+        layout: The house it plays in.
+
+    Returns:
+        The validated scenario with resolved object poses.
+
+    Raises:
+        ScenarioError: On any problem, with a one-line message naming file and key.
+    """
+    file = Path(path) if path is not None else default_scenario_path()
+    where = str(file)
+    try:
+        text = file.read_text(encoding="utf-8")
+    except FileNotFoundError as e:
+        raise ScenarioError(f"{where}: no such file; give an existing scenario .toml") from e
+    except (OSError, UnicodeDecodeError) as e:
+        raise ScenarioError(f"{where}: cannot read it ({e}); give a UTF-8 TOML file") from e
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as e:
+        raise ScenarioError(f"{where}: not valid TOML: {e}") from e
+    return scenario_from_dict(data, where, layout, base_dir=file.parent)
+
+
+def scenario_from_dict(
+    data: Mapping[str, Any],
+    source: str = "<scenario>",
+    layout: HouseLayout = DEFAULT_HOUSE,
+    base_dir: Path | None = None,
+) -> Scenario:
+    """Validate a parsed scenario table.
+
+    Args:
+        data: The parsed TOML.
+        source: Name used in messages.
+        layout: The house.
+        base_dir: Folder that relative audio paths are resolved against.
+
+    Returns:
+        The validated scenario.
+
+    Raises:
+        ScenarioError: On any problem.
+    """
+    r = _Reader(source)
+    r.keys(data, "", _TOP_KEYS)
+    name = r.typed(data, "name", str, default=Path(source).stem)
+    seed = r.typed(data, "seed", int, default=0)
+    robot = r.table(data, "robot", ("start",))
+    start = layout.default_start
+    if "start" in robot:
+        start = tuple(r.numbers(robot["start"], "robot.start", 3))  # type: ignore[assignment]
+    objects = tuple(
+        _object_spec(r, obj, f"objects[{i}]", layout)
+        for i, obj in enumerate(r.array(data, "objects"))
+    )
+    command = r.table(data, "command", ("text", "audio"))
+    text = r.typed(command, "text", str, default=None, prefix="command.")
+    audio_s = r.typed(command, "audio", str, default=None, prefix="command.")
+    if text is not None and audio_s is not None:
+        r.fail("command", "give text or audio, not both")
+    if text is not None and not text.strip():
+        r.fail("command.text", "is empty; say what to fetch, e.g. 'get me an apple from the hall'")
+    audio = None
+    if audio_s is not None:
+        audio = Path(audio_s) if base_dir is None else (base_dir / audio_s)
+    expect = r.table(data, "expect", ("target",))
+    target: int | None = -1
+    if "target" in expect:
+        raw = expect["target"]
+        if raw == "none":
+            target = None
+        elif isinstance(raw, int) and not isinstance(raw, bool) and 0 <= raw < len(objects):
+            target = raw
+        else:
+            r.fail("expect.target", f"is {raw!r}; allowed: an index 0..{len(objects) - 1} "
+                   "into objects, or \"none\"")
+    lighting = r.table(data, "lighting", ("randomise",))
+    randomise = r.typed(lighting, "randomise", bool, default=False, prefix="lighting.")
+    scenario = Scenario(
+        name=name,
+        seed=seed,
+        robot_start=(float(start[0]), float(start[1]), float(start[2])),
+        objects=objects,
+        placed=(),
+        command_text=text,
+        command_audio=audio,
+        expect_target=target,
+        randomise_lighting=randomise,
+        source=source,
+        layout=layout,
+    )
+    return _build(scenario)
+
+
+def _build(scenario: Scenario) -> Scenario:
+    """Check the robot start and resolve every object's pose from the seed."""
+    r = _Reader(scenario.source)
+    layout = scenario.layout
+    x, y, _ = scenario.robot_start
+    if not layout.extent.contains(x, y) or layout.obstacle_clearance_m(x, y) < ROBOT_RADIUS_M:
+        r.fail("robot.start", f"({x}, {y}) is not in free space inside the house; the robot "
+               f"needs {ROBOT_RADIUS_M} m clear of walls and furniture")
+    rng = np.random.default_rng([scenario.seed, 101])
+    placed: list[PlacedObject] = []
+    for i, spec in enumerate(scenario.objects):
+        placed.append(_place(r, i, spec, scenario, placed, rng))
+    return dataclasses.replace(scenario, placed=tuple(placed))
+
+
+def _object_spec(r: _Reader, obj: Any, key: str, layout: HouseLayout) -> ObjectSpec:
+    if not isinstance(obj, dict):
+        r.fail(key, "must be a table ([[objects]])")
+    r.keys(obj, key + ".", _OBJECT_KEYS)
+    kind = r.choice(obj, "kind", tuple(VARIANTS), key)
+    variant = r.choice(obj, "variant", VARIANTS[kind], key)
+    room_name = r.typed(obj, "room", str, prefix=key + ".")
+    room = layout.resolve_room(room_name)
+    if room is None:
+        allowed = ", ".join(layout.room_names)
+        raise ScenarioError(f"{r.source}: {key}.room: unknown room {room_name!r}; "
+                            f"allowed: {allowed}")
+    support = r.choice(obj, "support", SUPPORTS, key, default="floor")
+    position = None
+    if "position" in obj:
+        px, py = r.numbers(obj["position"], f"{key}.position", 2)
+        position = (px, py)
+    yaw = None
+    if "yaw" in obj:
+        yaw = r.numbers([obj["yaw"]], f"{key}.yaw", 1)[0]
+    return ObjectSpec(kind, variant, room.name, support, position, yaw)
+
+
+def _tables_in(layout: HouseLayout, room: str) -> list[Furniture]:
+    return [f for f in layout.furniture if f.room == room and f.is_support]
+
+
+def _place(
+    r: _Reader,
+    index: int,
+    spec: ObjectSpec,
+    scenario: Scenario,
+    placed: list[PlacedObject],
+    rng: np.random.Generator,
+) -> PlacedObject:
+    layout = scenario.layout
+    key = f"objects[{index}]"
+    room = layout.room(spec.room)
+    radius = nominal_footprint_radius_m(spec.kind)
+    tables = _tables_in(layout, spec.room)
+    if spec.support == "table" and not tables:
+        r.fail(f"{key}.support", f"the {spec.room} has no table; allowed: floor")
+
+    def problem(x: float, y: float) -> tuple[str, str] | None:
+        """(key suffix, reason) if the pose is not allowed, else None."""
+        if not room.bounds.contains(x, y, margin_m=_WALL_MARGIN_M + radius * 0.5):
+            b = room.bounds
+            return ("position", f"({x:.2f}, {y:.2f}) is outside the {spec.room} "
+                    f"(x {b.x_min_m}..{b.x_max_m}, y {b.y_min_m}..{b.y_max_m} m, "
+                    f"less {_WALL_MARGIN_M} m from the walls)")
+        if spec.support == "table":
+            if not any(t.footprint.contains(x, y, margin_m=0.03) for t in tables):
+                names = ", ".join(f"{t.name} at {t.footprint.centre}" for t in tables)
+                return ("position", f"({x:.2f}, {y:.2f}) is not on a table of the {spec.room}; "
+                        f"allowed: {names}")
+        else:
+            for f in layout.furniture:
+                if f.footprint.distance_m(x, y) < radius * 0.6:
+                    return ("position", f"({x:.2f}, {y:.2f}) is inside the {f.name}; "
+                            "allowed: free floor, or support = \"table\"")
+        for other in placed:
+            gap = math.hypot(x - other.x_m, y - other.y_m)
+            if gap < radius + nominal_footprint_radius_m(other.kind):
+                return ("position", f"({x:.2f}, {y:.2f}) overlaps objects[{other.index}] at "
+                        f"({other.x_m:.2f}, {other.y_m:.2f}); keep them "
+                        f"{radius + nominal_footprint_radius_m(other.kind):.2f} m apart")
+        sx, sy, _ = scenario.robot_start
+        if math.hypot(x - sx, y - sy) < ROBOT_RADIUS_M + radius:
+            return ("position", f"({x:.2f}, {y:.2f}) is under the robot's start")
+        return None
+
+    yaw_rad = math.radians(spec.yaw_deg) if spec.yaw_deg is not None else rng.uniform(-math.pi,
+                                                                                      math.pi)
+    if spec.position_xy_m is not None:
+        x, y = spec.position_xy_m
+        bad = problem(x, y)
+        if bad is not None:
+            r.fail(f"{key}.{bad[0]}", bad[1])
+    else:
+        for _ in range(2000):
+            if spec.support == "table":
+                t = tables[int(rng.integers(len(tables)))].footprint
+                x = float(rng.uniform(t.x_min_m + 0.06, t.x_max_m - 0.06))
+                y = float(rng.uniform(t.y_min_m + 0.06, t.y_max_m - 0.06))
+            else:
+                b = room.bounds
+                x = float(rng.uniform(b.x_min_m + 0.3, b.x_max_m - 0.3))
+                y = float(rng.uniform(b.y_min_m + 0.3, b.y_max_m - 0.3))
+            if problem(x, y) is None:
+                break
+        else:
+            r.fail(key, f"found no free spot for it in the {spec.room}; give a position")
+    support_name = None
+    base_z = 0.0
+    if spec.support == "table":
+        table = next(t for t in tables if t.footprint.contains(x, y))
+        support_name, base_z = table.name, table.height_m
+    return PlacedObject(
+        index=index,
+        kind=spec.kind,
+        variant=spec.variant,
+        room=spec.room,
+        support=spec.support,
+        support_name=support_name,
+        x_m=float(x),
+        y_m=float(y),
+        base_z_m=base_z,
+        yaw_rad=float(yaw_rad),
+        instance_seed=int(scenario.seed * 1000 + index),
+    )
+
+
+class _Reader:
+    """Typed access to TOML tables that fails with one-line, file-and-key messages."""
+
+    def __init__(self, source: str) -> None:
+        self.source = source
+
+    def fail(self, key: str, problem: str) -> Any:
+        raise ScenarioError(f"{self.source}: {key}: {problem}")
+
+    def keys(self, table: Mapping[str, Any], prefix: str, allowed: tuple[str, ...]) -> None:
+        for k in table:
+            if k not in allowed:
+                self.fail(prefix + k, f"unknown key; allowed: {', '.join(allowed)}")
+
+    def typed(self, table: Mapping[str, Any], key: str, kind: type, default: Any = ...,
+              prefix: str = "") -> Any:
+        if key not in table:
+            if default is ...:
+                self.fail(prefix + key, "is missing")
+            return default
+        value = table[key]
+        ok = isinstance(value, kind) and not (kind is int and isinstance(value, bool))
+        if not ok:
+            self.fail(prefix + key, f"is {value!r}; it must be a {kind.__name__}")
+        return value
+
+    def choice(self, table: Mapping[str, Any], key: str, allowed: tuple[str, ...], where: str,
+               default: str | None = None) -> str:
+        value = self.typed(table, key, str, default=default if default is not None else ...,
+                           prefix=where + ".")
+        if value not in allowed:
+            self.fail(f"{where}.{key}", f"unknown value {value!r}; allowed: {', '.join(allowed)}")
+        return str(value)
+
+    def table(self, data: Mapping[str, Any], key: str, allowed: tuple[str, ...]
+              ) -> Mapping[str, Any]:
+        value = data.get(key, {})
+        if not isinstance(value, dict):
+            self.fail(key, f"must be a table ([{key}])")
+        self.keys(value, key + ".", allowed)
+        return value
+
+    def array(self, data: Mapping[str, Any], key: str) -> list[Any]:
+        value = data.get(key, [])
+        if not isinstance(value, list):
+            self.fail(key, f"must be an array of tables ([[{key}]])")
+        return value
+
+    def numbers(self, value: Any, key: str, count: int) -> list[float]:
+        ok = isinstance(value, list) and len(value) == count and all(
+            isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
+            for v in value
+        )
+        if not ok:
+            self.fail(key, f"is {value!r}; it must be {count} finite number(s)")
+        return [float(v) for v in value]

@@ -1,0 +1,283 @@
+"""The pybullet world: a house, its fruit and the robot, owned by one BulletClient.
+
+Use it as a context manager::
+
+    with World(load_scenario()) as world:
+        world.robot.drive(0.3, 0.0)
+        world.step_seconds(1.0)
+        frame = world.robot.camera()
+
+``world.robot`` is the only thing the executive may hold. Everything else here (the true
+robot pose, which body is which fruit, segmentation) is ground truth for scoring, tests
+and pictures.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pybullet
+from numpy.typing import NDArray
+from pybullet_utils import bullet_client
+
+from sim_world._quiet import quiet_c_output
+from sim_world.config import WorldConfig
+from sim_world.fruit import FruitAsset, fruit_asset
+from sim_world.house import Box2D
+from sim_world.robot import PybulletRobot, robot_urdf_path
+from sim_world.scenario import PlacedObject, Scenario
+
+WALL_RGB = (0.93, 0.91, 0.86)
+
+
+@dataclass(frozen=True)
+class WorldObject:
+    """A fruit in the world (ground truth).
+
+    Attributes:
+        placed: Its pose and identity from the scenario.
+        asset: Its generated mesh and texture.
+        body: pybullet body id.
+        centre_z_m: Height of its centre.
+    """
+
+    placed: PlacedObject
+    asset: FruitAsset
+    body: int
+    centre_z_m: float
+
+
+@dataclass(frozen=True)
+class Lighting:
+    """TinyRenderer lighting for every camera render."""
+
+    direction: tuple[float, float, float] = (0.4, -0.3, 1.0)
+    colour: tuple[float, float, float] = (1.0, 1.0, 1.0)
+    ambient: float = 0.55
+    diffuse: float = 0.5
+    specular: float = 0.05
+
+    @staticmethod
+    def random(rng: np.random.Generator) -> Lighting:
+        """Domain randomisation: direction, tint and strength from the seed."""
+        az = rng.uniform(0, 2 * math.pi)
+        el = rng.uniform(math.radians(35), math.radians(80))
+        tint = 1.0 - rng.uniform(0, 0.15, size=3)
+        return Lighting(
+            direction=(math.cos(az) * math.cos(el), math.sin(az) * math.cos(el), math.sin(el)),
+            colour=(float(tint[0]), float(tint[1]), float(tint[2])),
+            ambient=float(rng.uniform(0.4, 0.7)),
+            diffuse=float(rng.uniform(0.3, 0.6)),
+            specular=float(rng.uniform(0.0, 0.15)),
+        )
+
+
+class World:
+    """A headless (or GUI) pybullet world built from a scenario.
+
+    Args:
+        scenario: What to build.
+        config: Simulation and robot settings.
+        cache_dir: Where generated fruit assets are cached (default: the user cache).
+
+    Raises:
+        ValueError: On bad configuration.
+    """
+
+    def __init__(
+        self, scenario: Scenario, config: WorldConfig | None = None, cache_dir: Path | None = None
+    ) -> None:
+        self.scenario = scenario
+        self.config = config or WorldConfig()
+        self.layout = scenario.layout
+        mode = pybullet.GUI if self.config.gui else pybullet.DIRECT
+        with quiet_c_output():
+            self._p = bullet_client.BulletClient(connection_mode=mode)
+        self._steps = 0
+        rng = np.random.default_rng([scenario.seed, 202])
+        self._colour_rng = np.random.default_rng([scenario.seed, 203])
+        self.lighting = Lighting.random(rng) if scenario.randomise_lighting else Lighting()
+        try:
+            self._build(cache_dir)
+            self.robot = self._spawn_robot(np.random.default_rng([scenario.seed, 204]))
+        except BaseException:
+            self.close()
+            raise
+
+    # ------------------------------------------------------------------ lifecycle
+
+    def __enter__(self) -> World:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def close(self) -> None:
+        """Disconnect the client (safe to call twice)."""
+        if getattr(self, "_p", None) is not None:
+            try:
+                self._p.disconnect()
+            except pybullet.error:
+                pass
+            self._p = None
+
+    @property
+    def client(self) -> Any:
+        """The BulletClient (for world-side code: pictures, dataset rendering)."""
+        return self._p
+
+    # ------------------------------------------------------------------ time
+
+    @property
+    def dt_s(self) -> float:
+        """Physics step in seconds."""
+        return 1.0 / self.config.physics_hz
+
+    @property
+    def time_s(self) -> float:
+        """Simulated time in seconds."""
+        return self._steps * self.dt_s
+
+    def step(self, n: int = 1) -> None:
+        """Advance physics by ``n`` steps, then integrate the odometry."""
+        for _ in range(n):
+            self._p.stepSimulation()
+            self._steps += 1
+        self.robot.integrate_odometry()
+
+    def step_seconds(self, duration_s: float) -> None:
+        """Advance physics by a duration (rounded to whole steps)."""
+        self.step(max(0, round(duration_s * self.config.physics_hz)))
+
+    # ------------------------------------------------------------------ ground truth
+
+    def robot_pose(self) -> tuple[float, float, float]:
+        """True (x m, y m, yaw rad) of the robot base. Ground truth: not for the executive."""
+        pos, orn = self._p.getBasePositionAndOrientation(self.robot.body)
+        yaw = self._p.getEulerFromQuaternion(orn)[2]
+        return float(pos[0]), float(pos[1]), float(yaw)
+
+    def link_pose(self, link_name: str) -> tuple[tuple[float, ...], tuple[float, ...]]:
+        """True world position and quaternion of a robot link, by URDF name (ground truth)."""
+        return self.robot.link_pose(link_name)
+
+    def set_robot_pose(self, x_m: float, y_m: float, yaw_rad: float) -> None:
+        """Teleport the robot (tests, kidnapping). The odometry is not told."""
+        quat = self._p.getQuaternionFromEuler((0.0, 0.0, yaw_rad))
+        self._p.resetBasePositionAndOrientation(self.robot.body, (x_m, y_m, 0.0), quat)
+        self._p.resetBaseVelocity(self.robot.body, (0, 0, 0), (0, 0, 0))
+
+    def ground_truth_frame(self, zoom: float = 1.0) -> tuple[NDArray[np.uint8], NDArray[np.int32]]:
+        """The robot's camera image and a per-pixel object index (-1: not a fruit)."""
+        rgb, _, seg = self.robot.render(zoom, segmentation=True)
+        body_to_index = {o.body: o.placed.index for o in self.objects}
+        ids = np.full(seg.shape, -1, dtype=np.int32)
+        body = np.where(seg >= 0, seg & ((1 << 24) - 1), -1)
+        for b, index in body_to_index.items():
+            ids[body == b] = index
+        return rgb, ids
+
+    def render_kwargs(self) -> dict[str, Any]:
+        """Lighting arguments for getCameraImage."""
+        light = self.lighting
+        return {
+            "lightDirection": list(light.direction),
+            "lightColor": list(light.colour),
+            "lightAmbientCoeff": light.ambient,
+            "lightDiffuseCoeff": light.diffuse,
+            "lightSpecularCoeff": light.specular,
+            "shadow": 1 if self.config.shadows else 0,
+        }
+
+    # ------------------------------------------------------------------ building
+
+    def _jitter(self, rgb: tuple[float, float, float]) -> list[float]:
+        if not self.scenario.randomise_lighting:
+            return [*rgb, 1.0]
+        scale = self._colour_rng.uniform(0.85, 1.15, size=3)
+        return [*np.clip(np.asarray(rgb) * scale, 0, 1).tolist(), 1.0]
+
+    def _static_box(self, box: Box2D, z0: float, z1: float, rgb: tuple[float, float, float],
+                    collide: bool = True) -> int:
+        (sx, sy), (cx, cy) = box.size, box.centre
+        half = [sx / 2, sy / 2, (z1 - z0) / 2]
+        col = self._p.createCollisionShape(pybullet.GEOM_BOX, halfExtents=half) if collide else -1
+        vis = self._p.createVisualShape(pybullet.GEOM_BOX, halfExtents=half,
+                                        rgbaColor=self._jitter(rgb))
+        return int(self._p.createMultiBody(0, col, vis, [cx, cy, (z0 + z1) / 2]))
+
+    def _floor(self, box: Box2D, rgb: tuple[float, float, float]) -> int:
+        """A floor slab: a box to stand on, drawn as one upward quad (half the fragments)."""
+        (sx, sy), (cx, cy) = box.size, box.centre
+        col = self._p.createCollisionShape(pybullet.GEOM_BOX, halfExtents=[sx / 2, sy / 2, 0.025],
+                                           collisionFramePosition=[0, 0, -0.025])
+        corners = [[-sx / 2, -sy / 2, 0], [sx / 2, -sy / 2, 0], [sx / 2, sy / 2, 0],
+                   [-sx / 2, sy / 2, 0]]
+        vis = self._p.createVisualShape(
+            pybullet.GEOM_MESH, vertices=corners, indices=[0, 1, 2, 0, 2, 3],
+            normals=[[0, 0, 1]] * 4, uvs=[[0, 0], [1, 0], [1, 1], [0, 1]],
+            rgbaColor=self._jitter(rgb),
+        )
+        return int(self._p.createMultiBody(0, col, vis, [cx, cy, 0.0]))
+
+    def _build(self, cache_dir: Path | None) -> None:
+        p = self._p
+        p.resetSimulation()
+        p.setGravity(0, 0, -9.81)
+        p.setTimeStep(self.dt_s)
+        p.setPhysicsEngineParameter(deterministicOverlappingPairs=1)
+        if self.config.gui:
+            p.configureDebugVisualizer(pybullet.COV_ENABLE_GUI, 0)
+        # TinyRenderer draws bodies in creation order and pays for every fragment, hidden or
+        # not, but far less for one that fails the depth test: create what usually occludes
+        # (small, near things) first and the large floor slabs last.
+        self.objects = tuple(self._spawn_fruit(o, cache_dir) for o in self.scenario.placed)
+        self.furniture_bodies = [
+            self._static_box(part.footprint, part.z_min_m, part.z_max_m, part.rgb)
+            for f in self.layout.furniture for part in f.parts
+        ]
+        height = self.layout.wall_height_m
+        # Interior walls before exterior ones: they stand in front of them more often.
+        ext = self.layout.extent
+        interior_first = sorted(
+            self.layout.walls,
+            key=lambda w: not ext.contains(w.footprint.centre[0], w.footprint.centre[1], 0.1),
+        )
+        self.wall_bodies = [self._static_box(w.footprint, 0.0, height, WALL_RGB)
+                            for w in interior_first]
+        # The rooms' floor slabs are the ground (a GEOM_PLANE would be drawn with pybullet's
+        # checker texture and z-fight with them).
+        self.floor_bodies = [self._floor(room.bounds, room.floor_rgb) for room in self.layout.rooms]
+
+    def _spawn_fruit(self, placed: PlacedObject, cache_dir: Path | None) -> WorldObject:
+        p = self._p
+        asset = fruit_asset(placed.kind, placed.variant, placed.instance_seed, cache_dir)
+        mesh = str(asset.mesh_path)
+        # Static bodies may use the exact triangle mesh, so the lidar sees the banana's curve.
+        col = p.createCollisionShape(pybullet.GEOM_MESH, fileName=mesh,
+                                     flags=pybullet.GEOM_FORCE_CONCAVE_TRIMESH)
+        vis = p.createVisualShape(pybullet.GEOM_MESH, fileName=mesh)
+        centre_z = placed.base_z_m + asset.half_extents_m[2]
+        quat = p.getQuaternionFromEuler((0.0, 0.0, placed.yaw_rad))
+        body = int(p.createMultiBody(0, col, vis, [placed.x_m, placed.y_m, centre_z], quat))
+        texture = p.loadTexture(str(asset.texture_path))
+        p.changeVisualShape(body, -1, textureUniqueId=texture, rgbaColor=[1, 1, 1, 1])
+        return WorldObject(placed, asset, body, centre_z)
+
+    def _spawn_robot(self, rng: np.random.Generator) -> PybulletRobot:
+        x, y, yaw_deg = self.scenario.robot_start
+        quat = self._p.getQuaternionFromEuler((0.0, 0.0, math.radians(yaw_deg)))
+        body = int(self._p.loadURDF(str(robot_urdf_path()), [x, y, 0.0], quat))
+        robot = PybulletRobot(
+            self._p, body, self.config.robot, rng, clock=lambda: self.time_s,
+            render_kwargs=self.render_kwargs,
+        )
+        # Let the robot settle on its wheels before anything reads a sensor.
+        for _ in range(self.config.physics_hz // 4):
+            self._p.stepSimulation()
+        robot.reset_odometry()
+        return robot

@@ -1,0 +1,49 @@
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from executive.cli import main
+
+
+def test_help_for_every_sub_command(capsys):
+    for cmd in ("fetch", "scene", "map", "hear", "parse", "picture", "dataset", "train", "tree",
+                "evaluate"):
+        assert main([cmd, "--help"]) == 0
+        assert "usage: imagine " + cmd in capsys.readouterr().out
+
+
+def test_usage_errors_are_one_line_and_exit_2(capsys):
+    assert main(["frobnicate"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "invalid choice" in err
+    assert main(["scene"]) == 2
+    assert "--out" in capsys.readouterr().err
+
+
+def test_sub_commands_not_built_yet_say_so(capsys):
+    assert main(["parse", "get me an apple from the hall"]) == 2
+    assert "not built yet" in capsys.readouterr().err
+
+
+@pytest.mark.sim
+def test_scene_writes_the_three_pictures(tmp_path, capsys):
+    assert main(["scene", "--out", str(tmp_path)]) == 0
+    printed = capsys.readouterr().out.split()
+    assert printed == [str(tmp_path / n) for n in ("top_down.png", "camera.png", "lidar.png")]
+    top = np.asarray(Image.open(tmp_path / "top_down.png"))
+    cam = np.asarray(Image.open(tmp_path / "camera.png"))
+    assert top.shape[0] > 400 and cam.shape == (240, 320, 3)
+    assert cam.std() > 10  # a real render, not a blank image
+
+
+@pytest.mark.sim
+def test_console_script_prints_only_its_own_output(tmp_path):
+    # pybullet's C banner must not reach stdout or stderr.
+    run = subprocess.run([sys.executable, "-m", "executive.cli", "scene", "--out", str(tmp_path)],
+                         capture_output=True, text=True, timeout=120, check=False)
+    assert run.returncode == 0, run.stderr
+    assert run.stderr == ""
+    assert len(run.stdout.splitlines()) == 3

@@ -1,0 +1,107 @@
+import textwrap
+
+import pytest
+
+from executive.cli import main
+from sim_world.scenario import ScenarioError, load_scenario
+
+GOOD = """
+name = "t"
+seed = 3
+[[objects]]
+kind = "apple"
+variant = "green"
+room = "kitchen"
+[[objects]]
+kind = "banana"
+variant = "reddish"
+room = "Drawing Room"
+support = "table"
+[command]
+text = "get me a green apple from the kitchen"
+[expect]
+target = 0
+"""
+
+
+def _write(tmp_path, text, name="s.toml"):
+    path = tmp_path / name
+    path.write_text(textwrap.dedent(text))
+    return path
+
+
+def test_default_scenario_ships_and_validates():
+    s = load_scenario()
+    assert s.command_text and s.expect_target == 0
+    assert [o.kind for o in s.placed][:1] == ["orange"]
+
+
+def test_random_placement_follows_the_seed_and_respects_rooms(tmp_path):
+    s = load_scenario(_write(tmp_path, GOOD))
+    apple, banana = s.placed
+    assert s.layout.room_at(apple.x_m, apple.y_m).name == "kitchen"
+    assert banana.room == "hall" and banana.support_name == "hall table"
+    assert banana.base_z_m == pytest.approx(0.5)
+    again = load_scenario(_write(tmp_path, GOOD, "again.toml"))
+    assert again.placed == s.placed
+    moved = s.with_seed(4).placed
+    assert (moved[0].x_m, moved[0].y_m) != (apple.x_m, apple.y_m)
+
+
+BAD = {
+    "malformed": ("name = [unclosed", "not valid TOML"),
+    "unknown top key": ('colour = "red"', "colour: unknown key; allowed: name, seed"),
+    "unknown object key": ('[[objects]]\nkind="apple"\nvariant="red"\nroom="hall"\nsize=3',
+                           "objects[0].size: unknown key; allowed: kind, variant"),
+    "unknown kind": ('[[objects]]\nkind="pear"\nvariant="red"\nroom="hall"',
+                     "objects[0].kind: unknown value 'pear'; allowed: apple, orange, banana"),
+    "unknown variant": ('[[objects]]\nkind="orange"\nvariant="blue"\nroom="hall"',
+                        "objects[0].variant: unknown value 'blue'; allowed: fresh, greenish"),
+    "unknown room": ('[[objects]]\nkind="apple"\nvariant="red"\nroom="attic"',
+                     "objects[0].room: unknown room 'attic'; allowed: bedroom, living room"),
+    "outside room": ('[[objects]]\nkind="apple"\nvariant="red"\nroom="hall"\nposition=[7.0, 2.0]',
+                     "objects[0].position: (7.00, 2.00) is outside the hall"),
+    "overlapping": ('[[objects]]\nkind="apple"\nvariant="red"\nroom="hall"\nposition=[2.5, 2.0]\n'
+                    '[[objects]]\nkind="orange"\nvariant="fresh"\nroom="hall"\n'
+                    'position=[2.55, 2.0]',
+                    "objects[1].position: (2.55, 2.00) overlaps objects[0]"),
+    "in furniture": ('[[objects]]\nkind="apple"\nvariant="red"\nroom="hall"\nposition=[2.5, 0.45]',
+                     "objects[0].position: (2.50, 0.45) is inside the hall table"),
+    "not on a table": ('[[objects]]\nkind="apple"\nvariant="red"\nroom="hall"\nsupport="table"\n'
+                       'position=[2.5, 2.0]', "is not on a table of the hall; allowed: hall table"),
+    "bad support": ('[[objects]]\nkind="apple"\nvariant="red"\nroom="hall"\nsupport="shelf"',
+                    "objects[0].support: unknown value 'shelf'; allowed: floor, table"),
+    "bad start": ("[robot]\nstart = [0.0, 0.0, 0.0]",
+                  "robot.start: (0.0, 0.0) is not in free space"),
+    "bad start shape": ("[robot]\nstart = [1.0, 1.0]", "robot.start: is [1.0, 1.0]; it must be 3"),
+    "bad target": ('[expect]\ntarget = 3', "expect.target: is 3; allowed: an index"),
+    "bad seed type": ('seed = "seven"', "seed: is 'seven'; it must be a int"),
+    "both commands": ('[command]\ntext = "x"\naudio = "a.wav"', "command: give text or audio"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(BAD))
+def test_bad_scenarios_raise_one_line_errors_naming_file_and_key(case, tmp_path):
+    text, expected = BAD[case]
+    path = _write(tmp_path, text)
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(path)
+    message = str(info.value)
+    assert "\n" not in message
+    assert message.startswith(f"{path}: ")
+    assert expected in message
+
+
+@pytest.mark.parametrize("case", ["malformed", "unknown variant", "outside room", "overlapping"])
+def test_bad_scenarios_exit_2_on_the_command_line_without_traceback(case, tmp_path, capsys):
+    path = _write(tmp_path, BAD[case][0])
+    code = main(["scene", "--scenario", str(path), "--out", str(tmp_path / "out")])
+    err = capsys.readouterr().err
+    assert code == 2
+    assert err.count("\n") == 1 and "Traceback" not in err
+    assert str(path) in err and BAD[case][1].split(":")[0] in err
+
+
+def test_missing_scenario_file(tmp_path, capsys):
+    assert main(["scene", "--scenario", str(tmp_path / "nope.toml"), "--out", str(tmp_path)]) == 2
+    assert "no such file" in capsys.readouterr().err
