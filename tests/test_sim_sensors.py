@@ -56,11 +56,17 @@ def _fruit_pixels(world):
     return np.argwhere(ids == 0)
 
 
-def _fruit_at_bearing(bearing_deg, distance_m=2.0):
-    # Put the fruit at a bearing from the camera's position (x = 0.13 m on the robot).
+def _fruit_at_bearing(bearing_deg):
+    """An orange on the floor where the camera's ray at this bearing (in its own horizontal
+    plane, which is tilted down with the camera) meets the floor."""
+    with World(open_scenario()) as world:
+        (cx, cy, cz), quat = world.link_pose(CAMERA_LINK)
+        rot = np.array(world.client.getMatrixFromQuaternion(quat)).reshape(3, 3)
     a = math.radians(bearing_deg)
+    ray = rot @ np.array([math.cos(a), math.sin(a), 0.0])
+    t = (cz - 0.04) / -ray[2]
     return [{"kind": "orange", "variant": "fresh",
-             "position": [0.13 + distance_m * math.cos(a), distance_m * math.sin(a)]}]
+             "position": [float(cx + t * ray[0]), float(cy + t * ray[1])]}]
 
 
 def test_fruit_straight_ahead_is_centred():
@@ -96,13 +102,13 @@ def test_zoom_narrows_the_view():
 
 
 def test_camera_looks_down_enough_to_keep_a_floor_fruit_at_the_safe_distance():
-    # Lidar 0.35 m from the fruit: the fruit must still be in the frame.
+    # Lidar 0.4 m from the fruit (the executive's safe distance): still wholly in the frame.
     with World(open_scenario()) as world:
         (lx, _, _), _ = world.link_pose(LIDAR_LINK)
         (cx, _, cz), _ = world.link_pose(CAMERA_LINK)
-    fruit = [{"kind": "apple", "variant": "red", "position": [lx + 0.35 + 0.04, 0.0]}]
+    fruit = [{"kind": "apple", "variant": "red", "position": [lx + 0.4 + 0.04, 0.0]}]
     with World(open_scenario(fruit)) as world:
         pixels = _fruit_pixels(world)
     assert len(pixels) > 50
     assert pixels[:, 0].max() < 239  # not cut by the bottom edge
-    assert cz > 0.3 and cx > 0.0
+    assert cz > 0.75 and cx > 0.0  # above table height

@@ -1,6 +1,8 @@
 <?xml version="1.0"?>
 <!-- robot-can-imagine home-service robot: differential drive, two casters, a tray,
-     a camera on a mast tilted 25 degrees down, and a low 2D lidar that cuts fruit on the floor.
+     a camera on a mast 0.9 m up, tilted 33 degrees down, and a low 2D lidar that cuts fruit on
+     the floor. The camera sits above table height so that it sees fruit on a table, and its
+     lower edge (65 degrees down) still holds a floor fruit with the lidar 0.4 m from it.
      Units: metres, kilograms, radians. Frames follow REP 103 (x forward, y left, z up). -->
 <robot name="rci_robot">
   <material name="body"><color rgba="0.92 0.92 0.95 1"/></material>
@@ -76,19 +78,19 @@
 
   <link name="mast">
     <inertial><mass value="0.3"/><inertia ixx="0.005" iyy="0.005" izz="0.0001" ixy="0" ixz="0" iyz="0"/></inertial>
-    <visual><geometry><box size="0.03 0.03 0.4"/></geometry><material name="dark"/></visual>
+    <visual><geometry><box size="0.03 0.03 0.75"/></geometry><material name="dark"/></visual>
   </link>
   <joint name="mast_joint" type="fixed">
-    <parent link="base_link"/><child link="mast"/><origin xyz="0.11 0 0.35"/>
+    <parent link="base_link"/><child link="mast"/><origin xyz="0.11 0 0.525"/>
   </joint>
 
-  <!-- Optical axis along +x, tilted 25 degrees down (positive pitch). -->
+  <!-- Optical axis along +x, tilted 33 degrees down (positive pitch). -->
   <link name="camera_link">
     <inertial><mass value="0.05"/><inertia ixx="0.00001" iyy="0.00001" izz="0.00001" ixy="0" ixz="0" iyz="0"/></inertial>
     <visual><origin xyz="-0.02 0 0"/><geometry><box size="0.03 0.08 0.03"/></geometry><material name="dark"/></visual>
   </link>
   <joint name="camera_joint" type="fixed">
-    <parent link="base_link"/><child link="camera_link"/><origin xyz="0.13 0 0.55" rpy="0 0.4363 0"/>
+    <parent link="base_link"/><child link="camera_link"/><origin xyz="0.13 0 0.9" rpy="0 0.5760 0"/>
   </joint>
 
   <!-- Lidar plane 2.5 cm above the floor, ahead of the wheels, so it cuts fruit on the floor. -->
