@@ -30,7 +30,7 @@ import numpy as np
 from numpy.typing import NDArray
 from PIL import Image
 
-GENERATOR_VERSION = 3
+GENERATOR_VERSION = 4
 TEXTURE_PX = 256
 STEM_BAND = 0.06  # top share of the texture kept for the stem / neck colour
 
@@ -156,7 +156,7 @@ def nominal_footprint_radius_m(kind: str) -> float:
 # --------------------------------------------------------------------------- meshes
 
 Mesh = tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.int64]]
-_ROWS, _COLS = 22, 32  # latitude x longitude quads of round fruit (TinyRenderer pays per triangle)
+_ROWS, _COLS = 16, 24  # latitude x longitude quads of round fruit (TinyRenderer pays per triangle)
 
 
 def _grid_faces(rows: int, cols: int, offset: int = 0) -> NDArray[np.int64]:
@@ -250,13 +250,13 @@ def _banana_mesh(rng: np.random.Generator) -> Mesh:
     bend_radius = length / rng.uniform(1.2, 1.8)
     thick = 0.018 * rng.uniform(0.9, 1.1)
     half_angle = length / (2 * bend_radius)
-    s = np.linspace(0, 1, 31)  # 0 at the neck, 1 at the tip
+    s = np.linspace(0, 1, 25)  # 0 at the neck, 1 at the tip
     a = (s - 0.5) * 2 * half_angle
     centre = np.stack([bend_radius * np.sin(a), bend_radius * (1 - np.cos(a)), 0 * a], -1)
     profile = np.sin(np.pi * np.clip(s, 0, 1)) ** 0.45
     body_r = thick * np.clip(profile, 0.22, None)
     body_r[-1] = thick * 0.12
-    sides = 25
+    sides = 20
     verts, uv, faces = _tube(centre, body_r, sides, 0.0, 1.0)
     # Five ridges: push the ring out at five angles.
     ang = np.linspace(0, 2 * np.pi, sides + 1)

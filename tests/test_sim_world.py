@@ -1,0 +1,63 @@
+import math
+
+import numpy as np
+import pytest
+
+from sim_world.scenario import load_scenario, scenario_from_dict
+from sim_world.world import Lighting, World
+
+pytestmark = pytest.mark.sim
+
+
+def _kitchen(randomise, seed=5, support="floor", position=(7.0, 2.8)):
+    return scenario_from_dict({
+        "seed": seed, "robot": {"start": [6.0, 2.0, 0.0]},
+        "objects": [{"kind": "apple", "variant": "red", "room": "kitchen", "support": support,
+                     "position": list(position)}],
+        "lighting": {"randomise": randomise},
+    })
+
+
+def test_lighting_and_colours_randomise_per_seed_and_repeat_for_a_seed():
+    with World(_kitchen(False)) as world:
+        plain = world.robot.camera().rgb
+        assert world.lighting == Lighting()
+    with World(_kitchen(True)) as a, World(_kitchen(True)) as b, World(_kitchen(True, 6)) as c:
+        assert a.lighting == b.lighting != c.lighting
+        img_a, img_b, img_c = (w.robot.camera().rgb for w in (a, b, c))
+    np.testing.assert_array_equal(img_a, img_b)
+    assert np.abs(img_a.astype(int) - plain).mean() > 3
+    assert np.abs(img_a.astype(int) - img_c).mean() > 3
+
+
+def test_fruit_on_a_table_rests_on_its_top_and_the_lidar_sees_the_table_not_the_fruit():
+    scenario = _kitchen(False, support="table", position=(9.3, 2.0))
+    with World(scenario) as world:
+        (obj,) = world.objects
+        assert obj.centre_z_m == pytest.approx(0.75 + obj.asset.half_extents_m[2])
+        scan = world.robot.scan()
+        _, ids = world.ground_truth_frame()
+    table = next(f for f in scenario.layout.furniture if f.name == "kitchen table")
+    pedestal_x = min(p.footprint.x_min_m for p in table.parts if p.z_min_m < 0.025)
+    assert abs(scan.ranges_m[90] - (pedestal_x - 6.17)) < 0.03  # the table's pedestal
+    assert (ids == 0).sum() > 10  # the camera sees the apple on the table
+
+
+def test_objects_keep_scenario_identity_and_ground_truth_pose():
+    scenario = load_scenario()
+    with World(scenario) as world:
+        for obj, placed in zip(world.objects, scenario.placed, strict=True):
+            assert obj.placed == placed
+            pos, _ = world.client.getBasePositionAndOrientation(obj.body)
+            assert pos[:2] == pytest.approx((placed.x_m, placed.y_m))
+        x, y, yaw = world.robot_pose()
+    assert (x, y) == pytest.approx(scenario.robot_start[:2], abs=0.01)
+    assert yaw == pytest.approx(math.radians(scenario.robot_start[2]), abs=0.01)
+
+
+def test_close_is_idempotent_and_odometry_starts_at_zero():
+    world = World(load_scenario())
+    odo = world.robot.odometry()
+    assert (odo.x_m, odo.y_m, odo.yaw_rad, odo.stamp_s) == (0.0, 0.0, 0.0, 0.0)
+    world.close()
+    world.close()
