@@ -156,8 +156,11 @@ class World:
     # ------------------------------------------------------------------ ground truth
 
     def robot_pose(self) -> tuple[float, float, float]:
-        """True (x m, y m, yaw rad) of the robot base. Ground truth: not for the executive."""
-        pos, orn = self._p.getBasePositionAndOrientation(self.robot.body)
+        """True (x m, y m, yaw rad) of base_link. Ground truth: not for the executive."""
+        # pybullet reports the base's centre of mass; base_link's frame is offset from it.
+        com_pos, com_orn = self._p.getBasePositionAndOrientation(self.robot.body)
+        inv_pos, inv_orn = self._p.invertTransform(*self._base_inertial)
+        pos, orn = self._p.multiplyTransforms(com_pos, com_orn, inv_pos, inv_orn)
         yaw = self._p.getEulerFromQuaternion(orn)[2]
         return float(pos[0]), float(pos[1]), float(yaw)
 
@@ -168,7 +171,9 @@ class World:
     def set_robot_pose(self, x_m: float, y_m: float, yaw_rad: float) -> None:
         """Teleport the robot (tests, kidnapping). The odometry is not told."""
         quat = self._p.getQuaternionFromEuler((0.0, 0.0, yaw_rad))
-        self._p.resetBasePositionAndOrientation(self.robot.body, (x_m, y_m, 0.0), quat)
+        # Place base_link's frame on the floor; pybullet takes the centre of mass's pose.
+        com_pos, com_orn = self._p.multiplyTransforms((x_m, y_m, 0.0), quat, *self._base_inertial)
+        self._p.resetBasePositionAndOrientation(self.robot.body, com_pos, com_orn)
         self._p.resetBaseVelocity(self.robot.body, (0, 0, 0), (0, 0, 0))
 
     def ground_truth_frame(self, zoom: float = 1.0) -> tuple[NDArray[np.uint8], NDArray[np.int32]]:
@@ -284,6 +289,8 @@ class World:
         x, y, yaw_deg = self.scenario.robot_start
         quat = self._p.getQuaternionFromEuler((0.0, 0.0, math.radians(yaw_deg)))
         body = int(self._p.loadURDF(str(robot_urdf_path()), [x, y, 0.0], quat))
+        info = self._p.getDynamicsInfo(body, -1)
+        self._base_inertial = (info[3], info[4])  # COM pose in base_link's frame
         robot = PybulletRobot(
             self._p, body, self.config.robot, rng, clock=lambda: self.time_s,
             render_kwargs=self.render_kwargs,
