@@ -35,6 +35,34 @@ def _cmd_scene(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _cmd_map(args: argparse.Namespace) -> int:
+    from rich.console import Console
+    from rich.progress import Progress
+
+    from executive.mapping import build_map, write_map_picture
+    from sim_world.scenario import load_scenario
+
+    out = Path(args.out)
+    if out.suffix not in (".yaml", ".yml"):
+        raise UsageError(f"imagine map: --out {out} must name a .yaml file (the .pgm goes "
+                         "beside it)")
+    scenario = load_scenario(args.scenario)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    with Progress(console=Console(stderr=True), transient=True) as bar:
+        task = bar.add_task("surveying the house", total=None)
+
+        def progress(done: int, total: int) -> None:
+            bar.update(task, completed=done, total=total)
+
+        grid = build_map(scenario, progress=progress)
+    grid.save(out)
+    picture = write_map_picture(grid, out.with_suffix(".png"))
+    print(out)
+    print(out.with_suffix(".pgm"))
+    print(picture)
+    return EXIT_OK
+
+
 def _not_built(name: str) -> Callable[[argparse.Namespace], int]:
     def run(args: argparse.Namespace) -> int:
         raise UsageError(f"imagine {name}: not built yet; see the project's open issues")
@@ -68,8 +96,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("map", help="build the occupancy map (PGM + YAML)")
     p.add_argument("--scenario")
-    p.add_argument("--out", required=True, help="FILE.yaml")
-    p.set_defaults(run=_not_built("map"))
+    p.add_argument("--out", required=True, help="FILE.yaml (FILE.pgm and a FILE.png preview "
+                   "are written beside it)")
+    p.set_defaults(run=_cmd_map)
 
     p = sub.add_parser("hear", help="speech to text")
     p.add_argument("wav", metavar="WAV")

@@ -67,6 +67,21 @@ def build_map(scenario: Scenario, resolution_m: float = MAP_RESOLUTION_M,
     return mapper.grid()
 
 
+def write_map_picture(grid: OccupancyGrid, path: Path, px_per_cell: int = 3) -> Path:
+    """A PNG preview of a map: free white, occupied black, unknown grey."""
+    import numpy as np
+    from PIL import Image
+
+    img = np.full((*grid.shape, 3), 150, dtype=np.uint8)
+    img[grid.free] = 255
+    img[grid.occupied] = 0
+    picture = Image.fromarray(np.flipud(img))
+    picture = picture.resize((grid.shape[1] * px_per_cell, grid.shape[0] * px_per_cell),
+                             Image.Resampling.NEAREST)
+    picture.save(path)
+    return path
+
+
 def layout_key(layout: HouseLayout, resolution_m: float = MAP_RESOLUTION_M) -> str:
     """A stable key of everything the map depends on."""
     text = repr((layout.name, layout.extent, layout.walls, layout.furniture,

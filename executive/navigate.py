@@ -17,7 +17,7 @@ from navigation.costmap import CostMap, inflate
 from navigation.localiser import Localiser
 from navigation.occupancy_grid import OccupancyGrid
 from navigation.pure_pursuit import FollowerConfig, FollowStatus, PurePursuit
-from navigation.smoothing import shortcut
+from navigation.smoothing import convex_corner_cells, smooth
 from sim_world.interface import Robot
 
 CONTROL_HZ = 10.0
@@ -42,14 +42,15 @@ class NavigationStack:
         self.planner = CostMapPlanner(self.costmap)
         self.localiser = Localiser(self.grid, self.rng)
         self.smooth_free = self.costmap.costs <= SMOOTHING_MAX_COST
+        self.corners = convex_corner_cells(self.smooth_free)
 
     def smoothed_path(self, start_xy: tuple[float, float], goal_xy: tuple[float, float]
                       ) -> np.ndarray | None:
-        """A* then line-of-sight shortcutting; (M, 2) map-frame points or None."""
+        """A* then any-angle smoothing; (M, 2) map-frame points or None."""
         path = self.planner.plan(start_xy, goal_xy)
         if path is None:
             return None
-        cells = shortcut(path.cells, self.smooth_free)
+        cells = smooth(path.cells, self.smooth_free, self.corners)
         res, (ox, oy) = self.costmap.resolution_m, self.costmap.origin_xy_m
         return np.stack([ox + (cells[:, 1] + 0.5) * res, oy + (cells[:, 0] + 0.5) * res], 1)
 

@@ -12,6 +12,9 @@
   share of the particles; the cumulative sum is guarded against round-off.
 - Recovery: augmented MCL (PR Table 8.3): short- and long-term averages of the measurement
   likelihood; while the short one falls under the long one, random particles are injected.
+  They are drawn the way Mixture MCL's dual proposal draws them (Thrun, Fox, Burgard,
+  Dellaert 2001): many uniform candidates, importance-resampled by how well they explain the
+  current scan, so that a kidnapped robot is found in a few updates rather than by chance.
 - Estimate: the weighted mean (circular for the heading) of the strongest cluster, with the
   covariance of that cluster.
 
@@ -204,6 +207,7 @@ class ParticleFilter:
         self.w_slow = self.w_fast = self.config.sensor.expected_fit
         self.updates = 0
         self.resampled = False
+        self._scan: tuple[NDArray[np.floating], NDArray[np.floating]] = (np.zeros(0), np.zeros(0))
 
     # ------------------------------------------------------------------ initialisation
 
@@ -284,9 +288,10 @@ class ParticleFilter:
 
     # ------------------------------------------------------------------ sensing
 
-    def log_likelihoods(self, ranges_m: NDArray[np.floating], angles_rad: NDArray[np.floating]
+    def log_likelihoods(self, ranges_m: NDArray[np.floating], angles_rad: NDArray[np.floating],
+                        poses: NDArray[np.float64] | None = None
                         ) -> tuple[NDArray[np.float64], int]:
-        """Per-particle summed beam log-likelihood, and the number of beams used."""
+        """Summed beam log-likelihood per particle (or per given pose), and the beam count."""
         s = self.config.sensor
         ranges = np.asarray(ranges_m, dtype=np.float64)
         angles = np.asarray(angles_rad, dtype=np.float64)
@@ -294,12 +299,13 @@ class ParticleFilter:
         r, a = ranges[pick], angles[pick]
         use = np.isfinite(r) & (r < s.max_range_m)
         r, a = r[use], a[use]
+        poses = self.particles if poses is None else poses
         if len(r) == 0:
-            return np.zeros(len(self.particles)), 0
+            return np.zeros(len(poses)), 0
         f = self.field
         ox, oy = s.lidar_offset_m
         out = _beam_log_likelihoods(
-            np.ascontiguousarray(self.particles), r * np.cos(a), r * np.sin(a), ox, oy,
+            np.ascontiguousarray(poses), r * np.cos(a), r * np.sin(a), ox, oy,
             f.log_p, f.log_p_outside, f.rows, f.cols, f.origin[0], f.origin[1], f.inv_res,
         )
         return out, len(r)
@@ -326,7 +332,7 @@ class ParticleFilter:
             self.initialise_global()  # nothing explains the scan: start over
             return
         self.weights = w / total
-        self._last_loglik = loglik
+        self._scan = (ranges_m, angles_rad)
         self.resampled = False
         inject = max(0.0, 1.0 - self.w_fast / self.w_slow) if self.w_slow > 0 else 0.0
         if effective_sample_size(self.weights) < cfg.resample_ess_share * len(self.weights) or (
@@ -343,9 +349,21 @@ class ParticleFilter:
         count = int(self.rng.binomial(n, min(inject, 0.5))) if inject > 0 else 0
         if count:
             slots = self.rng.choice(n, size=count, replace=False)
-            self.particles[slots] = self._random_poses(count)
+            self.particles[slots] = self._scan_guided_poses(count)
         self.weights = np.full(n, 1.0 / n)
         self.resampled = True
+
+    def _scan_guided_poses(self, count: int) -> NDArray[np.float64]:
+        """Random poses drawn in proportion to how well they explain the last scan."""
+        candidates = self._random_poses(max(4 * count, 4000))
+        loglik, beams = self.log_likelihoods(*self._scan, poses=candidates)
+        if beams == 0:
+            return candidates[:count]
+        logw = self.config.sensor.temperature * loglik
+        w = np.exp(logw - logw.max())
+        pick = systematic_resample(w / w.sum(), self.rng)
+        chosen = candidates[self.rng.choice(pick, size=count, replace=False)]
+        return np.asarray(chosen)
 
     def _converged(self, keep: NDArray[np.int64]) -> bool:
         """True if the resampled particles sit in one cluster (1 m, 0.5 rad)."""

@@ -5,8 +5,10 @@ and Woo's traversal; where it passes exactly through a cell corner, both side ce
 free), so a path whose segments pass it never enters a blocked cell.
 
 ``shortcut`` turns an A* cell path into an any-angle polyline by keeping, from each kept
-point, the farthest later point still in sight (greedy string pulling), then tries again
-from the goal end and keeps the shorter of the two.
+point, the farthest later point still in sight (greedy string pulling, from both ends,
+keeping the shorter). ``smooth`` then pulls it taut: the shortest path through the
+shortcut's vertices and the obstacle corners near the raw path, because a cost-aware A*
+path runs down the middle of passages while the shortest path bends at the corners.
 
 ``shortest_any_angle`` is the reference: Dijkstra over the visibility graph of the start,
 the goal and the free cells at convex obstacle corners (shortest paths among obstacles bend
@@ -87,14 +89,14 @@ def _length(cells: NDArray[np.int64]) -> float:
 
 
 def shortcut(cells: NDArray[np.int64], free: NDArray[np.bool_]) -> NDArray[np.int64]:
-    """Shorten a cell path into an any-angle one whose segments all have line of sight.
+    """Greedy line-of-sight shortcutting of a cell path (from both ends, the shorter kept).
 
     Args:
         cells: (N, 2) (row, col) path, each step to a neighbouring free cell.
         free: Cells the segments may cross.
 
     Returns:
-        (M, 2) subset of the cells, same first and last, M <= N.
+        (M, 2) subset of the cells, the same first and last, M <= N.
     """
     cells = np.ascontiguousarray(cells, dtype=np.int64)
     if len(cells) <= 2:
@@ -103,6 +105,55 @@ def shortcut(cells: NDArray[np.int64], free: NDArray[np.bool_]) -> NDArray[np.in
     forward = cells[_pull(mask, cells)]
     backward = cells[::-1][_pull(mask, np.ascontiguousarray(cells[::-1]))][::-1]
     return forward if _length(forward) <= _length(backward) else np.ascontiguousarray(backward)
+
+
+def smooth(cells: NDArray[np.int64], free: NDArray[np.bool_],
+           corners: NDArray[np.int64] | None = None, corridor_cells: float = 20.0
+           ) -> NDArray[np.int64]:
+    """Any-angle smoothing of a cell path: shortcutting, then taut through nearby corners.
+
+    The greedy shortcut keeps only points of the raw path, which a cost-aware planner runs
+    down the middle of passages; the shortest path bends at obstacle corners instead. So
+    the result is the shortest path in the visibility graph of the shortcut's vertices and
+    the convex corners within ``corridor_cells`` of the raw path: never longer than the
+    shortcut (which is in that graph), and it keeps to the raw path's corridor.
+
+    Args:
+        cells: (N, 2) (row, col) path, each step to a neighbouring free cell.
+        free: Cells the segments may cross.
+        corners: Convex corner cells of ``free`` (computed if None; pass them when
+            smoothing many paths on one map).
+        corridor_cells: How far from the raw path a corner may be.
+
+    Returns:
+        (M, 2) vertices, the same first and last; every segment has line of sight.
+    """
+    cells = np.ascontiguousarray(cells, dtype=np.int64)
+    mask = np.ascontiguousarray(free)
+    base = shortcut(cells, mask)
+    if len(base) <= 2 or not (mask[tuple(cells[0])] and mask[tuple(cells[-1])]):
+        return base
+    if corners is None:
+        corners = convex_corner_cells(mask)
+    cand = corners
+    if len(cand):
+        lo = cells.min(axis=0) - int(corridor_cells) - 1
+        hi = cells.max(axis=0) + int(corridor_cells) + 1
+        cand = cand[np.all((cand >= lo) & (cand <= hi), axis=1)]
+    if len(cand):
+        d2 = ((cand[:, None, :] - cells[None, :, :]) ** 2).sum(-1).min(axis=1)
+        cand = cand[d2 <= corridor_cells**2]
+    nodes = np.ascontiguousarray(np.vstack([base, cand]).astype(np.int64))
+    src, dst, dist = _visibility_edges(mask, nodes)
+    graph = csr_matrix((dist, (src, dst)), shape=(len(nodes), len(nodes)))
+    goal = len(base) - 1
+    d, pred = dijkstra(graph, directed=False, indices=0, return_predecessors=True)
+    if not np.isfinite(d[goal]):
+        return base
+    chain = [goal]
+    while chain[-1] != 0:
+        chain.append(int(pred[chain[-1]]))
+    return np.ascontiguousarray(nodes[chain[::-1]])
 
 
 def convex_corner_cells(free: NDArray[np.bool_]) -> NDArray[np.int64]:
