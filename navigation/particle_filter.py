@@ -323,8 +323,13 @@ class ParticleFilter:
         w_avg = float(np.sum(self.weights * per_beam))
         self.w_slow += cfg.alpha_slow * (w_avg - self.w_slow)
         self.w_fast += cfg.alpha_fast * (w_avg - self.w_fast)
+        # A particle with a non-finite pose (a numerical accident) explains nothing.
+        loglik = np.where(np.isfinite(self.particles).all(axis=1), loglik, -np.inf)
         tempered = cfg.sensor.temperature * loglik
         log_w = np.log(np.maximum(self.weights, 1e-300)) + tempered
+        if not np.isfinite(log_w.max()):
+            self.initialise_global()  # nothing explains the scan: start over
+            return
         log_w -= log_w.max()
         w = np.exp(log_w)
         total = w.sum()

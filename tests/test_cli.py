@@ -47,3 +47,20 @@ def test_console_script_prints_only_its_own_output(tmp_path):
     assert run.returncode == 0, run.stderr
     assert run.stderr == ""
     assert len(run.stdout.splitlines()) == 3
+
+
+@pytest.mark.sim
+def test_map_writes_yaml_pgm_and_a_preview(tmp_path, capsys):
+    from navigation.occupancy_grid import OccupancyGrid
+
+    out = tmp_path / "maps" / "house.yaml"
+    assert main(["map", "--out", str(out)]) == 0
+    printed = capsys.readouterr().out.split()
+    assert printed == [str(out), str(out.with_suffix(".pgm")), str(out.with_suffix(".png"))]
+    grid = OccupancyGrid.load(out)
+    assert grid.resolution_m == 0.05 and grid.occupied.sum() > 1000
+
+
+def test_map_wants_a_yaml_path(tmp_path, capsys):
+    assert main(["map", "--out", str(tmp_path / "house.pgm")]) == 2
+    assert "must name a .yaml file" in capsys.readouterr().err
