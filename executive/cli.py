@@ -63,6 +63,118 @@ def _cmd_map(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _progress_bar(description: str):  # type: ignore[no-untyped-def]
+    from rich.console import Console
+    from rich.progress import (
+        BarColumn,
+        MofNCompleteColumn,
+        Progress,
+        TextColumn,
+        TimeRemainingColumn,
+    )
+
+    return Progress(TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(),
+                    TimeRemainingColumn(), TextColumn("{task.fields[status]}"),
+                    console=Console(stderr=True), transient=False), description
+
+
+def _cmd_dataset(args: argparse.Namespace) -> int:
+    from sim_world.dataset import DatasetConfig, render_dataset
+
+    try:
+        config = DatasetConfig(per_class=args.per_class, seed=args.seed, size_px=args.size)
+    except ValueError as e:
+        raise UsageError(f"imagine dataset: {e}") from e
+    out = Path(args.out)
+    bar, label = _progress_bar("rendering")
+    with bar:
+        task = bar.add_task(label, total=config.per_class * len(config.classes), status="")
+        count = render_dataset(out, config, lambda done, total: bar.update(task, completed=done))
+    print(f"{count} images and captions in {out}")
+    return EXIT_OK
+
+
+def _cmd_train(args: argparse.Namespace) -> int:
+    from perception.gan_models import GanSpec
+    from perception.gan_training import TrainConfig, load_captioned_images, train
+
+    out = Path(args.out)
+    if out.suffix != ".safetensors":
+        raise UsageError(f"imagine train: --out {out} must end in .safetensors")
+    try:
+        spec = GanSpec(model=args.model, width=args.width)
+        config = TrainConfig(spec=spec, steps=args.steps, batch=args.batch, seed=args.seed,
+                             bf16=not args.fp32, sample_every=args.sample_every,
+                             checkpoint_every=args.sample_every)
+    except ValueError as e:
+        raise UsageError(f"imagine train: {e}") from e
+    if args.steps < 1 or args.batch < 2:
+        raise UsageError("imagine train: --steps must be >= 1 and --batch >= 2")
+    data = load_captioned_images(Path(args.data))
+    bar, label = _progress_bar(f"training {spec.model} x{spec.width}")
+    with bar:
+        task = bar.add_task(label, total=config.steps, status="")
+
+        def report(step: int, total: int, losses: dict[str, float]) -> None:
+            text = " ".join(f"{k} {v:.3f}" for k, v in losses.items())
+            bar.update(task, completed=step, status=text)
+
+        info = train(data, out, config, resume=Path(args.resume) if args.resume else None,
+                     report=report)
+    print(out)
+    print(out.with_suffix(".json"))
+    print(f"trained {info['steps']} steps in {info['train_minutes']} min")
+    return EXIT_OK
+
+
+def _cmd_picture(args: argparse.Namespace) -> int:
+    import numpy as np
+    from PIL import Image
+
+    from perception.imagination import DescriptionError, Imaginer, check_description, grid
+
+    out = Path(args.out)
+    if out.suffix.lower() != ".png":
+        raise UsageError(f"imagine picture: --out {out} must end in .png")
+    if not 1 <= args.n <= 64:
+        raise UsageError(f"imagine picture: -n {args.n}: allowed 1..64")
+    try:
+        text = check_description(args.description)
+    except DescriptionError as e:
+        raise UsageError(f"imagine picture: {e}") from e
+    imaginer = Imaginer(Path(args.checkpoint) if args.checkpoint else None)
+    images = imaginer.imagine(text, args.n, np.random.default_rng(args.seed))
+    out.parent.mkdir(parents=True, exist_ok=True)
+    picture = Image.fromarray(grid(images, columns=min(8, args.n)))
+    picture.resize((picture.width * args.scale, picture.height * args.scale),
+                   Image.Resampling.NEAREST).save(out)
+    print(out)
+    return EXIT_OK
+
+
+def _cmd_classifier(args: argparse.Namespace) -> int:
+    from perception.fruit_classifier import train_classifier
+    from perception.gan_training import load_captioned_images
+
+    out = Path(args.out)
+    if out.suffix != ".safetensors":
+        raise UsageError(f"imagine classifier: --out {out} must end in .safetensors")
+    if args.epochs < 1:
+        raise UsageError("imagine classifier: --epochs must be >= 1")
+    data = load_captioned_images(Path(args.data))
+    bar, label = _progress_bar("training classifier")
+    with bar:
+        task = bar.add_task(label, total=args.epochs, status="")
+        model = train_classifier(data, args.epochs, args.seed, report=lambda e, n, loss: (
+            bar.update(task, completed=e, status=f"loss {loss:.3f}")))
+    out.parent.mkdir(parents=True, exist_ok=True)
+    sidecar = model.save(out)
+    print(out)
+    print(sidecar)
+    print(f"held-out accuracy {model.info['held_out_accuracy']:.3f}")
+    return EXIT_OK
+
+
 def _not_built(name: str) -> Callable[[argparse.Namespace], int]:
     def run(args: argparse.Namespace) -> int:
         raise UsageError(f"imagine {name}: not built yet; see the project's open issues")
@@ -110,17 +222,43 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("picture", help="imagine a description as a grid of images")
     p.add_argument("description", metavar="DESCRIPTION")
-    p.add_argument("-n", type=int, default=8, help="how many images")
+    p.add_argument("-n", type=int, default=8, help="how many images (1..64)")
     p.add_argument("--out", required=True, help="FILE.png")
-    p.set_defaults(run=_not_built("picture"))
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--scale", type=int, default=2, help="pixel scale of the grid")
+    p.add_argument("--checkpoint", help="a generator .safetensors (default: the shipped TI-GAN)")
+    p.set_defaults(run=_cmd_picture)
 
-    p = sub.add_parser("dataset", help="render the training set")
-    p.add_argument("--out", required=True)
-    p.set_defaults(run=_not_built("dataset"))
+    p = sub.add_parser("dataset", help="render the training set (images/ + captions.jsonl)")
+    p.add_argument("--out", required=True, help="output folder")
+    p.add_argument("--per-class", type=int, default=300, help="images per class")
+    p.add_argument("--size", type=int, default=64, help="image side in pixels")
+    p.add_argument("--seed", type=int, default=0)
+    p.set_defaults(run=_cmd_dataset)
 
     p = sub.add_parser("train", help="train a text-to-image GAN")
-    p.add_argument("--out", required=True)
-    p.set_defaults(run=_not_built("train"))
+    p.add_argument("--data", default="runs/dataset", help="folder with images/ and "
+                   "captions.jsonl (default: runs/dataset)")
+    p.add_argument("--model", choices=("tigan", "gancls"), default="tigan")
+    p.add_argument("--width", type=float, default=0.25, help="channel multiplier")
+    p.add_argument("--steps", type=int, default=2000,
+                   help="optimiser steps (2000 take about 47 min on a 2-core CPU)")
+    p.add_argument("--batch", type=int, default=64)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--fp32", action="store_true", help="no bf16 autocast")
+    p.add_argument("--sample-every", type=int, default=250, help="steps between sample grids "
+                   "and checkpoints")
+    p.add_argument("--resume", help="a FILE.state.safetensors to continue from")
+    p.add_argument("--out", required=True, help="FILE.safetensors (generator) + FILE.json")
+    p.set_defaults(run=_cmd_train)
+
+    p = sub.add_parser("classifier", help="train the closed-set fruit classifier")
+    p.add_argument("--data", default="runs/dataset", help="folder with images/ and "
+                   "captions.jsonl (default: runs/dataset)")
+    p.add_argument("--epochs", type=int, default=30)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--out", required=True, help="FILE.safetensors + FILE.json")
+    p.set_defaults(run=_cmd_classifier)
 
     p = sub.add_parser("tree", help="print the fetch tree (no simulator)")
     p.add_argument("--format", choices=("ascii", "unicode", "dot"), default="ascii")
@@ -137,6 +275,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run `imagine`; returns the exit code (the console script exits with it)."""
+    from navigation.occupancy_grid import MapFormatError
+    from perception.errors import CheckpointError, DatasetError
     from sim_world.scenario import ScenarioError
 
     args_list = list(sys.argv[1:] if argv is None else argv)
@@ -149,7 +289,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             return int(e.code or 0)
         code: int = args.run(args)
         return code
-    except (UsageError, ScenarioError) as e:
+    except (UsageError, ScenarioError, MapFormatError, DatasetError, CheckpointError) as e:
         _report(e, debug)
         return EXIT_BAD_INPUT
     except OSError as e:

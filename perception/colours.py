@@ -1,0 +1,135 @@
+"""Dominant colours of an object in a picture (the colour half of the paper's Algorithm 3).
+
+Pixels are clustered with k-means in CIE Lab (perceptually even, so distances mean what
+they look like); clusters that cover most of the picture's border are taken as background
+and left out; the remaining clusters, by share of the object's pixels, are its dominant
+colours. Reference: the paper's Algorithm 3; Lloyd's k-means with k-means++ seeding
+(Arthur and Vassilvitskii 2007).
+"""
+
+from __future__ import annotations
+
+import colorsys
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+from numpy.typing import NDArray
+
+
+@dataclass(frozen=True)
+class Colour:
+    """One dominant colour.
+
+    Attributes:
+        rgb: Mean RGB of the cluster, 0..255.
+        lab: Mean CIE Lab (OpenCV 8-bit scaling: L 0..255, a and b offset by 128).
+        share: Share of the object's pixels in this cluster.
+    """
+
+    rgb: tuple[float, float, float]
+    lab: tuple[float, float, float]
+    share: float
+
+    @property
+    def hue_deg(self) -> float:
+        """HSV hue in degrees."""
+        r, g, b = (c / 255.0 for c in self.rgb)
+        return colorsys.rgb_to_hsv(r, g, b)[0] * 360.0
+
+    @property
+    def saturation(self) -> float:
+        """HSV saturation in 0..1."""
+        r, g, b = (c / 255.0 for c in self.rgb)
+        return colorsys.rgb_to_hsv(r, g, b)[1]
+
+
+def to_lab(image: NDArray[np.uint8]) -> NDArray[np.float32]:
+    """(H, W, 3) RGB uint8 to Lab float32 (OpenCV 8-bit scaling)."""
+    return cv2.cvtColor(np.ascontiguousarray(image), cv2.COLOR_RGB2LAB).astype(np.float32)
+
+
+def kmeans(points: NDArray[np.float32], k: int, rng: np.random.Generator, iterations: int = 20
+           ) -> tuple[NDArray[np.float32], NDArray[np.int64]]:
+    """Lloyd's k-means with k-means++ seeding; returns (centres (k, D), labels (N,))."""
+    n = len(points)
+    k = max(1, min(k, n))
+    centres = [points[int(rng.integers(n))]]
+    d2 = ((points - centres[0]) ** 2).sum(1)
+    for _ in range(1, k):
+        total = d2.sum()
+        if total <= 0:
+            break
+        nxt = points[int(rng.choice(n, p=d2 / total))]
+        centres.append(nxt)
+        d2 = np.minimum(d2, ((points - nxt) ** 2).sum(1))
+    c = np.stack(centres)
+    labels = np.zeros(n, dtype=np.int64)
+    for _ in range(iterations):
+        dist = ((points[:, None, :] - c[None, :, :]) ** 2).sum(-1)
+        new = dist.argmin(1)
+        if np.array_equal(new, labels) and _ > 0:
+            break
+        labels = new
+        for j in range(len(c)):
+            members = points[labels == j]
+            if len(members):
+                c[j] = members.mean(0)
+    return c.astype(np.float32), labels
+
+
+def dominant_colours(image: NDArray[np.uint8], k: int = 4, rng: np.random.Generator | None = None,
+                     background_share: float = 0.35) -> list[Colour]:
+    """The object's dominant colours, most common first, background clusters left out.
+
+    Args:
+        image: (H, W, 3) uint8 RGB, the object roughly centred.
+        k: Clusters over the whole picture (background included).
+        rng: Seeding randomness (default: a fixed seed, so results repeat).
+        background_share: A cluster holding more than this share of the border pixels is
+            background.
+
+    Returns:
+        The object's colours with their shares (summing to 1); if everything looked like
+        background, the clusters of the central quarter of the picture instead.
+    """
+    rng = rng or np.random.default_rng(0)
+    lab = to_lab(image)
+    h, w, _ = lab.shape
+    pts = lab.reshape(-1, 3)
+    centres, labels = kmeans(pts, k, rng)
+    grid_labels = labels.reshape(h, w)
+    border = np.concatenate([grid_labels[0], grid_labels[-1], grid_labels[:, 0],
+                             grid_labels[:, -1]])
+    border_share = np.bincount(border, minlength=len(centres)) / len(border)
+    keep = np.flatnonzero(border_share <= background_share)
+    mask = np.isin(labels, keep)
+    if not mask.any():
+        centre = np.zeros((h, w), dtype=bool)
+        centre[h // 4 : 3 * h // 4, w // 4 : 3 * w // 4] = True
+        mask = centre.reshape(-1)
+        keep = np.unique(labels[mask])
+    rgb = image.reshape(-1, 3).astype(np.float64)
+    total = mask.sum()
+    out = []
+    for j in keep:
+        members = mask & (labels == j)
+        count = int(members.sum())
+        if count == 0:
+            continue
+        m_rgb = rgb[members].mean(0)
+        m_lab = pts[members].mean(0)
+        out.append(Colour((float(m_rgb[0]), float(m_rgb[1]), float(m_rgb[2])),
+                          (float(m_lab[0]), float(m_lab[1]), float(m_lab[2])), count / total))
+    return sorted(out, key=lambda c: -c.share)
+
+
+def hue_name(hue_deg: float, saturation: float, value: float = 1.0) -> str:
+    """A coarse colour word for a hue (for reports and checks)."""
+    if saturation < 0.2 or value < 0.2:
+        return "grey"
+    for limit, name in ((15, "red"), (40, "orange"), (70, "yellow"), (160, "green"),
+                        (260, "blue"), (330, "purple"), (360, "red")):
+        if hue_deg < limit:
+            return name
+    return "red"

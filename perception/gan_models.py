@@ -1,0 +1,315 @@
+"""Text-to-image GANs: the paper's TI-GAN and the GAN-CLS baseline (64 x 64 RGB, tanh range).
+
+TI-GAN (the paper's topology, with a width multiplier that scales every channel count):
+
+- Generator: noise and (conditioning-augmented) text are each mapped to 8x8x128 and
+  concatenated; conv(64, 3x3) + PReLU; four residual cells (conv-BN-PReLU-conv-BN plus the
+  identity, then SAGAN self-attention with C/8 query/key channels); the first cell's input
+  is added to the fourth cell's output; four up-sampling cells (ConvTranspose to 512, 256,
+  128, 64 channels, strides 2, 2, 2, 1, each + BN + PReLU); conv(3, 3x3) and tanh.
+- Discriminator: the image concatenated with the text (projected, replicated over the
+  image); conv(64) + BN + LeakyReLU; four residual cells (64, 128, 256, 512 channels, a
+  stride-2 main branch conv-BN-PReLU-conv-BN with a parallel stride-2 1x1 shortcut conv,
+  PReLU, self-attention); flatten; dense to one logit.
+
+GAN-CLS (Reed et al., "Generative Adversarial Text to Image Synthesis", 2016): a DCGAN whose
+generator takes the noise and a compressed text embedding, and whose discriminator joins
+the replicated compressed text at 4x4.
+
+Conditioning augmentation (Zhang et al., StackGAN, 2017) samples the text code from a
+Gaussian predicted from the embedding; :func:`kl_loss` regularises it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from itertools import pairwise
+
+import torch
+from torch import nn
+
+NOISE_DIM = 100
+TEXT_DIM = 384
+
+
+@dataclass(frozen=True)
+class GanSpec:
+    """What a checkpoint must match.
+
+    Attributes:
+        model: ``tigan`` or ``gancls``.
+        width: Channel multiplier (1.0 is the paper's width).
+        noise_dim: Noise vector size.
+        text_dim: Text embedding size.
+        ca_dim: Conditioning-augmentation code size (TI-GAN).
+        spectral_norm: Spectrally normalise the discriminator's layers (SAGAN's
+            stabiliser); without it the discriminator won outright within 250 steps here.
+    """
+
+    model: str = "tigan"
+    width: float = 0.25
+    noise_dim: int = NOISE_DIM
+    text_dim: int = TEXT_DIM
+    ca_dim: int = 128
+    spectral_norm: bool = True
+
+    def __post_init__(self) -> None:
+        if self.model not in MODELS:
+            raise ValueError(f"unknown model {self.model!r}; allowed: {', '.join(MODELS)}")
+        if not 0.0625 <= self.width <= 2.0:
+            raise ValueError(f"width {self.width}: allowed 0.0625..2")
+
+    def channels(self, n: int) -> int:
+        """A channel count scaled by the width (at least 8)."""
+        return max(8, round(n * self.width))
+
+
+class SelfAttention(nn.Module):
+    """SAGAN self-attention (Zhang et al. 2019): query/key with C/8 channels, learned gate.
+
+    On maps larger than ``pool_above`` positions the keys and values are max-pooled 2x2, as
+    BigGAN's attention does: every position still attends to the whole map, at a quarter of
+    the cost (at 32x32 the full N x N attention was most of a training step on this CPU).
+    """
+
+    def __init__(self, channels: int, pool_above: int = 256) -> None:
+        super().__init__()
+        inner = max(1, channels // 8)
+        self.query = nn.Conv2d(channels, inner, 1)
+        self.key = nn.Conv2d(channels, inner, 1)
+        self.value = nn.Conv2d(channels, channels, 1)
+        self.gamma = nn.Parameter(torch.zeros(1))
+        self.pool_above = pool_above
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        """The input plus the gated attention output, same shape."""
+        b, c, h, w = x.shape
+        q = self.query(x).flatten(2).transpose(1, 2)  # (B, N, C')
+        k, v = self.key(x), self.value(x)
+        if h * w > self.pool_above:
+            k, v = nn.functional.max_pool2d(k, 2), nn.functional.max_pool2d(v, 2)
+        attn = torch.softmax(torch.bmm(q, k.flatten(2)), dim=-1)  # (B, N, M)
+        out = torch.bmm(v.flatten(2), attn.transpose(1, 2)).view(b, c, h, w)
+        return x + self.gamma * out
+
+
+class GenResidualCell(nn.Module):
+    """conv-BN-PReLU-conv-BN plus the identity, then self-attention."""
+
+    def __init__(self, channels: int) -> None:
+        super().__init__()
+        self.body = nn.Sequential(
+            nn.Conv2d(channels, channels, 3, 1, 1, bias=False), nn.BatchNorm2d(channels),
+            nn.PReLU(channels),
+            nn.Conv2d(channels, channels, 3, 1, 1, bias=False), nn.BatchNorm2d(channels),
+        )
+        self.attention = SelfAttention(channels)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        """Same shape as x."""
+        return self.attention(x + self.body(x))
+
+
+class DiscResidualCell(nn.Module):
+    """Stride-2 residual cell with a parallel stride-2 shortcut conv, PReLU, self-attention."""
+
+    def __init__(self, c_in: int, c_out: int) -> None:
+        super().__init__()
+        self.body = nn.Sequential(
+            nn.Conv2d(c_in, c_out, 3, 2, 1, bias=False), nn.BatchNorm2d(c_out), nn.PReLU(c_out),
+            nn.Conv2d(c_out, c_out, 3, 1, 1, bias=False), nn.BatchNorm2d(c_out),
+        )
+        self.shortcut = nn.Conv2d(c_in, c_out, 1, 2, 0, bias=False)
+        self.act = nn.PReLU(c_out)
+        self.attention = SelfAttention(c_out)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        """Half the spatial size, ``c_out`` channels."""
+        return self.attention(self.act(self.body(x) + self.shortcut(x)))
+
+
+class ConditioningAugmentation(nn.Module):
+    """Text embedding -> Gaussian (mu, log-variance) -> a sampled code (StackGAN)."""
+
+    def __init__(self, text_dim: int, ca_dim: int) -> None:
+        super().__init__()
+        self.fc = nn.Linear(text_dim, 2 * ca_dim)
+
+    def forward(self, text: torch.Tensor, sample: bool = True
+                ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """(code, mu, logvar); the code is mu itself when not sampling."""
+        mu, logvar = self.fc(text).chunk(2, dim=1)
+        if not sample:
+            return mu, mu, logvar
+        eps = torch.randn_like(mu)
+        return mu + eps * torch.exp(0.5 * logvar), mu, logvar
+
+
+def kl_loss(mu: torch.Tensor, logvar: torch.Tensor) -> torch.Tensor:
+    """KL(N(mu, sigma) || N(0, 1)), mean over the batch."""
+    return -0.5 * torch.mean(torch.sum(1 + logvar - mu.pow(2) - logvar.exp(), dim=1))
+
+
+class TIGenerator(nn.Module):
+    """The TI-GAN generator (see the module docstring)."""
+
+    def __init__(self, spec: GanSpec) -> None:
+        super().__init__()
+        c = spec.channels
+        self.spec = spec
+        self.ca = ConditioningAugmentation(spec.text_dim, spec.ca_dim)
+        # No BatchNorm on these two: over a batch of similar captions the text features
+        # barely vary, and dividing by that spread made the generator feed on batch
+        # statistics (varied pictures in training mode, one picture in eval mode).
+        self.noise_fc = nn.Sequential(nn.Linear(spec.noise_dim, 8 * 8 * c(128)),
+                                      nn.LeakyReLU(0.2))
+        self.text_fc = nn.Sequential(nn.Linear(spec.ca_dim, 8 * 8 * c(128)), nn.LeakyReLU(0.2))
+        self.stem = nn.Sequential(nn.Conv2d(2 * c(128), c(64), 3, 1, 1), nn.PReLU(c(64)))
+        self.cells = nn.ModuleList(GenResidualCell(c(64)) for _ in range(4))
+        ups: list[nn.Module] = []
+        c_in = c(64)
+        for c_out, stride in ((c(512), 2), (c(256), 2), (c(128), 2), (c(64), 1)):
+            kernel, pad = (4, 1) if stride == 2 else (3, 1)
+            ups += [nn.ConvTranspose2d(c_in, c_out, kernel, stride, pad, bias=False),
+                    nn.BatchNorm2d(c_out), nn.PReLU(c_out)]
+            c_in = c_out
+        self.up = nn.Sequential(*ups)
+        self.out = nn.Sequential(nn.Conv2d(c_in, 3, 3, 1, 1), nn.Tanh())
+
+    def forward(self, noise: torch.Tensor, text: torch.Tensor, sample_ca: bool = True
+                ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """Images (B, 3, 64, 64) in [-1, 1], and the CA mean and log-variance."""
+        code, mu, logvar = self.ca(text, sample_ca)
+        b = noise.shape[0]
+        c128 = self.spec.channels(128)
+        x = torch.cat([self.noise_fc(noise).view(b, c128, 8, 8),
+                       self.text_fc(code).view(b, c128, 8, 8)], dim=1)
+        x = self.stem(x)
+        first_input = x
+        for cell in self.cells:
+            x = cell(x)
+        x = x + first_input  # the skip from the first cell's input to the fourth's output
+        return self.out(self.up(x)), mu, logvar
+
+
+class TIDiscriminator(nn.Module):
+    """The TI-GAN discriminator (see the module docstring)."""
+
+    def __init__(self, spec: GanSpec) -> None:
+        super().__init__()
+        c = spec.channels
+        self.text_channels = c(16)
+        self.text_proj = nn.Sequential(nn.Linear(spec.text_dim, self.text_channels),
+                                       nn.LeakyReLU(0.2))
+        self.stem = nn.Sequential(nn.Conv2d(3 + self.text_channels, c(64), 3, 1, 1, bias=False),
+                                  nn.BatchNorm2d(c(64)), nn.LeakyReLU(0.2))
+        widths = [c(64), c(64), c(128), c(256), c(512)]
+        self.cells = nn.ModuleList(DiscResidualCell(a, b) for a, b in pairwise(widths))
+        self.fc = nn.Linear(4 * 4 * c(512), 1)
+
+    def forward(self, image: torch.Tensor, text: torch.Tensor) -> torch.Tensor:
+        """One logit per (image, text) pair: real and matching, or not."""
+        b, _, h, w = image.shape
+        t = self.text_proj(text).view(b, self.text_channels, 1, 1).expand(-1, -1, h, w)
+        x = self.stem(torch.cat([image, t], dim=1))
+        for cell in self.cells:
+            x = cell(x)
+        return self.fc(x.flatten(1)).squeeze(1)
+
+
+class ClsGenerator(nn.Module):
+    """GAN-CLS generator: DCGAN from noise plus a compressed text embedding."""
+
+    def __init__(self, spec: GanSpec) -> None:
+        super().__init__()
+        c = spec.channels
+        self.spec = spec
+        self.compress = nn.Sequential(nn.Linear(spec.text_dim, 128), nn.LeakyReLU(0.2))
+        self.fc = nn.Sequential(nn.Linear(spec.noise_dim + 128, 4 * 4 * c(512)),
+                                nn.BatchNorm1d(4 * 4 * c(512)), nn.ReLU())
+        layers: list[nn.Module] = []
+        c_in = c(512)
+        for c_out in (c(256), c(128), c(64)):
+            layers += [nn.ConvTranspose2d(c_in, c_out, 4, 2, 1, bias=False),
+                       nn.BatchNorm2d(c_out), nn.ReLU()]
+            c_in = c_out
+        layers += [nn.ConvTranspose2d(c_in, 3, 4, 2, 1), nn.Tanh()]
+        self.net = nn.Sequential(*layers)
+
+    def forward(self, noise: torch.Tensor, text: torch.Tensor, sample_ca: bool = True
+                ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """Images (B, 3, 64, 64); no conditioning augmentation (mu, logvar are zeros)."""
+        b = noise.shape[0]
+        x = self.fc(torch.cat([noise, self.compress(text)], dim=1))
+        x = x.view(b, self.spec.channels(512), 4, 4)
+        zeros = torch.zeros(b, 1, device=noise.device)
+        return self.net(x), zeros, zeros
+
+
+class ClsDiscriminator(nn.Module):
+    """GAN-CLS discriminator: DCGAN features, text replicated and joined at 4x4."""
+
+    def __init__(self, spec: GanSpec) -> None:
+        super().__init__()
+        c = spec.channels
+        layers: list[nn.Module] = [nn.Conv2d(3, c(64), 4, 2, 1), nn.LeakyReLU(0.2)]
+        c_in = c(64)
+        for c_out in (c(128), c(256), c(512)):
+            layers += [nn.Conv2d(c_in, c_out, 4, 2, 1, bias=False), nn.BatchNorm2d(c_out),
+                       nn.LeakyReLU(0.2)]
+            c_in = c_out
+        self.features = nn.Sequential(*layers)
+        self.compress = nn.Sequential(nn.Linear(spec.text_dim, 128), nn.LeakyReLU(0.2))
+        self.joint = nn.Sequential(nn.Conv2d(c_in + 128, c_in, 1, bias=False),
+                                   nn.BatchNorm2d(c_in), nn.LeakyReLU(0.2),
+                                   nn.Conv2d(c_in, 1, 4))
+
+    def forward(self, image: torch.Tensor, text: torch.Tensor) -> torch.Tensor:
+        """One logit per (image, text) pair."""
+        x = self.features(image)
+        t = self.compress(text)[:, :, None, None].expand(-1, -1, 4, 4)
+        return self.joint(torch.cat([x, t], dim=1)).flatten()
+
+
+MODELS: dict[str, tuple[type[nn.Module], type[nn.Module]]] = {
+    "tigan": (TIGenerator, TIDiscriminator),
+    "gancls": (ClsGenerator, ClsDiscriminator),
+}
+
+
+def spec_of(generator: nn.Module) -> GanSpec:
+    """The spec a generator was built from."""
+    spec = getattr(generator, "spec", None)
+    if not isinstance(spec, GanSpec):
+        raise TypeError(f"{type(generator).__name__} is not a generator built by this module")
+    return spec
+
+
+def build(spec: GanSpec) -> tuple[nn.Module, nn.Module]:
+    """A fresh (generator, discriminator) pair for the spec, DCGAN-initialised."""
+    g_cls, d_cls = MODELS[spec.model]
+    generator, discriminator = g_cls(spec), d_cls(spec)
+    for net in (generator, discriminator):
+        net.apply(_init)
+    if spec.spectral_norm:
+        _spectral_norm(discriminator)
+    return generator, discriminator
+
+
+def _spectral_norm(module: nn.Module) -> None:
+    """Wrap every conv and linear layer below ``module`` in spectral normalisation."""
+    for name, child in module.named_children():
+        if isinstance(child, nn.Conv2d | nn.Linear):
+            setattr(module, name, nn.utils.parametrizations.spectral_norm(child))
+        else:
+            _spectral_norm(child)
+
+
+def _init(m: nn.Module) -> None:
+    if isinstance(m, nn.Conv2d | nn.ConvTranspose2d | nn.Linear):
+        nn.init.normal_(m.weight, 0.0, 0.02)
+        if m.bias is not None:
+            nn.init.zeros_(m.bias)
+    elif isinstance(m, nn.BatchNorm2d | nn.BatchNorm1d):
+        nn.init.normal_(m.weight, 1.0, 0.02)
+        nn.init.zeros_(m.bias)

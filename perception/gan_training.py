@@ -1,0 +1,430 @@
+"""Training the text-to-image GANs on a folder of captioned images; checkpoints as safetensors.
+
+Loss: the matching-aware discriminator of GAN-CLS (Reed et al. 2016), in three passes:
+real image with its caption -> 1, real image with a caption of another class -> 0, generated
+image with its caption -> 0 (the last two halved). The generator wants its images judged real
+for their caption, also for interpolations of two captions' embeddings (GAN-INT, beta 0.5),
+plus the conditioning-augmentation KL term. Adam, lr 2e-4, beta1 0.5, batch 64.
+
+CPU speed (measured on this 2-core machine, batch 64, TI-GAN width 0.25, one D step with its
+three passes plus one G step): 1.76 s fp32, 1.06 s bf16 autocast, 0.89 s bf16 with
+channels_last; BigGAN-style pooled keys/values in the 32x32 attention took it from 2.3 s.
+
+Checkpoints never use pickle: tensors go in safetensors files and everything else in their
+JSON metadata. A training state (``*.state.safetensors``) holds both networks and both
+optimisers, to resume; the exported model holds the generator only, with a JSON sidecar.
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+from PIL import Image
+from safetensors import SafetensorError
+from safetensors.torch import load_file, safe_open, save_file
+
+from perception.errors import CheckpointError, DatasetError
+from perception.gan_models import GanSpec, build, kl_loss, spec_of
+
+FORMAT = "robot-can-imagine/gan/v1"
+__all__ = ["CheckpointError", "DatasetError"]
+
+
+@dataclass
+class CaptionedImages:
+    """A training set in memory.
+
+    Attributes:
+        images: (N, 3, 64, 64) uint8.
+        captions: Per image, its captions.
+        classes: Per image, its class name.
+        source: The folder.
+    """
+
+    images: torch.Tensor
+    captions: list[list[str]]
+    classes: list[str]
+    source: Path
+
+    @property
+    def class_names(self) -> list[str]:
+        """Distinct class names in first-seen order."""
+        return list(dict.fromkeys(self.classes))
+
+
+def load_captioned_images(folder: Path, size_px: int = 64) -> CaptionedImages:
+    """Read ``folder/captions.jsonl`` and its images (resized to ``size_px`` if needed).
+
+    Raises:
+        DatasetError: With the file and line at fault.
+    """
+    index = folder / "captions.jsonl"
+    if not index.is_file():
+        raise DatasetError(f"{folder}: no captions.jsonl; make one with `imagine dataset --out "
+                           f"{folder}` or give a folder with images/ and captions.jsonl")
+    images, captions, classes = [], [], []
+    for n, line in enumerate(index.read_text().splitlines(), start=1):
+        if not line.strip():
+            continue
+        try:
+            row = json.loads(line)
+            rel, caps, cls = row["path"], row["captions"], row["class"]
+        except (json.JSONDecodeError, KeyError, TypeError) as e:
+            raise DatasetError(f"{index}:{n}: needs JSON with path, captions, class ({e})") from e
+        if not (isinstance(caps, list) and caps and all(isinstance(c, str) and c.strip()
+                                                        for c in caps)):
+            raise DatasetError(f"{index}:{n}: captions must be a non-empty list of strings")
+        try:
+            with Image.open(folder / rel) as img:
+                rgb = img.convert("RGB")
+                if rgb.size != (size_px, size_px):
+                    rgb = rgb.resize((size_px, size_px), Image.Resampling.LANCZOS)
+                images.append(np.asarray(rgb))
+        except (OSError, ValueError) as e:
+            raise DatasetError(f"{index}:{n}: cannot read image {rel} ({e})") from e
+        captions.append([str(c) for c in caps])
+        classes.append(str(cls))
+    if len(images) < 2:
+        raise DatasetError(f"{index}: needs at least two images, found {len(images)}")
+    if len(set(classes)) < 2:
+        raise DatasetError(f"{index}: needs at least two classes for mismatched captions")
+    tensor = torch.from_numpy(np.stack(images)).permute(0, 3, 1, 2).contiguous()
+    return CaptionedImages(tensor, captions, classes, folder)
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """Training settings (Adam, beta1 0.5, as the paper).
+
+    Attributes:
+        spec: Architecture and width.
+        steps: Optimiser steps (one D and one G update each).
+        batch: Batch size.
+        lr: Learning rate (of both networks unless ``lr_d`` is set).
+        lr_d: The discriminator's learning rate, if different.
+        beta1: Adam beta1.
+        augment_text: Conditioning augmentation (sample the text code) while training.
+        seed: The one seed.
+        gan_int: Also train the generator on interpolated captions.
+        kl_weight: Weight of the conditioning-augmentation KL term (StackGAN's 2.0 pulled
+            the codes of unit-norm MiniLM embeddings onto the prior: the text was ignored).
+        bf16: Autocast to bfloat16 on the CPU.
+        channels_last: Use the channels-last memory layout.
+        sample_every: Steps between sample grids.
+        checkpoint_every: Steps between training-state checkpoints.
+    """
+
+    spec: GanSpec = field(default_factory=GanSpec)
+    steps: int = 2000
+    batch: int = 64
+    lr: float = 2e-4
+    lr_d: float | None = None
+    beta1: float = 0.5
+    augment_text: bool = True
+    seed: int = 0
+    gan_int: bool = True
+    kl_weight: float = 0.1
+    bf16: bool = True
+    channels_last: bool = True
+    sample_every: int = 250
+    checkpoint_every: int = 250
+
+
+StepReport = Callable[[int, int, dict[str, float]], None]
+
+
+def _state_tensors(prefix: str, optimiser: torch.optim.Optimizer) -> tuple[dict, dict]:
+    state = optimiser.state_dict()
+    # channels_last parameters give channels_last Adam moments: store them contiguous.
+    tensors = {f"{prefix}.{i}.{k}": v.contiguous() for i, s in state["state"].items()
+               for k, v in s.items() if isinstance(v, torch.Tensor)}
+    return tensors, {"param_groups": state["param_groups"]}
+
+
+def _load_optimiser(optimiser: torch.optim.Optimizer, prefix: str, tensors: dict,
+                    meta: dict) -> None:
+    state: dict[int, dict[str, torch.Tensor]] = {}
+    for key, value in tensors.items():
+        if key.startswith(prefix + "."):
+            _, i, k = key.split(".", 2)
+            state.setdefault(int(i), {})[k] = value
+    optimiser.load_state_dict({"state": state, "param_groups": meta["param_groups"]})
+
+
+def save_training_state(path: Path, generator: torch.nn.Module, discriminator: torch.nn.Module,
+                        opt_g: torch.optim.Optimizer, opt_d: torch.optim.Optimizer,
+                        info: dict[str, Any]) -> None:
+    """Both networks and optimisers, for resuming (written to a temp file, then renamed)."""
+    tensors = {f"generator.{k}": v.contiguous() for k, v in generator.state_dict().items()}
+    tensors |= {f"discriminator.{k}": v.contiguous()
+                for k, v in discriminator.state_dict().items()}
+    tg, mg = _state_tensors("opt_g", opt_g)
+    td, md = _state_tensors("opt_d", opt_d)
+    meta = {"format": FORMAT + "/state", "info": json.dumps({**info, "opt_g": mg, "opt_d": md})}
+    tmp = path.with_name(path.name + ".tmp")
+    save_file({**tensors, **tg, **td}, str(tmp), metadata=meta)
+    tmp.replace(path)
+
+
+def export_generator(path: Path, generator: torch.nn.Module, info: dict[str, Any]) -> Path:
+    """The generator alone as safetensors, plus ``path.with_suffix('.json')`` describing it."""
+    meta = {"format": FORMAT, "info": json.dumps(info)}
+    tmp = path.with_name(path.name + ".tmp")
+    save_file({k: v.contiguous() for k, v in generator.state_dict().items()}, str(tmp),
+              metadata=meta)
+    tmp.replace(path)
+    sidecar = path.with_suffix(".json")
+    sidecar.write_text(json.dumps(info, indent=2) + "\n")
+    return sidecar
+
+
+def read_checkpoint_info(path: Path) -> dict[str, Any]:
+    """The JSON info inside a checkpoint (raises CheckpointError on anything wrong)."""
+    if not path.is_file():
+        raise CheckpointError(f"{path}: no such checkpoint")
+    try:
+        with safe_open(str(path), framework="pt") as f:
+            meta = f.metadata() or {}
+    except (SafetensorError, OSError, ValueError) as e:
+        raise CheckpointError(f"{path}: not a readable safetensors checkpoint ({e})") from e
+    if not str(meta.get("format", "")).startswith(FORMAT):
+        raise CheckpointError(f"{path}: not a robot-can-imagine GAN checkpoint "
+                              f"(format {meta.get('format')!r})")
+    try:
+        info = json.loads(meta["info"])
+    except (KeyError, json.JSONDecodeError) as e:
+        raise CheckpointError(f"{path}: its metadata is damaged ({e})") from e
+    return dict(info)
+
+
+def load_generator(path: Path, expect: GanSpec | None = None) -> tuple[torch.nn.Module, dict]:
+    """Build the generator a checkpoint describes and load its weights (no pickle).
+
+    Args:
+        path: An exported generator (or a training state).
+        expect: If given, the checkpoint must be of exactly this architecture and width.
+
+    Raises:
+        CheckpointError: Missing, corrupt, or not the expected architecture/width.
+    """
+    info = read_checkpoint_info(path)
+    try:
+        spec = GanSpec(**info["spec"])
+    except (KeyError, TypeError, ValueError) as e:
+        raise CheckpointError(f"{path}: its spec is missing or invalid ({e})") from e
+    if expect is not None and spec != expect:
+        raise CheckpointError(f"{path}: is a {spec.model} of width {spec.width}, expected a "
+                              f"{expect.model} of width {expect.width}")
+    generator, _ = build(spec)
+    try:
+        tensors = load_file(str(path))
+    except (SafetensorError, OSError) as e:
+        raise CheckpointError(f"{path}: cannot read its tensors ({e})") from e
+    if any(k.startswith("generator.") for k in tensors):
+        tensors = {k[len("generator."):]: v for k, v in tensors.items()
+                   if k.startswith("generator.")}
+    try:
+        generator.load_state_dict(tensors, strict=True)
+    except RuntimeError as e:
+        first = str(e).splitlines()[0]
+        raise CheckpointError(f"{path}: weights do not fit a {spec.model} of width "
+                              f"{spec.width}: {first}") from e
+    generator.eval()
+    return generator, info
+
+
+def _embed_all(data: CaptionedImages) -> tuple[torch.Tensor, torch.Tensor]:
+    """(N, K, 384) caption embeddings (captions repeated up to K) and (N,) caption counts."""
+    from perception.text_encoder import shared_encoder
+
+    k = max(len(c) for c in data.captions)
+    flat = [c for caps in data.captions for c in caps]
+    vectors = shared_encoder().encode(flat)
+    out = np.zeros((len(data.captions), k, vectors.shape[1]), dtype=np.float32)
+    pos = 0
+    counts = []
+    for i, caps in enumerate(data.captions):
+        n = len(caps)
+        out[i] = vectors[pos + np.arange(k) % n]
+        counts.append(n)
+        pos += n
+    return torch.from_numpy(out), torch.tensor(counts)
+
+
+def recalibrate_batchnorm(generator: torch.nn.Module, texts: torch.Tensor, batches: int = 16,
+                          batch: int = 64, seed: int = 0) -> None:
+    """Re-estimate BatchNorm running statistics with the finished weights ("standing stats").
+
+    During training the statistics trail weights that keep changing, so inference in eval
+    mode drifted far from what the network does in training (0.03 against 0.28 output
+    spread across noise here). Averaging fresh statistics over many batches fixes that.
+    """
+    gen = torch.Generator().manual_seed(seed)
+    norms = [m for m in generator.modules() if isinstance(m, torch.nn.modules.batchnorm._BatchNorm)]
+    saved = [m.momentum for m in norms]
+    for m in norms:
+        m.reset_running_stats()
+        m.momentum = None  # a cumulative average
+    was_training = generator.training
+    generator.train()
+    with torch.no_grad():
+        for _ in range(batches):
+            pick = torch.randint(0, len(texts), (batch,), generator=gen)
+            noise = torch.randn(batch, spec_of(generator).noise_dim, generator=gen)
+            generator(noise, texts[pick], sample_ca=True)
+    for m, momentum in zip(norms, saved, strict=True):
+        m.momentum = momentum
+    generator.train(was_training)
+
+
+def sample_grid(generator: torch.nn.Module, texts: torch.Tensor, per_text: int, seed: int
+                ) -> np.ndarray:
+    """Rows of images, one row per text embedding: (rows*64, per_text*64, 3) uint8."""
+    gen = torch.Generator().manual_seed(seed)
+    rows = []
+    with torch.inference_mode():
+        was_training = generator.training
+        generator.eval()
+        for t in texts:
+            noise = torch.randn(per_text, spec_of(generator).noise_dim, generator=gen)
+            images, _, _ = generator(noise, t.expand(per_text, -1), sample_ca=False)
+            rows.append(torch.cat(list(images), dim=2))
+        generator.train(was_training)
+    grid = torch.cat(rows, dim=1)
+    return ((grid.permute(1, 2, 0).float().clamp(-1, 1) + 1) * 127.5).round().byte().numpy()
+
+
+def train(data: CaptionedImages, out: Path, config: TrainConfig,
+          resume: Path | None = None, report: StepReport | None = None) -> dict[str, Any]:
+    """Train and export a generator to ``out`` (+ sidecar), with states and samples beside it.
+
+    Args:
+        data: The captioned images.
+        out: The exported generator's path (``.safetensors``).
+        config: Settings.
+        resume: A training state to continue from (its spec must match).
+        report: Called after each step with (step, steps, losses).
+
+    Returns:
+        The info written to the sidecar.
+
+    Raises:
+        CheckpointError: If ``resume`` is unusable.
+    """
+    torch.manual_seed(config.seed)
+    rng = np.random.default_rng(config.seed)
+    generator, discriminator = build(config.spec)
+    opt_g = torch.optim.Adam(generator.parameters(), config.lr, betas=(config.beta1, 0.999))
+    opt_d = torch.optim.Adam(discriminator.parameters(), config.lr_d or config.lr,
+                             betas=(config.beta1, 0.999))
+    start_step, elapsed = 0, 0.0
+    state_path = out.with_name(out.stem + ".state.safetensors")
+    if resume is not None:
+        info = read_checkpoint_info(resume)
+        if GanSpec(**info["spec"]) != config.spec:
+            raise CheckpointError(f"{resume}: was trained as {info['spec']}, not "
+                                  f"{asdict(config.spec)}")
+        tensors = load_file(str(resume))
+        generator.load_state_dict({k[10:]: v for k, v in tensors.items()
+                                   if k.startswith("generator.")})
+        discriminator.load_state_dict({k[14:]: v for k, v in tensors.items()
+                                       if k.startswith("discriminator.")})
+        _load_optimiser(opt_g, "opt_g", tensors, info["opt_g"])
+        _load_optimiser(opt_d, "opt_d", tensors, info["opt_d"])
+        start_step, elapsed = int(info["steps"]), float(info.get("train_seconds", 0.0))
+        rng = np.random.default_rng([config.seed, start_step])
+        torch.manual_seed(config.seed + start_step)
+    if config.channels_last:
+        generator = generator.to(memory_format=torch.channels_last)  # type: ignore[call-overload]
+        discriminator = discriminator.to(  # type: ignore[call-overload]
+            memory_format=torch.channels_last)
+    embeddings, counts = _embed_all(data)
+    class_index = {name: i for i, name in enumerate(data.class_names)}
+    labels = np.array([class_index[c] for c in data.classes])
+    by_class = [np.flatnonzero(labels != i) for i in range(len(class_index))]
+    images = data.images.float().div(127.5).sub(1.0)
+    n = len(images)
+    # One fixed caption per class for the sample grids.
+    firsts = [int(np.flatnonzero(labels == i)[0]) for i in range(len(class_index))]
+    grid_texts = embeddings[firsts, 0]
+    out.parent.mkdir(parents=True, exist_ok=True)
+    samples_dir = out.with_name(out.stem + "_samples")
+    samples_dir.mkdir(exist_ok=True)
+    batch = min(config.batch, n)
+    ones, zeros = torch.ones(batch), torch.zeros(batch)
+    losses: dict[str, float] = {}
+
+    def info_dict(step: int) -> dict[str, Any]:
+        return {"spec": asdict(config.spec), "steps": step, "batch": batch,
+                "dataset": str(data.source), "images": n, "classes": data.class_names,
+                "seed": config.seed, "train_seconds": round(elapsed, 1),
+                "train_minutes": round(elapsed / 60, 2), "bf16": config.bf16,
+                "gan_int": config.gan_int, "losses": losses}
+
+    t_last = time.perf_counter()
+    for step in range(start_step + 1, config.steps + 1):
+        idx = rng.choice(n, size=batch, replace=False)
+        pick = torch.from_numpy(rng.integers(0, 1 << 30, size=batch)) % counts[idx]
+        right = embeddings[idx, pick]
+        wrong_idx = np.array([rng.choice(by_class[labels[i]]) for i in idx])
+        wrong = embeddings[wrong_idx, 0]
+        real = images[idx]
+        if config.channels_last:
+            real = real.contiguous(memory_format=torch.channels_last)
+        noise = torch.randn(batch, config.spec.noise_dim)
+        with torch.autocast("cpu", dtype=torch.bfloat16, enabled=config.bf16):
+            fake, mu, logvar = generator(noise, right, sample_ca=config.augment_text)
+            d_real = discriminator(real, right).float()
+            d_wrong = discriminator(real, wrong).float()
+            d_fake = discriminator(fake.detach(), right).float()
+        d_loss = F.binary_cross_entropy_with_logits(d_real, ones * 0.9) + 0.5 * (
+            F.binary_cross_entropy_with_logits(d_wrong, zeros)
+            + F.binary_cross_entropy_with_logits(d_fake, zeros))
+        opt_d.zero_grad(set_to_none=True)
+        d_loss.backward()
+        opt_d.step()
+        with torch.autocast("cpu", dtype=torch.bfloat16, enabled=config.bf16):
+            fake, mu, logvar = generator(noise, right, sample_ca=config.augment_text)
+            g_loss = F.binary_cross_entropy_with_logits(discriminator(fake, right).float(), ones)
+            if config.gan_int:
+                other = embeddings[rng.choice(n, size=batch), 0]
+                mixed = 0.5 * right + 0.5 * other
+                fake_int, _, _ = generator(torch.randn(batch, config.spec.noise_dim), mixed,
+                                           sample_ca=config.augment_text)
+                g_loss = g_loss + F.binary_cross_entropy_with_logits(
+                    discriminator(fake_int, mixed).float(), ones)
+        g_total = g_loss
+        if config.augment_text:
+            g_total = g_total + config.kl_weight * kl_loss(mu.float(), logvar.float())
+        opt_g.zero_grad(set_to_none=True)
+        g_total.backward()
+        opt_g.step()
+        now = time.perf_counter()
+        elapsed += now - t_last
+        t_last = now
+        losses = {"d": round(d_loss.item(), 4), "g": round(g_loss.item(), 4),
+                  "d_real": round(torch.sigmoid(d_real).mean().item(), 3),
+                  "d_fake": round(torch.sigmoid(d_fake).mean().item(), 3)}
+        if report is not None:
+            report(step, config.steps, losses)
+        if step % config.checkpoint_every == 0 or step == config.steps:
+            save_training_state(state_path, generator, discriminator, opt_g, opt_d,
+                                info_dict(step))
+        if step % config.sample_every == 0 or step == config.steps:
+            # Sample and export from a copy with standing BatchNorm statistics; training
+            # goes on with the running ones.
+            frozen = copy.deepcopy(generator)
+            recalibrate_batchnorm(frozen, embeddings.flatten(0, 1), seed=config.seed)
+            grid = sample_grid(frozen, grid_texts, 8, config.seed)
+            Image.fromarray(grid).save(samples_dir / f"step{step:06d}.png")
+            export_generator(out, frozen, info_dict(step))
+    return info_dict(config.steps)

@@ -1,0 +1,297 @@
+"""The TI-GAN's training set, rendered from our own procedural fruit, with captions.
+
+The paper trained on the Kaggle "Fruits fresh and rotten" set, which cannot be reached here,
+so we render its six classes (fresh and rotten apple, banana, orange) plus the green apples
+and green bananas it mentions, 300 images each by default, 64 x 64, with random instance,
+viewpoint, distance, lighting and background. Greenish oranges, reddish bananas and yellow
+apples are left out on purpose: imagining them from words is the test of imagination.
+
+Format (any folder in it can be trained on)::
+
+    DIR/images/00000.png ...
+    DIR/captions.jsonl      one line per image: {"path", "captions", "class", "attributes"}
+    DIR/dataset.json        how it was made
+
+Captions are generated from each image's attributes (colour, texture, shape, size,
+freshness) by :func:`captions_for`; :func:`heldout_captions` phrases the same attributes
+in ways training never uses, for measuring whether the GAN learned words rather than strings.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pybullet
+from PIL import Image
+from pybullet_utils import bullet_client
+
+from sim_world._quiet import quiet_c_output
+from sim_world.fruit import fruit_asset
+
+Progress = Callable[[int, int], None]
+
+# Training class -> (kind, variant) of the fruit generator.
+TRAINING_CLASSES: dict[str, tuple[str, str]] = {
+    "fresh apple": ("apple", "red"),
+    "rotten apple": ("apple", "rotten"),
+    "fresh banana": ("banana", "yellow"),
+    "rotten banana": ("banana", "rotten"),
+    "fresh orange": ("orange", "fresh"),
+    "rotten orange": ("orange", "rotten"),
+    "green apple": ("apple", "green"),
+    "green banana": ("banana", "green"),
+}
+HELD_OUT: tuple[tuple[str, str], ...] = (("orange", "greenish"), ("banana", "reddish"),
+                                         ("apple", "yellow"))
+
+# Words for each (kind, variant): colours, skin texture, freshness.
+_COLOURS = {
+    ("apple", "red"): ("red", "bright red", "deep red", "crimson"),
+    ("apple", "green"): ("green", "light green", "bright green", "lime green"),
+    ("apple", "yellow"): ("yellow", "golden", "golden yellow", "pale yellow"),
+    ("apple", "rotten"): ("brown", "dark red and brown", "brownish red", "dull red"),
+    ("orange", "fresh"): ("orange", "bright orange", "deep orange", "vivid orange"),
+    ("orange", "greenish"): ("orange with a greenish tinge", "green and orange",
+                             "greenish orange", "orange and green"),
+    ("orange", "rotten"): ("brown", "dull orange and brown", "brownish orange", "dark orange"),
+    ("banana", "yellow"): ("yellow", "bright yellow", "golden yellow", "sunny yellow"),
+    ("banana", "green"): ("green", "unripe green", "light green", "bright green"),
+    ("banana", "reddish"): ("red", "reddish", "dark red", "maroon"),
+    ("banana", "rotten"): ("brown", "brown and black", "dark brown", "yellow and brown"),
+}
+_TEXTURES = {
+    "apple": ("smooth skin", "shiny skin", "glossy skin", "a short stem"),
+    "orange": ("dimpled skin", "bumpy peel", "a textured peel", "pitted skin"),
+    "banana": ("smooth skin", "ridged sides", "a dark tip", "a thick stalk"),
+}
+_SHAPES = {"apple": ("round",), "orange": ("round", "spherical"), "banana": ("curved", "long")}
+_FRESH = {"fresh": ("fresh", "ripe", "crisp", "healthy"),
+          "rotten": ("rotten", "spoiled", "decaying", "mouldy")}
+_ROTTEN_TEXTURES = ("dark mouldy patches", "brown spots", "dark patches", "soft bruised skin")
+
+
+@dataclass(frozen=True)
+class Attributes:
+    """What an image shows, in words."""
+
+    kind: str
+    variant: str
+    colour: str
+    texture: str
+    shape: str
+    freshness: str
+    size: str
+
+    def as_dict(self) -> dict[str, str]:
+        """For captions.jsonl."""
+        return dict(self.__dict__)
+
+
+def _article(word: str) -> str:
+    return "an" if word[0] in "aeiou" else "a"
+
+
+def attributes_for(kind: str, variant: str, size_ratio: float, rng: np.random.Generator
+                   ) -> Attributes:
+    """Draw words for one image from its kind, variant and size (1.0 = nominal)."""
+    freshness = "rotten" if variant == "rotten" else "fresh"
+    textures = _ROTTEN_TEXTURES if freshness == "rotten" else _TEXTURES[kind]
+    size = "small" if size_ratio < 0.95 else ("large" if size_ratio > 1.05 else "medium-sized")
+    pick = lambda options: str(options[int(rng.integers(len(options)))])  # noqa: E731
+    return Attributes(kind, variant, pick(_COLOURS[(kind, variant)]), pick(textures),
+                      pick(_SHAPES[kind]), pick(_FRESH[freshness]), size)
+
+
+def captions_for(a: Attributes) -> list[str]:
+    """Training captions about colour, texture, shape and size (the dataset's phrasings)."""
+    colour_first = a.colour if " with " not in a.colour else a.colour.split(" with ")[0]
+    tinge = a.colour[len(colour_first):] if " with " in a.colour else ""
+    fresh = a.freshness
+    return [
+        f"{_article(fresh)} {fresh} {colour_first} {a.shape} {a.kind}{tinge}",
+        f"{_article(colour_first)} {colour_first} {a.kind}{tinge} with {a.texture}",
+        f"{_article(a.size)} {a.size} {fresh} {a.kind} that is {a.colour}",
+        f"{_article(a.shape)} {a.shape} {colour_first} {a.kind}{tinge}",
+        f"{_article(fresh)} {fresh} {a.kind}, {a.colour}, with {a.texture}",
+    ]
+
+
+def heldout_captions(a: Attributes) -> list[str]:
+    """Phrasings training never uses, for measuring generalisation over words."""
+    return [
+        f"please show me {_article(a.kind)} {a.kind} coloured {a.colour}",
+        f"picture {_article(a.colour)} {a.colour} {a.kind} on the floor",
+        f"the {a.kind} I want is {a.colour} and {a.freshness}",
+    ]
+
+
+@dataclass(frozen=True)
+class DatasetConfig:
+    """How to render the set.
+
+    Attributes:
+        per_class: Images per training class.
+        views_per_instance: Images of each generated fruit instance.
+        size_px: Output side.
+        supersample: Render at this multiple of the size, then downsample.
+        seed: The one seed.
+        classes: Training classes to render (default: all of ``TRAINING_CLASSES``).
+    """
+
+    per_class: int = 300
+    views_per_instance: int = 5
+    size_px: int = 64
+    supersample: int = 2
+    seed: int = 0
+    classes: tuple[str, ...] = tuple(TRAINING_CLASSES)
+
+    def __post_init__(self) -> None:
+        if self.per_class < 1 or self.views_per_instance < 1:
+            raise ValueError("per_class and views_per_instance must be at least 1")
+        if not 16 <= self.size_px <= 512:
+            raise ValueError(f"size_px {self.size_px}: allowed 16..512")
+        unknown = [c for c in self.classes if c not in TRAINING_CLASSES]
+        if unknown:
+            raise ValueError(f"unknown classes {unknown}; allowed: {', '.join(TRAINING_CLASSES)}")
+
+
+class FruitStudio:
+    """A tiny pybullet scene that photographs one fruit at a time on a random background.
+
+    Args:
+        cache_dir: Fruit asset cache (default: the user cache).
+    """
+
+    def __init__(self, cache_dir: Path | None = None) -> None:
+        with quiet_c_output():
+            self._p = bullet_client.BulletClient(connection_mode=pybullet.DIRECT)
+        self._cache_dir = cache_dir
+        self._floor = self._quad(4.0, (0.0, 0.0, 0.0), horizontal=True)
+        self._wall = self._quad(4.0, (0.0, 0.6, 0.0), horizontal=False)
+        self._body: int | None = None
+        self._textures: dict[Path, int] = {}
+
+    def close(self) -> None:
+        """Disconnect."""
+        if self._p is not None:
+            self._p.disconnect()
+            self._p = None
+
+    def __enter__(self) -> FruitStudio:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def _quad(self, side: float, pos: tuple[float, float, float], horizontal: bool) -> int:
+        h = side / 2
+        if horizontal:
+            verts = [[-h, -h, 0], [h, -h, 0], [h, h, 0], [-h, h, 0]]
+            normal = [0, 0, 1]
+        else:
+            verts = [[-h, 0, 0], [h, 0, 0], [h, 0, side], [-h, 0, side]]
+            normal = [0, -1, 0]
+        vis = self._p.createVisualShape(pybullet.GEOM_MESH, vertices=verts,
+                                        indices=[0, 1, 2, 0, 2, 3, 0, 2, 1, 0, 3, 2],
+                                        normals=[normal] * 4, uvs=[[0, 0], [1, 0], [1, 1], [0, 1]])
+        return int(self._p.createMultiBody(0, -1, vis, list(pos)))
+
+    def place(self, kind: str, variant: str, instance_seed: int) -> float:
+        """Put a new fruit instance on the floor; returns its size relative to nominal."""
+        if self._body is not None:
+            self._p.removeBody(self._body)
+        asset = fruit_asset(kind, variant, instance_seed, self._cache_dir)
+        vis = self._p.createVisualShape(pybullet.GEOM_MESH, fileName=str(asset.mesh_path))
+        self._half = asset.half_extents_m
+        self._body = int(self._p.createMultiBody(0, -1, vis, [0, 0, asset.half_extents_m[2]]))
+        tex = self._textures.get(asset.texture_path)
+        if tex is None:
+            tex = self._textures[asset.texture_path] = self._p.loadTexture(str(asset.texture_path))
+        self._p.changeVisualShape(self._body, -1, textureUniqueId=tex, rgbaColor=[1, 1, 1, 1])
+        nominal = {"apple": 0.040, "orange": 0.042, "banana": 0.095}[kind]
+        return max(asset.half_extents_m) / nominal
+
+    def shoot(self, rng: np.random.Generator, size_px: int, supersample: int = 2
+              ) -> np.ndarray:
+        """One photograph with random pose, framing, background and light: (H, W, 3) uint8."""
+        p = self._p
+        assert self._body is not None, "place a fruit first"
+        yaw = rng.uniform(-math.pi, math.pi)
+        p.resetBasePositionAndOrientation(self._body, [0, 0, self._half[2]],
+                                          p.getQuaternionFromEuler([0, 0, yaw]))
+        # Muted backgrounds (a grey with a mild tint), as in photographs of fruit on tables.
+        floor = np.clip(rng.uniform(0.3, 0.9) + rng.normal(0, 0.06, 3), 0, 1)
+        wall = np.clip(rng.uniform(0.4, 0.95) + rng.normal(0, 0.05, 3), 0, 1)
+        p.changeVisualShape(self._floor, -1, rgbaColor=[*floor, 1])
+        p.changeVisualShape(self._wall, -1, rgbaColor=[*wall, 1])
+        p.resetBasePositionAndOrientation(self._wall, [0, rng.uniform(0.3, 1.2), 0], [0, 0, 0, 1])
+        radius = max(self._half)
+        fill = rng.uniform(0.45, 0.85)  # share of the frame the fruit spans
+        fov = 40.0
+        dist = radius / math.tan(math.radians(fov / 2) * fill)
+        elevation = math.radians(rng.uniform(10, 65))
+        azimuth = rng.uniform(-0.5, 0.5) - math.pi / 2
+        target = np.array([0, 0, self._half[2]]) + rng.normal(0, radius * 0.15, 3)
+        eye = target + dist * np.array([math.cos(elevation) * math.cos(azimuth),
+                                        math.cos(elevation) * math.sin(azimuth),
+                                        math.sin(elevation)])
+        view = p.computeViewMatrix(eye.tolist(), target.tolist(), [0, 0, 1])
+        proj = p.computeProjectionMatrixFOV(fov, 1.0, 0.01, 10.0)
+        az, el = rng.uniform(0, 2 * math.pi), rng.uniform(math.radians(30), math.radians(85))
+        side = size_px * supersample
+        _, _, rgba, _, _ = p.getCameraImage(
+            side, side, view, proj, renderer=pybullet.ER_TINY_RENDERER,
+            flags=pybullet.ER_NO_SEGMENTATION_MASK,
+            lightDirection=[math.cos(az) * math.cos(el), math.sin(az) * math.cos(el),
+                            math.sin(el)],
+            lightColor=(1.0 - rng.uniform(0, 0.2, 3)).tolist(),
+            lightAmbientCoeff=float(rng.uniform(0.4, 0.7)),
+            lightDiffuseCoeff=float(rng.uniform(0.3, 0.6)),
+            lightSpecularCoeff=float(rng.uniform(0.0, 0.2)), shadow=1,
+        )
+        img = Image.fromarray(np.asarray(rgba, dtype=np.uint8).reshape(side, side, 4)[..., :3])
+        if supersample > 1:
+            img = img.resize((size_px, size_px), Image.Resampling.LANCZOS)
+        return np.asarray(img)
+
+
+def render_dataset(out_dir: Path, config: DatasetConfig | None = None,
+                   progress: Progress | None = None, cache_dir: Path | None = None) -> int:
+    """Render the training set into ``out_dir``; returns the number of images.
+
+    Lines of captions.jsonl are flushed as they are written, so a crash keeps what was done.
+    """
+    config = config or DatasetConfig()
+    images = out_dir / "images"
+    images.mkdir(parents=True, exist_ok=True)
+    rng = np.random.default_rng([config.seed, 303])
+    total = config.per_class * len(config.classes)
+    done = 0
+    with FruitStudio(cache_dir) as studio, (out_dir / "captions.jsonl").open("w") as lines:
+        for class_index, name in enumerate(config.classes):
+            kind, variant = TRAINING_CLASSES[name]
+            size_ratio = 1.0
+            for k in range(config.per_class):
+                if k % config.views_per_instance == 0:
+                    seed = config.seed * 1_000_000 + class_index * 10_000 + k
+                    size_ratio = studio.place(kind, variant, seed)
+                pixels = studio.shoot(rng, config.size_px, config.supersample)
+                rel = f"images/{done:05d}.png"
+                Image.fromarray(pixels).save(out_dir / rel)
+                attrs = attributes_for(kind, variant, size_ratio, rng)
+                lines.write(json.dumps({"path": rel, "captions": captions_for(attrs),
+                                        "class": name, "attributes": attrs.as_dict()}) + "\n")
+                lines.flush()
+                done += 1
+                if progress is not None:
+                    progress(done, total)
+    meta = {"generator": "robot-can-imagine sim_world.dataset", "images": done,
+            "config": {**config.__dict__, "classes": list(config.classes)},
+            "held_out": [list(h) for h in HELD_OUT]}
+    (out_dir / "dataset.json").write_text(json.dumps(meta, indent=2))
+    return done

@@ -1,0 +1,133 @@
+import json
+
+import numpy as np
+import pytest
+import torch
+
+from perception.errors import CheckpointError
+from perception.gan_models import (
+    DiscResidualCell,
+    GanSpec,
+    GenResidualCell,
+    SelfAttention,
+    TIGenerator,
+    build,
+)
+from perception.gan_training import export_generator, load_generator, read_checkpoint_info
+
+
+def _count(module, kind):
+    return sum(isinstance(m, kind) for m in module.modules())
+
+
+def test_tigan_topology_matches_the_paper():
+    g, d = build(GanSpec("tigan", width=0.25))
+    assert _count(g, GenResidualCell) == 4 and _count(d, DiscResidualCell) == 4
+    assert _count(g, SelfAttention) == 4 and _count(d, SelfAttention) == 4
+    ups = [m for m in g.up if isinstance(m, torch.nn.ConvTranspose2d)]
+    assert [u.stride[0] for u in ups] == [2, 2, 2, 1]
+    assert [u.out_channels for u in ups] == [128, 64, 32, 16]  # 512/256/128/64 at width 0.25
+    cells = [m for m in d.modules() if isinstance(m, DiscResidualCell)]
+    assert [c.body[0].out_channels for c in cells] == [16, 16, 32, 64, 128][1:]
+    assert all(c.shortcut.stride == (2, 2) for c in cells)
+    # Self-attention uses C/8 query/key channels.
+    att = next(m for m in g.modules() if isinstance(m, SelfAttention))
+    assert att.query.out_channels == max(1, att.value.out_channels // 8)
+
+
+@pytest.mark.parametrize("model", ["tigan", "gancls"])
+def test_shapes_and_ranges(model):
+    g, d = build(GanSpec(model, width=0.125))
+    g.eval()
+    d.eval()
+    with torch.inference_mode():
+        images, _, _ = g(torch.randn(3, 100), torch.randn(3, 384))
+        logits = d(images, torch.randn(3, 384))
+    assert images.shape == (3, 3, 64, 64)
+    assert images.min() >= -1 and images.max() <= 1
+    assert logits.shape == (3,)
+
+
+def test_first_cell_input_is_added_to_the_fourth_cell_output():
+    g = TIGenerator(GanSpec("tigan", width=0.125)).eval()
+    seen = {}
+    g.stem.register_forward_hook(lambda m, i, o: seen.__setitem__("stem", o))
+    g.cells[3].register_forward_hook(lambda m, i, o: seen.__setitem__("cell4", o))
+    g.up.register_forward_pre_hook(lambda m, i: seen.__setitem__("up_in", i[0]))
+    with torch.inference_mode():
+        g(torch.randn(2, 100), torch.randn(2, 384), sample_ca=False)
+    torch.testing.assert_close(seen["up_in"], seen["stem"] + seen["cell4"])
+
+
+def test_changing_only_the_text_changes_the_image():
+    torch.manual_seed(0)
+    g, _ = build(GanSpec("tigan", width=0.125))
+    for p in g.modules():  # make the gates non-zero so attention matters too
+        if isinstance(p, SelfAttention):
+            p.gamma.data.fill_(0.5)
+    g.eval()
+    noise = torch.randn(1, 100)
+    with torch.inference_mode():
+        a, _, _ = g(noise, torch.randn(1, 384), sample_ca=False)
+        b, _, _ = g(noise, torch.randn(1, 384), sample_ca=False)
+        a2, _, _ = g(noise.clone(), torch.zeros(1, 384) + 0, sample_ca=False)
+        b2, _, _ = g(noise.clone(), torch.zeros(1, 384) + 0, sample_ca=False)
+    assert (a - b).abs().max() > 1e-4  # another text, another picture
+    torch.testing.assert_close(a2, b2)  # same noise and text: same picture
+
+
+def test_checkpoints_round_trip_without_pickle(tmp_path):
+    spec = GanSpec("tigan", width=0.125)
+    g, _ = build(spec)
+    g.eval()
+    path = tmp_path / "g.safetensors"
+    sidecar = export_generator(path, g, {"spec": spec.__dict__, "steps": 7})
+    assert json.loads(sidecar.read_text())["steps"] == 7
+    assert path.read_bytes()[8:9] == b"{"  # a safetensors header, not a pickle
+    loaded, info = load_generator(path, expect=spec)
+    assert info["steps"] == 7
+    z, t = torch.randn(2, 100), torch.randn(2, 384)
+    with torch.inference_mode():
+        torch.testing.assert_close(loaded(z, t, sample_ca=False)[0], g(z, t, sample_ca=False)[0])
+
+
+def test_bad_checkpoints_are_one_line_errors(tmp_path):
+    spec = GanSpec("tigan", width=0.125)
+    g, _ = build(spec)
+    path = tmp_path / "g.safetensors"
+    export_generator(path, g, {"spec": spec.__dict__, "steps": 1})
+    with pytest.raises(CheckpointError, match=r"expected a tigan of width 0\.25"):
+        load_generator(path, expect=GanSpec("tigan", width=0.25))
+    with pytest.raises(CheckpointError, match="no such checkpoint"):
+        load_generator(tmp_path / "missing.safetensors")
+    corrupt = tmp_path / "corrupt.safetensors"
+    corrupt.write_bytes(b"\x00" * 64)
+    with pytest.raises(CheckpointError, match="not a readable safetensors checkpoint"):
+        read_checkpoint_info(corrupt)
+    pickle = tmp_path / "model.safetensors"
+    torch.save(g.state_dict(), pickle)
+    with pytest.raises(CheckpointError):
+        load_generator(pickle)
+    # Right format, wrong weights for the declared width.
+    wrong = tmp_path / "wrong.safetensors"
+    other, _ = build(GanSpec("tigan", width=0.25))
+    export_generator(wrong, other, {"spec": spec.__dict__, "steps": 1})
+    with pytest.raises(CheckpointError, match=r"weights do not fit a tigan of width 0\.125"):
+        load_generator(wrong)
+    for message in ("expected", "no such", "not a readable", "do not fit"):
+        assert "\n" not in message
+
+
+def test_spec_is_checked():
+    with pytest.raises(ValueError, match="unknown model 'vae'"):
+        GanSpec("vae")
+    with pytest.raises(ValueError, match="width 5"):
+        GanSpec("tigan", width=5)
+
+
+def test_image_values_are_finite_under_bf16_autocast():
+    g, _ = build(GanSpec("tigan", width=0.125))
+    with torch.autocast("cpu", dtype=torch.bfloat16):
+        images, mu, _ = g(torch.randn(2, 100), torch.randn(2, 384))
+    assert torch.isfinite(images.float()).all()
+    assert np.isfinite(mu.detach().float().numpy()).all()
