@@ -118,6 +118,8 @@ def _cmd_train(args: argparse.Namespace) -> int:
         def report(step: int, total: int, losses: dict[str, float]) -> None:
             text = " ".join(f"{k} {v:.3f}" for k, v in losses.items())
             bar.update(task, completed=step, status=text)
+            if not bar.console.is_terminal and step % 50 == 0:  # a log file sees lines
+                bar.console.print(f"step {step}/{total} {text}")
 
         info = train(data, out, config, resume=Path(args.resume) if args.resume else None,
                      report=report)
@@ -241,9 +243,9 @@ def build_parser() -> argparse.ArgumentParser:
                    "captions.jsonl (default: runs/dataset)")
     p.add_argument("--model", choices=("tigan", "gancls"), default="tigan")
     p.add_argument("--width", type=float, default=0.25, help="channel multiplier")
-    p.add_argument("--steps", type=int, default=2000,
-                   help="optimiser steps (2000 take about 47 min on a 2-core CPU)")
-    p.add_argument("--batch", type=int, default=64)
+    p.add_argument("--steps", type=int, default=2500,
+                   help="optimiser steps (2500 take about 40 min on a 2-core CPU)")
+    p.add_argument("--batch", type=int, default=32)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--fp32", action="store_true", help="no bf16 autocast")
     p.add_argument("--sample-every", type=int, default=250, help="steps between sample grids "

@@ -44,6 +44,10 @@ class GanSpec:
         ca_dim: Conditioning-augmentation code size (TI-GAN).
         spectral_norm: Spectrally normalise the discriminator's layers (SAGAN's
             stabiliser); without it the discriminator won outright within 250 steps here.
+        generator_norm: ``batch`` (the paper's BN) or ``group`` (GroupNorm, 4 groups) in the
+            TI-GAN generator. With BN the generator came to depend on batch statistics:
+            in eval mode its pictures collapsed (spread across noise 0.05 against 0.16 in
+            training mode, at step 500), so the default normalises each image on its own.
     """
 
     model: str = "tigan"
@@ -52,12 +56,21 @@ class GanSpec:
     text_dim: int = TEXT_DIM
     ca_dim: int = 128
     spectral_norm: bool = True
+    generator_norm: str = "group"
 
     def __post_init__(self) -> None:
         if self.model not in MODELS:
             raise ValueError(f"unknown model {self.model!r}; allowed: {', '.join(MODELS)}")
         if not 0.0625 <= self.width <= 2.0:
             raise ValueError(f"width {self.width}: allowed 0.0625..2")
+        if self.generator_norm not in ("batch", "group"):
+            raise ValueError(f"generator_norm {self.generator_norm!r}: allowed batch, group")
+
+    def norm2d(self, channels: int) -> nn.Module:
+        """The generator's 2D normalisation layer."""
+        if self.generator_norm == "batch":
+            return nn.BatchNorm2d(channels)
+        return nn.GroupNorm(min(4, channels), channels)
 
     def channels(self, n: int) -> int:
         """A channel count scaled by the width (at least 8)."""
@@ -94,14 +107,14 @@ class SelfAttention(nn.Module):
 
 
 class GenResidualCell(nn.Module):
-    """conv-BN-PReLU-conv-BN plus the identity, then self-attention."""
+    """conv-norm-PReLU-conv-norm plus the identity, then self-attention."""
 
-    def __init__(self, channels: int) -> None:
+    def __init__(self, channels: int, spec: GanSpec) -> None:
         super().__init__()
         self.body = nn.Sequential(
-            nn.Conv2d(channels, channels, 3, 1, 1, bias=False), nn.BatchNorm2d(channels),
+            nn.Conv2d(channels, channels, 3, 1, 1, bias=False), spec.norm2d(channels),
             nn.PReLU(channels),
-            nn.Conv2d(channels, channels, 3, 1, 1, bias=False), nn.BatchNorm2d(channels),
+            nn.Conv2d(channels, channels, 3, 1, 1, bias=False), spec.norm2d(channels),
         )
         self.attention = SelfAttention(channels)
 
@@ -165,13 +178,13 @@ class TIGenerator(nn.Module):
                                       nn.LeakyReLU(0.2))
         self.text_fc = nn.Sequential(nn.Linear(spec.ca_dim, 8 * 8 * c(128)), nn.LeakyReLU(0.2))
         self.stem = nn.Sequential(nn.Conv2d(2 * c(128), c(64), 3, 1, 1), nn.PReLU(c(64)))
-        self.cells = nn.ModuleList(GenResidualCell(c(64)) for _ in range(4))
+        self.cells = nn.ModuleList(GenResidualCell(c(64), spec) for _ in range(4))
         ups: list[nn.Module] = []
         c_in = c(64)
         for c_out, stride in ((c(512), 2), (c(256), 2), (c(128), 2), (c(64), 1)):
             kernel, pad = (4, 1) if stride == 2 else (3, 1)
             ups += [nn.ConvTranspose2d(c_in, c_out, kernel, stride, pad, bias=False),
-                    nn.BatchNorm2d(c_out), nn.PReLU(c_out)]
+                    spec.norm2d(c_out), nn.PReLU(c_out)]
             c_in = c_out
         self.up = nn.Sequential(*ups)
         self.out = nn.Sequential(nn.Conv2d(c_in, 3, 3, 1, 1), nn.Tanh())
@@ -310,6 +323,6 @@ def _init(m: nn.Module) -> None:
         nn.init.normal_(m.weight, 0.0, 0.02)
         if m.bias is not None:
             nn.init.zeros_(m.bias)
-    elif isinstance(m, nn.BatchNorm2d | nn.BatchNorm1d):
+    elif isinstance(m, nn.BatchNorm2d | nn.BatchNorm1d | nn.GroupNorm):
         nn.init.normal_(m.weight, 1.0, 0.02)
         nn.init.zeros_(m.bias)

@@ -108,11 +108,15 @@ class TrainConfig:
     Attributes:
         spec: Architecture and width.
         steps: Optimiser steps (one D and one G update each).
-        batch: Batch size.
+        batch: Batch size (the paper's 64 halves the steps that fit in an hour here; at 32
+            the losses and samples moved faster per minute).
         lr: Learning rate (of both networks unless ``lr_d`` is set).
         lr_d: The discriminator's learning rate, if different.
         beta1: Adam beta1.
         augment_text: Conditioning augmentation (sample the text code) while training.
+        mode_seeking: Weight of the mode-seeking term (Mao et al., MSGAN, 2019): two noises
+            for one caption should give two different pictures (0 turns it off). Without it
+            the generator ignored the noise (one picture per caption by step 500).
         seed: The one seed.
         gan_int: Also train the generator on interpolated captions.
         kl_weight: Weight of the conditioning-augmentation KL term (StackGAN's 2.0 pulled
@@ -124,12 +128,13 @@ class TrainConfig:
     """
 
     spec: GanSpec = field(default_factory=GanSpec)
-    steps: int = 2000
-    batch: int = 64
+    steps: int = 2500
+    batch: int = 32
     lr: float = 2e-4
     lr_d: float | None = None
     beta1: float = 0.5
     augment_text: bool = True
+    mode_seeking: float = 1.0
     seed: int = 0
     gan_int: bool = True
     kl_weight: float = 0.1
@@ -403,7 +408,13 @@ def train(data: CaptionedImages, out: Path, config: TrainConfig,
                 g_loss = g_loss + F.binary_cross_entropy_with_logits(
                     discriminator(fake_int, mixed).float(), ones)
         g_total = g_loss
-        if config.augment_text:
+        if config.mode_seeking > 0:
+            with torch.autocast("cpu", dtype=torch.bfloat16, enabled=config.bf16):
+                noise2 = torch.randn(batch, config.spec.noise_dim)
+                fake2, _, _ = generator(noise2, right, sample_ca=config.augment_text)
+            ratio = (fake.float() - fake2.float()).abs().mean(dim=(1, 2, 3)) / (
+                noise - noise2).abs().mean(dim=1)
+            g_total = g_total + config.mode_seeking / (ratio.mean() + 1e-5)
             g_total = g_total + config.kl_weight * kl_loss(mu.float(), logvar.float())
         opt_g.zero_grad(set_to_none=True)
         g_total.backward()

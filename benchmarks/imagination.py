@@ -1,0 +1,124 @@
+"""Imagination figures on this machine: speed and quality of the shipped TI-GAN.
+
+Prints, as one JSON object on its last line:
+- ``imagine_1_ms``, ``imagine_8_ms``: median time of ``Imaginer.imagine`` for 1 and 8
+  pictures (text embedding cached, as in a mission that imagines one description).
+- ``classifier_real_accuracy``: the fruit classifier on its held-out split of real renders.
+- ``imagined_class_accuracy``: share of imagined pictures that the classifier puts in the
+  caption's class, over captions phrased as training never phrases them (8 classes x
+  3 attribute draws x 3 phrasings x 8 pictures); ``imagined_kind_accuracy`` counts only
+  apple / banana / orange.
+- ``hues``: median dominant hue (degrees) and its colour word for the colour checks and the
+  held-out combinations ("an orange with a greenish tinge", "a reddish banana", ...).
+- ``train_minutes``: from the shipped checkpoint's sidecar.
+
+    .venv/bin/python benchmarks/imagination.py [--data runs/dataset] [--classifier FILE]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+# benchmarks/sim_world.py would shadow the sim_world package: drop this folder from the path.
+sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__).parent.resolve()]
+
+from perception.colours import dominant_colours, hue_name  # noqa: E402
+from perception.fruit_classifier import FruitClassifier, split  # noqa: E402
+from perception.gan_training import load_captioned_images  # noqa: E402
+from perception.imagination import Imaginer, shipped_checkpoint  # noqa: E402
+from sim_world.dataset import TRAINING_CLASSES, attributes_for, heldout_captions  # noqa: E402
+
+COLOUR_CHECKS = {
+    "a green apple": "green",
+    "a red round apple": "red",
+    "a ripe yellow banana": "yellow",
+    "a fresh orange": "orange",
+    "an orange with a greenish tinge": None,
+    "a reddish banana": None,
+    "a yellow apple": None,
+}
+
+
+def _hue(images) -> tuple[float, str]:
+    hues, words = [], []
+    for img in images:
+        top = dominant_colours(img)[0]
+        hues.append(top.hue_deg)
+        words.append(hue_name(top.hue_deg, top.saturation, max(top.rgb) / 255))
+    # Hue is circular: take the median of the hues shifted so that red is not split.
+    shifted = [(h + 30) % 360 for h in hues]
+    median = (statistics.median(shifted) - 30) % 360
+    return round(median, 1), max(set(words), key=words.count)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--data", default="runs/dataset")
+    parser.add_argument("--classifier", default=None, help="default: the shipped classifier")
+    parser.add_argument("--checkpoint", default=None, help="default: the shipped TI-GAN")
+    args = parser.parse_args()
+    imaginer = Imaginer(Path(args.checkpoint) if args.checkpoint else None)
+    rng = np.random.default_rng(0)
+    imaginer.imagine("a fresh red round apple", 8, rng)  # warm up (encoder, allocator)
+    t1, t8 = [], []
+    for _ in range(20):
+        t0 = time.perf_counter()
+        imaginer.imagine("a fresh red round apple", 1, rng)
+        t1.append((time.perf_counter() - t0) * 1e3)
+        t0 = time.perf_counter()
+        imaginer.imagine("a fresh red round apple", 8, rng)
+        t8.append((time.perf_counter() - t0) * 1e3)
+    classifier_path = Path(args.classifier) if args.classifier else (
+        shipped_checkpoint().with_name("fruit_classifier.safetensors"))
+    classifier = FruitClassifier.load(classifier_path)
+    data = load_captioned_images(Path(args.data))
+    _, test_idx = split(data, 0.2, int(classifier.info.get("seed", 0)))
+    real = data.images[test_idx].permute(0, 2, 3, 1).numpy()
+    predicted = classifier.predict(list(real))
+    real_acc = float(np.mean([p == data.classes[i] for p, i in zip(predicted, test_idx,
+                                                                    strict=True)]))
+    hits, kind_hits, total = 0, 0, 0
+    per_class = {}
+    for name, (kind, variant) in TRAINING_CLASSES.items():
+        good = 0
+        count = 0
+        for draw in range(3):
+            attrs = attributes_for(kind, variant, 1.0, np.random.default_rng([7, draw]))
+            for caption in heldout_captions(attrs):
+                images = imaginer.imagine(caption, 8, rng)
+                labels = classifier.predict(images)
+                good += sum(label == name for label in labels)
+                kind_hits += sum(TRAINING_CLASSES[label][0] == kind for label in labels)
+                count += len(labels)
+        per_class[name] = round(good / count, 3)
+        hits += good
+        total += count
+    hues = {text: dict(zip(("hue_deg", "word"), _hue(imaginer.imagine(text, 8, rng)),
+                           strict=True)) for text in COLOUR_CHECKS}
+    info = imaginer.info
+    result = {
+        "imagine_1_ms": round(statistics.median(t1), 2),
+        "imagine_8_ms": round(statistics.median(t8), 2),
+        "classifier_real_accuracy": round(real_acc, 4),
+        "imagined_class_accuracy": round(hits / total, 4),
+        "imagined_kind_accuracy": round(kind_hits / total, 4),
+        "imagined_class_accuracy_per_class": per_class,
+        "hues": hues,
+        "colour_checks_passed": all(hues[t]["word"] == want for t, want in COLOUR_CHECKS.items()
+                                    if want is not None),
+        "train_minutes": info.get("train_minutes"),
+        "checkpoint_steps": info.get("steps"),
+        "checkpoint_width": info.get("spec", {}).get("width"),
+    }
+    print(json.dumps(result))
+
+
+if __name__ == "__main__":
+    main()

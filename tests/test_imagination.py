@@ -1,0 +1,94 @@
+import json
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from executive.cli import main
+from perception.colours import dominant_colours, hue_name
+from perception.errors import CheckpointError
+from perception.gan_models import GanSpec, build
+from perception.gan_training import export_generator
+from perception.imagination import DescriptionError, Imaginer, grid, shipped_checkpoint
+
+
+@pytest.fixture(scope="module")
+def tiny_checkpoint(tmp_path_factory):
+    spec = GanSpec("tigan", width=0.125)
+    g, _ = build(spec)
+    g.eval()
+    path = tmp_path_factory.mktemp("ckpt") / "tiny.safetensors"
+    export_generator(path, g, {"spec": spec.__dict__, "steps": 0})
+    return path
+
+
+def test_imagine_returns_seeded_uint8_pictures(tiny_checkpoint):
+    imaginer = Imaginer(tiny_checkpoint)
+    a = imaginer.imagine("a fresh red round apple", 3, np.random.default_rng(5))
+    b = imaginer.imagine("a fresh red round apple", 3, np.random.default_rng(5))
+    assert len(a) == 3 and a[0].shape == (64, 64, 3) and a[0].dtype == np.uint8
+    for x, y in zip(a, b, strict=True):
+        np.testing.assert_array_equal(x, y)
+    c = imaginer.imagine("a fresh red round apple", 3, np.random.default_rng(6))
+    assert any(not np.array_equal(x, y) for x, y in zip(a, c, strict=True))
+    with pytest.raises(DescriptionError, match="the description is empty"):
+        imaginer.imagine("   ", 1, np.random.default_rng(0))
+    with pytest.raises(ValueError, match=r"n must be 1\.\.64"):
+        imaginer.imagine("an apple", 0, np.random.default_rng(0))
+
+
+def test_a_checkpoint_of_another_width_is_refused(tiny_checkpoint):
+    with pytest.raises(CheckpointError, match=r"expected a tigan of width 0\.25"):
+        Imaginer(tiny_checkpoint, expect=GanSpec("tigan", width=0.25))
+
+
+def test_picture_command_writes_a_grid(tiny_checkpoint, tmp_path, capsys):
+    out = tmp_path / "grid.png"
+    code = main(["picture", "a ripe yellow banana", "-n", "4", "--scale", "1", "--checkpoint",
+                 str(tiny_checkpoint), "--out", str(out)])
+    assert code == 0 and capsys.readouterr().out.strip() == str(out)
+    assert Image.open(out).size == (4 * 64, 64)
+
+
+@pytest.mark.parametrize(("argv", "message"), [
+    (["picture", "  ", "--out", "x.png"], "the description is empty"),
+    (["picture", "an apple", "--out", "x.jpg"], "must end in .png"),
+    (["picture", "an apple", "-n", "0", "--out", "x.png"], "-n 0: allowed 1..64"),
+    (["picture", "an apple", "--checkpoint", "missing.safetensors", "--out", "x.png"],
+     "no such checkpoint"),
+])
+def test_picture_bad_input_is_one_line_and_exit_2(argv, message, tmp_path, capsys,
+                                                  monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert message in err and err.count("\n") == 1 and "Traceback" not in err
+
+
+def test_corrupt_checkpoint_on_the_command_line(tmp_path, capsys):
+    bad = tmp_path / "bad.safetensors"
+    bad.write_bytes(b"not a checkpoint at all")
+    assert main(["picture", "an apple", "--checkpoint", str(bad), "--out",
+                 str(tmp_path / "x.png")]) == 2
+    assert "not a readable safetensors checkpoint" in capsys.readouterr().err
+
+
+def test_the_shipped_checkpoint_describes_itself_and_imagines():
+    path = shipped_checkpoint()
+    info = json.loads(path.with_suffix(".json").read_text())
+    for key in ("spec", "steps", "dataset", "seed", "train_minutes"):
+        assert key in info
+    assert info["spec"]["model"] == "tigan"
+    imaginer = Imaginer()
+    assert imaginer.spec.width == info["spec"]["width"]
+    images = imaginer.imagine("a green apple", 2, np.random.default_rng(0))
+    assert images[0].std() > 5  # a picture, not a flat field
+
+
+def test_dominant_colours_leave_the_background_out():
+    img = np.full((64, 64, 3), 150, dtype=np.uint8)
+    yy, xx = np.mgrid[:64, :64]
+    img[(yy - 32) ** 2 + (xx - 32) ** 2 < 15**2] = (200, 30, 30)
+    top = dominant_colours(img)[0]
+    assert hue_name(top.hue_deg, top.saturation) == "red" and top.share > 0.8
+    assert grid([img, img, img], columns=2).shape == (128, 128, 3)
