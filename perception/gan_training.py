@@ -373,7 +373,10 @@ def train(data: CaptionedImages, out: Path, config: TrainConfig,
                 "dataset": str(data.source), "images": n, "classes": data.class_names,
                 "seed": config.seed, "train_seconds": round(elapsed, 1),
                 "train_minutes": round(elapsed / 60, 2), "bf16": config.bf16,
-                "gan_int": config.gan_int, "losses": losses}
+                "gan_int": config.gan_int, "augment_text": config.augment_text,
+                "kl_weight": config.kl_weight, "mode_seeking": config.mode_seeking,
+                "lr": config.lr, "lr_d": config.lr_d or config.lr, "beta1": config.beta1,
+                "losses": losses}
 
     t_last = time.perf_counter()
     for step in range(start_step + 1, config.steps + 1):
