@@ -50,9 +50,7 @@ class NavigationStack:
         path = self.planner.plan(start_xy, goal_xy)
         if path is None:
             return None
-        cells = smooth(path.cells, self.smooth_free, self.corners)
-        res, (ox, oy) = self.costmap.resolution_m, self.costmap.origin_xy_m
-        return np.stack([ox + (cells[:, 1] + 0.5) * res, oy + (cells[:, 0] + 0.5) * res], 1)
+        return self.costmap.cells_to_world(smooth(path.cells, self.smooth_free, self.corners))
 
 
 @dataclass

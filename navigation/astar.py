@@ -302,9 +302,7 @@ class CostMapPlanner:
         if found is None:
             return None
         cells, cost = found
-        res, (ox, oy) = self.costmap.resolution_m, self.costmap.origin_xy_m
-        points = np.stack([ox + (cells[:, 1] + 0.5) * res, oy + (cells[:, 0] + 0.5) * res], 1)
-        return Path(cells=cells, points_xy_m=points, cost=cost)
+        return Path(cells=cells, points_xy_m=self.costmap.cells_to_world(cells), cost=cost)
 
 
 def plan(

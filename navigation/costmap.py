@@ -15,13 +15,13 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy import ndimage
 
-from navigation.occupancy_grid import OccupancyGrid
+from navigation.occupancy_grid import GridGeometry, OccupancyGrid
 
 LETHAL, INSCRIBED, MAX_NON_LETHAL = 254, 253, 252
 
 
 @dataclass(frozen=True)
-class CostMap:
+class CostMap(GridGeometry):
     """Costs 0..254 over a grid.
 
     Attributes:
@@ -52,21 +52,6 @@ class CostMap:
         """Per-cell A* weights: 1 + cost_weight * cost / 252 where passable, inf elsewhere."""
         w = 1.0 + cost_weight * self.costs.astype(np.float32) / MAX_NON_LETHAL
         return np.where(self.traversable, w, np.inf).astype(np.float32)
-
-    def world_to_cell(self, x_m: float, y_m: float) -> tuple[int, int]:
-        """(row, col) containing the point (possibly outside the grid)."""
-        ox, oy = self.origin_xy_m
-        return (int(np.floor((y_m - oy) / self.resolution_m)),
-                int(np.floor((x_m - ox) / self.resolution_m)))
-
-    def cell_to_world(self, row: float, col: float) -> tuple[float, float]:
-        """Centre of a cell in the map frame."""
-        ox, oy = self.origin_xy_m
-        return (ox + (col + 0.5) * self.resolution_m, oy + (row + 0.5) * self.resolution_m)
-
-    def in_bounds(self, row: int, col: int) -> bool:
-        """True if the cell is inside the grid."""
-        return 0 <= row < self.costs.shape[0] and 0 <= col < self.costs.shape[1]
 
 
 def inflate(

@@ -23,12 +23,51 @@ UNKNOWN, FREE, OCCUPIED = -1, 0, 100
 _PGM_FREE, _PGM_OCCUPIED, _PGM_UNKNOWN = 254, 0, 205
 
 
+class GridGeometry:
+    """Metres-to-cells arithmetic shared by every grid over the map frame.
+
+    Subclasses provide ``resolution_m``, ``origin_xy_m`` (lower-left corner of cell (0, 0))
+    and ``shape`` (rows, cols).
+    """
+
+    resolution_m: float
+    origin_xy_m: tuple[float, float]
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        """(rows, cols)."""
+        raise NotImplementedError
+
+    def world_to_cell(self, x_m: float, y_m: float) -> tuple[int, int]:
+        """(row, col) of the cell containing a map-frame point (may be outside the grid)."""
+        ox, oy = self.origin_xy_m
+        return (math.floor((y_m - oy) / self.resolution_m),
+                math.floor((x_m - ox) / self.resolution_m))
+
+    def cell_to_world(self, row: float, col: float) -> tuple[float, float]:
+        """Map-frame centre of a cell."""
+        ox, oy = self.origin_xy_m
+        return (ox + (col + 0.5) * self.resolution_m, oy + (row + 0.5) * self.resolution_m)
+
+    def cells_to_world(self, cells: NDArray[np.integer]) -> NDArray[np.float64]:
+        """(N, 2) map-frame centres (x, y) of (N, 2) (row, col) cells."""
+        c = np.asarray(cells, dtype=np.float64).reshape(-1, 2)
+        ox, oy = self.origin_xy_m
+        return np.stack([ox + (c[:, 1] + 0.5) * self.resolution_m,
+                         oy + (c[:, 0] + 0.5) * self.resolution_m], axis=1)
+
+    def in_bounds(self, row: int, col: int) -> bool:
+        """True if the cell is inside the grid."""
+        rows, cols = self.shape
+        return 0 <= row < rows and 0 <= col < cols
+
+
 class MapFormatError(ValueError):
     """A map file is missing, malformed or inconsistent; the message is one line."""
 
 
 @dataclass(frozen=True)
-class OccupancyGrid:
+class OccupancyGrid(GridGeometry):
     """A 2D occupancy grid.
 
     Attributes:
@@ -66,21 +105,6 @@ class OccupancyGrid:
     def unknown(self) -> NDArray[np.bool_]:
         """Cells never observed."""
         return np.asarray(self.data < 0)
-
-    def world_to_cell(self, x_m: float, y_m: float) -> tuple[int, int]:
-        """(row, col) of the cell containing a map-frame point (may be outside the grid)."""
-        ox, oy = self.origin_xy_m
-        return (math.floor((y_m - oy) / self.resolution_m),
-                math.floor((x_m - ox) / self.resolution_m))
-
-    def cell_to_world(self, row: float, col: float) -> tuple[float, float]:
-        """Map-frame centre of a cell."""
-        ox, oy = self.origin_xy_m
-        return (ox + (col + 0.5) * self.resolution_m, oy + (row + 0.5) * self.resolution_m)
-
-    def in_bounds(self, row: int, col: int) -> bool:
-        """True if the cell is inside the grid."""
-        return 0 <= row < self.data.shape[0] and 0 <= col < self.data.shape[1]
 
     def save(self, yaml_path: str | Path, occupied_thresh: float = 0.65,
              free_thresh: float = 0.196) -> Path:

@@ -399,11 +399,3 @@ class ParticleFilter:
         d = np.column_stack([sel[:, 0] - mx, sel[:, 1] - my, _wrap(sel[:, 2] - myaw)])
         cov = (d * pw[:, None]).T @ d
         return np.array([mx, my, myaw]), cov
-
-    def cluster_share(self) -> float:
-        """Weight share of the particles near the estimate (1: one tight cluster)."""
-        mean, _ = self.estimate()
-        p = self.particles
-        near = (np.hypot(p[:, 0] - mean[0], p[:, 1] - mean[1]) < 0.5) & (
-            np.abs(_wrap(p[:, 2] - mean[2])) < 0.3)
-        return float(self.weights[near].sum())

@@ -150,10 +150,7 @@ def smooth(cells: NDArray[np.int64], free: NDArray[np.bool_],
     d, pred = dijkstra(graph, directed=False, indices=0, return_predecessors=True)
     if not np.isfinite(d[goal]):
         return base
-    chain = [goal]
-    while chain[-1] != 0:
-        chain.append(int(pred[chain[-1]]))
-    return np.ascontiguousarray(nodes[chain[::-1]])
+    return np.ascontiguousarray(nodes[_chain(pred, goal)])
 
 
 def convex_corner_cells(free: NDArray[np.bool_]) -> NDArray[np.int64]:
@@ -185,6 +182,14 @@ def _visibility_edges(free: NDArray[np.bool_], nodes: NDArray[np.int64]
     return np.array(src, dtype=np.int64), np.array(dst, dtype=np.int64), np.array(dist)
 
 
+def _chain(pred: NDArray[np.int32], goal: int) -> list[int]:
+    """Node indexes from node 0 to ``goal`` along Dijkstra's predecessors."""
+    chain = [goal]
+    while chain[-1] != 0:
+        chain.append(int(pred[chain[-1]]))
+    return chain[::-1]
+
+
 def shortest_any_angle(free: NDArray[np.bool_], start: tuple[int, int], goal: tuple[int, int]
                        ) -> tuple[NDArray[np.int64], float] | None:
     """The shortest polyline through cell centres from start to goal within free cells.
@@ -206,7 +211,4 @@ def shortest_any_angle(free: NDArray[np.bool_], start: tuple[int, int], goal: tu
     d, pred = dijkstra(graph, directed=False, indices=0, return_predecessors=True)
     if not np.isfinite(d[1]):
         return None
-    chain = [1]
-    while chain[-1] != 0:
-        chain.append(int(pred[chain[-1]]))
-    return nodes[chain[::-1]], float(d[1])
+    return nodes[_chain(pred, 1)], float(d[1])
