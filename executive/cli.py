@@ -105,9 +105,11 @@ def _cmd_train(args: argparse.Namespace) -> int:
         spec = GanSpec(model=args.model, width=args.width)
         config = TrainConfig(spec=spec, steps=args.steps, batch=args.batch, seed=args.seed,
                              bf16=not args.fp32, sample_every=args.sample_every,
-                             checkpoint_every=args.sample_every)
+                             checkpoint_every=args.sample_every, aux_weight=args.aux_weight)
     except ValueError as e:
         raise UsageError(f"imagine train: {e}") from e
+    if args.aux_weight < 0:
+        raise UsageError("imagine train: --aux-weight must be >= 0")
     if args.steps < 1 or args.batch < 2:
         raise UsageError("imagine train: --steps must be >= 1 and --batch >= 2")
     data = load_captioned_images(Path(args.data))
@@ -248,6 +250,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--batch", type=int, default=32)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--fp32", action="store_true", help="no bf16 autocast")
+    p.add_argument("--aux-weight", type=float, default=1.0, help="weight of the TI-GAN "
+                   "discriminator's auxiliary class losses (TAC-GAN; 0 turns them off)")
     p.add_argument("--sample-every", type=int, default=250, help="steps between sample grids "
                    "and checkpoints")
     p.add_argument("--resume", help="a FILE.state.safetensors to continue from")

@@ -11,6 +11,10 @@ TI-GAN (the paper's topology, with a width multiplier that scales every channel 
   image); conv(64) + BN + LeakyReLU; four residual cells (64, 128, 256, 512 channels, a
   stride-2 main branch conv-BN-PReLU-conv-BN with a parallel stride-2 1x1 shortcut conv,
   PReLU, self-attention); flatten; dense to one logit.
+- Optionally (TAC-GAN, Dash et al. 2017), a second dense head on the same flattened features
+  predicts the image's class; training asks the generator's pictures to be classified as
+  their caption's class. The paper's single logit says "real and matching or not", which
+  here taught the generator fruit kinds but hardly colour or freshness.
 
 GAN-CLS (Reed et al., "Generative Adversarial Text to Image Synthesis", 2016): a DCGAN whose
 generator takes the noise and a compressed text embedding, and whose discriminator joins
@@ -208,7 +212,7 @@ class TIGenerator(nn.Module):
 class TIDiscriminator(nn.Module):
     """The TI-GAN discriminator (see the module docstring)."""
 
-    def __init__(self, spec: GanSpec) -> None:
+    def __init__(self, spec: GanSpec, aux_classes: int = 0) -> None:
         super().__init__()
         c = spec.channels
         self.text_channels = c(16)
@@ -219,15 +223,23 @@ class TIDiscriminator(nn.Module):
         widths = [c(64), c(64), c(128), c(256), c(512)]
         self.cells = nn.ModuleList(DiscResidualCell(a, b) for a, b in pairwise(widths))
         self.fc = nn.Linear(4 * 4 * c(512), 1)
+        self.classifier = nn.Linear(4 * 4 * c(512), aux_classes) if aux_classes else None
 
     def forward(self, image: torch.Tensor, text: torch.Tensor) -> torch.Tensor:
         """One logit per (image, text) pair: real and matching, or not."""
+        return self.score(image, text)[0]
+
+    def score(self, image: torch.Tensor, text: torch.Tensor
+              ) -> tuple[torch.Tensor, torch.Tensor | None]:
+        """The logit and, with an auxiliary head, the class logits (B, classes)."""
         b, _, h, w = image.shape
         t = self.text_proj(text).view(b, self.text_channels, 1, 1).expand(-1, -1, h, w)
         x = self.stem(torch.cat([image, t], dim=1))
         for cell in self.cells:
             x = cell(x)
-        return self.fc(x.flatten(1)).squeeze(1)
+        features = x.flatten(1)
+        classes = None if self.classifier is None else self.classifier(features)
+        return self.fc(features).squeeze(1), classes
 
 
 class ClsGenerator(nn.Module):
@@ -298,10 +310,19 @@ def spec_of(generator: nn.Module) -> GanSpec:
     return spec
 
 
-def build(spec: GanSpec) -> tuple[nn.Module, nn.Module]:
-    """A fresh (generator, discriminator) pair for the spec, DCGAN-initialised."""
+def build(spec: GanSpec, aux_classes: int = 0) -> tuple[nn.Module, nn.Module]:
+    """A fresh (generator, discriminator) pair for the spec, DCGAN-initialised.
+
+    Args:
+        spec: Architecture and width.
+        aux_classes: Classes of the TI-GAN discriminator's auxiliary head (0: none). The
+            generator does not depend on it, so exported generators do not record it.
+    """
     g_cls, d_cls = MODELS[spec.model]
-    generator, discriminator = g_cls(spec), d_cls(spec)
+    if aux_classes and d_cls is not TIDiscriminator:
+        raise ValueError(f"an auxiliary class head exists for tigan only, not {spec.model}")
+    generator = g_cls(spec)
+    discriminator = TIDiscriminator(spec, aux_classes) if aux_classes else d_cls(spec)
     for net in (generator, discriminator):
         net.apply(_init)
     if spec.spectral_norm:

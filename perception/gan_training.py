@@ -6,6 +6,10 @@ image with its caption -> 0 (the last two halved). The generator wants its image
 for their caption, also for interpolations of two captions' embeddings (GAN-INT, beta 0.5),
 plus the conditioning-augmentation KL term. Adam, lr 2e-4, beta1 0.5, batch 64.
 
+With ``aux_weight`` (TI-GAN only) the discriminator also learns the class of real images
+(under both their own and a mismatched caption, so that the head reads the picture, not the
+words), and the generator is asked for pictures of its caption's class (TAC-GAN).
+
 CPU speed (measured on this 2-core machine, batch 64, TI-GAN width 0.25, one D step with its
 three passes plus one G step): 1.76 s fp32, 1.06 s bf16 autocast, 0.89 s bf16 with
 channels_last; BigGAN-style pooled keys/values in the 32x32 attention took it from 2.3 s.
@@ -125,6 +129,7 @@ class TrainConfig:
         channels_last: Use the channels-last memory layout.
         sample_every: Steps between sample grids.
         checkpoint_every: Steps between training-state checkpoints.
+        aux_weight: Weight of the auxiliary class losses (TI-GAN only; 0 turns them off).
     """
 
     spec: GanSpec = field(default_factory=GanSpec)
@@ -142,6 +147,12 @@ class TrainConfig:
     channels_last: bool = True
     sample_every: int = 250
     checkpoint_every: int = 250
+    aux_weight: float = 1.0
+
+    def aux_classes(self, data: CaptionedImages) -> int:
+        """Size of the discriminator's class head for this data (0: no head)."""
+        use = self.aux_weight > 0 and self.spec.model == "tigan"
+        return len(data.class_names) if use else 0
 
 
 StepReport = Callable[[int, int, dict[str, float]], None]
@@ -327,7 +338,14 @@ def train(data: CaptionedImages, out: Path, config: TrainConfig,
     """
     torch.manual_seed(config.seed)
     rng = np.random.default_rng(config.seed)
-    generator, discriminator = build(config.spec)
+    aux_classes = config.aux_classes(data)
+    generator, discriminator = build(config.spec, aux_classes)
+
+    def score(image: torch.Tensor, text: torch.Tensor
+              ) -> tuple[torch.Tensor, torch.Tensor | None]:
+        if aux_classes:
+            return discriminator.score(image, text)  # type: ignore[operator]
+        return discriminator(image, text), None
     opt_g = torch.optim.Adam(generator.parameters(), config.lr, betas=(config.beta1, 0.999))
     opt_d = torch.optim.Adam(discriminator.parameters(), config.lr_d or config.lr,
                              betas=(config.beta1, 0.999))
@@ -376,7 +394,7 @@ def train(data: CaptionedImages, out: Path, config: TrainConfig,
                 "gan_int": config.gan_int, "augment_text": config.augment_text,
                 "kl_weight": config.kl_weight, "mode_seeking": config.mode_seeking,
                 "lr": config.lr, "lr_d": config.lr_d or config.lr, "beta1": config.beta1,
-                "losses": losses}
+                "aux_weight": config.aux_weight if aux_classes else 0.0, "losses": losses}
 
     t_last = time.perf_counter()
     for step in range(start_step + 1, config.steps + 1):
@@ -389,20 +407,26 @@ def train(data: CaptionedImages, out: Path, config: TrainConfig,
         if config.channels_last:
             real = real.contiguous(memory_format=torch.channels_last)
         noise = torch.randn(batch, config.spec.noise_dim)
+        target = torch.from_numpy(labels[idx])
         with torch.autocast("cpu", dtype=torch.bfloat16, enabled=config.bf16):
+            # One generator pass serves both updates: the discriminator sees it detached.
             fake, mu, logvar = generator(noise, right, sample_ca=config.augment_text)
-            d_real = discriminator(real, right).float()
-            d_wrong = discriminator(real, wrong).float()
-            d_fake = discriminator(fake.detach(), right).float()
+            d_real, c_real = score(real, right)
+            d_wrong, c_wrong = score(real, wrong)
+            d_fake = discriminator(fake.detach(), right)
+        d_real, d_wrong, d_fake = d_real.float(), d_wrong.float(), d_fake.float()
         d_loss = F.binary_cross_entropy_with_logits(d_real, ones * 0.9) + 0.5 * (
             F.binary_cross_entropy_with_logits(d_wrong, zeros)
             + F.binary_cross_entropy_with_logits(d_fake, zeros))
+        if c_real is not None and c_wrong is not None:
+            d_loss = d_loss + config.aux_weight * 0.5 * (
+                F.cross_entropy(c_real.float(), target) + F.cross_entropy(c_wrong.float(), target))
         opt_d.zero_grad(set_to_none=True)
         d_loss.backward()
         opt_d.step()
         with torch.autocast("cpu", dtype=torch.bfloat16, enabled=config.bf16):
-            fake, mu, logvar = generator(noise, right, sample_ca=config.augment_text)
-            g_loss = F.binary_cross_entropy_with_logits(discriminator(fake, right).float(), ones)
+            g_logit, c_fake = score(fake, right)
+            g_loss = F.binary_cross_entropy_with_logits(g_logit.float(), ones)
             if config.gan_int:
                 other = embeddings[rng.choice(n, size=batch), 0]
                 mixed = 0.5 * right + 0.5 * other
@@ -410,7 +434,10 @@ def train(data: CaptionedImages, out: Path, config: TrainConfig,
                                            sample_ca=config.augment_text)
                 g_loss = g_loss + F.binary_cross_entropy_with_logits(
                     discriminator(fake_int, mixed).float(), ones)
-        g_total = g_loss
+        g_total = g_loss + config.kl_weight * kl_loss(mu.float(), logvar.float())
+        if c_fake is not None:
+            g_aux = F.cross_entropy(c_fake.float(), target)
+            g_total = g_total + config.aux_weight * g_aux
         if config.mode_seeking > 0:
             with torch.autocast("cpu", dtype=torch.bfloat16, enabled=config.bf16):
                 noise2 = torch.randn(batch, config.spec.noise_dim)
@@ -418,7 +445,6 @@ def train(data: CaptionedImages, out: Path, config: TrainConfig,
             ratio = (fake.float() - fake2.float()).abs().mean(dim=(1, 2, 3)) / (
                 noise - noise2).abs().mean(dim=1)
             g_total = g_total + config.mode_seeking / (ratio.mean() + 1e-5)
-            g_total = g_total + config.kl_weight * kl_loss(mu.float(), logvar.float())
         opt_g.zero_grad(set_to_none=True)
         g_total.backward()
         opt_g.step()
@@ -428,6 +454,8 @@ def train(data: CaptionedImages, out: Path, config: TrainConfig,
         losses = {"d": round(d_loss.item(), 4), "g": round(g_loss.item(), 4),
                   "d_real": round(torch.sigmoid(d_real).mean().item(), 3),
                   "d_fake": round(torch.sigmoid(d_fake).mean().item(), 3)}
+        if c_fake is not None:
+            losses["g_class"] = round(g_aux.item(), 4)
         if report is not None:
             report(step, config.steps, losses)
         if step % config.checkpoint_every == 0 or step == config.steps:

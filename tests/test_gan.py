@@ -96,26 +96,36 @@ def test_bad_checkpoints_are_one_line_errors(tmp_path):
     g, _ = build(spec)
     path = tmp_path / "g.safetensors"
     export_generator(path, g, {"spec": spec.__dict__, "steps": 1})
-    with pytest.raises(CheckpointError, match=r"expected a tigan of width 0\.25"):
-        load_generator(path, expect=GanSpec("tigan", width=0.25))
-    with pytest.raises(CheckpointError, match="no such checkpoint"):
-        load_generator(tmp_path / "missing.safetensors")
     corrupt = tmp_path / "corrupt.safetensors"
     corrupt.write_bytes(b"\x00" * 64)
-    with pytest.raises(CheckpointError, match="not a readable safetensors checkpoint"):
-        read_checkpoint_info(corrupt)
     pickle = tmp_path / "model.safetensors"
     torch.save(g.state_dict(), pickle)
-    with pytest.raises(CheckpointError):
-        load_generator(pickle)
     # Right format, wrong weights for the declared width.
     wrong = tmp_path / "wrong.safetensors"
     other, _ = build(GanSpec("tigan", width=0.25))
     export_generator(wrong, other, {"spec": spec.__dict__, "steps": 1})
-    with pytest.raises(CheckpointError, match=r"weights do not fit a tigan of width 0\.125"):
-        load_generator(wrong)
-    for message in ("expected", "no such", "not a readable", "do not fit"):
-        assert "\n" not in message
+    cases = [
+        (lambda: load_generator(path, expect=GanSpec("tigan", width=0.25)),
+         r"expected a tigan of width 0\.25"),
+        (lambda: load_generator(tmp_path / "missing.safetensors"), "no such checkpoint"),
+        (lambda: read_checkpoint_info(corrupt), "not a readable safetensors checkpoint"),
+        (lambda: load_generator(pickle), "not a readable safetensors checkpoint"),
+        (lambda: load_generator(wrong), r"weights do not fit a tigan of width 0\.125"),
+    ]
+    for call, pattern in cases:
+        with pytest.raises(CheckpointError, match=pattern) as caught:
+            call()
+        assert "\n" not in str(caught.value)
+
+
+def test_the_auxiliary_class_head_is_tigan_only():
+    _, d = build(GanSpec("tigan", width=0.125), aux_classes=5)
+    logit, classes = d.score(torch.randn(2, 3, 64, 64), torch.randn(2, 384))
+    assert logit.shape == (2,) and classes.shape == (2, 5)
+    _, plain = build(GanSpec("tigan", width=0.125))
+    assert plain.score(torch.randn(1, 3, 64, 64), torch.randn(1, 384))[1] is None
+    with pytest.raises(ValueError, match="tigan only"):
+        build(GanSpec("gancls", width=0.125), aux_classes=5)
 
 
 def test_spec_is_checked():
