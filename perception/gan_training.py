@@ -130,6 +130,10 @@ class TrainConfig:
         sample_every: Steps between sample grids.
         checkpoint_every: Steps between training-state checkpoints.
         aux_weight: Weight of the auxiliary class losses (TI-GAN only; 0 turns them off).
+        augment_translation: DiffAugment shift, as a share of the side (0: off; the
+            paper's 0.125 is untested here, and the shipped checkpoint was trained without).
+        augment_cutout: DiffAugment cut-out square, as a share of the side (0: off;
+            the paper uses 0.5).
     """
 
     spec: GanSpec = field(default_factory=GanSpec)
@@ -148,6 +152,8 @@ class TrainConfig:
     sample_every: int = 250
     checkpoint_every: int = 250
     aux_weight: float = 1.0
+    augment_translation: float = 0.0
+    augment_cutout: float = 0.0
 
     def aux_classes(self, data: CaptionedImages) -> int:
         """Size of the discriminator's class head for this data (0: no head)."""
@@ -156,6 +162,39 @@ class TrainConfig:
 
 
 StepReport = Callable[[int, int, dict[str, float]], None]
+
+
+def diff_augment(images: torch.Tensor, translation: float, cutout: float) -> torch.Tensor:
+    """Differentiable augmentation of what the discriminator sees (DiffAugment).
+
+    Zhao et al., NeurIPS 2020: a random shift of up to ``translation`` of the side (zero
+    fill) and a zeroed square of ``cutout`` of the side, per image. Applied alike to real
+    and generated images in both updates, it keeps a discriminator from memorising a small
+    data set without teaching the generator to draw shifted or holed pictures. No colour
+    changes: colour is what the text describes.
+    """
+    if translation <= 0 and cutout <= 0:
+        return images
+    b, _, h, w = images.shape
+    out = images
+    if translation > 0:
+        shift = torch.randint(-int(translation * w), int(translation * w) + 1, (b, 2))
+        theta = torch.zeros(b, 2, 3)
+        theta[:, 0, 0] = theta[:, 1, 1] = 1.0
+        theta[:, :, 2] = shift.float() * 2.0 / torch.tensor([w, h])
+        grid = F.affine_grid(theta, list(images.shape), align_corners=False)
+        out = F.grid_sample(out.float(), grid.to(out.device), mode="nearest",
+                            padding_mode="zeros", align_corners=False).to(images.dtype)
+    if cutout > 0:
+        size = max(1, int(cutout * w))
+        cx = torch.randint(0, w, (b, 1, 1))
+        cy = torch.randint(0, h, (b, 1, 1))
+        xs = torch.arange(w).view(1, 1, w)
+        ys = torch.arange(h).view(1, h, 1)
+        hole = ((xs - cx).abs() <= size // 2) & ((ys - cy).abs() <= size // 2)
+        out = out * (~hole).unsqueeze(1).to(out.dtype)
+    return out.contiguous(memory_format=torch.channels_last) if images.is_contiguous(
+        memory_format=torch.channels_last) else out
 
 
 def _state_tensors(prefix: str, optimiser: torch.optim.Optimizer) -> tuple[dict, dict]:
@@ -394,7 +433,9 @@ def train(data: CaptionedImages, out: Path, config: TrainConfig,
                 "gan_int": config.gan_int, "augment_text": config.augment_text,
                 "kl_weight": config.kl_weight, "mode_seeking": config.mode_seeking,
                 "lr": config.lr, "lr_d": config.lr_d or config.lr, "beta1": config.beta1,
-                "aux_weight": config.aux_weight if aux_classes else 0.0, "losses": losses}
+                "aux_weight": config.aux_weight if aux_classes else 0.0,
+                "augment_translation": config.augment_translation,
+                "augment_cutout": config.augment_cutout, "losses": losses}
 
     t_last = time.perf_counter()
     for step in range(start_step + 1, config.steps + 1):
@@ -411,9 +452,11 @@ def train(data: CaptionedImages, out: Path, config: TrainConfig,
         with torch.autocast("cpu", dtype=torch.bfloat16, enabled=config.bf16):
             # One generator pass serves both updates: the discriminator sees it detached.
             fake, mu, logvar = generator(noise, right, sample_ca=config.augment_text)
-            d_real, c_real = score(real, right)
-            d_wrong, c_wrong = score(real, wrong)
-            d_fake = discriminator(fake.detach(), right)
+            real_seen = diff_augment(real, config.augment_translation, config.augment_cutout)
+            d_real, c_real = score(real_seen, right)
+            d_wrong, c_wrong = score(real_seen, wrong)
+            d_fake = discriminator(diff_augment(fake.detach(), config.augment_translation,
+                                                config.augment_cutout), right)
         d_real, d_wrong, d_fake = d_real.float(), d_wrong.float(), d_fake.float()
         d_loss = F.binary_cross_entropy_with_logits(d_real, ones * 0.9) + 0.5 * (
             F.binary_cross_entropy_with_logits(d_wrong, zeros)
@@ -425,7 +468,8 @@ def train(data: CaptionedImages, out: Path, config: TrainConfig,
         d_loss.backward()
         opt_d.step()
         with torch.autocast("cpu", dtype=torch.bfloat16, enabled=config.bf16):
-            g_logit, c_fake = score(fake, right)
+            g_logit, c_fake = score(diff_augment(fake, config.augment_translation,
+                                                 config.augment_cutout), right)
             g_loss = F.binary_cross_entropy_with_logits(g_logit.float(), ones)
             if config.gan_int:
                 other = embeddings[rng.choice(n, size=batch), 0]
@@ -433,7 +477,8 @@ def train(data: CaptionedImages, out: Path, config: TrainConfig,
                 fake_int, _, _ = generator(torch.randn(batch, config.spec.noise_dim), mixed,
                                            sample_ca=config.augment_text)
                 g_loss = g_loss + F.binary_cross_entropy_with_logits(
-                    discriminator(fake_int, mixed).float(), ones)
+                    discriminator(diff_augment(fake_int, config.augment_translation,
+                                               config.augment_cutout), mixed).float(), ones)
         g_total = g_loss + config.kl_weight * kl_loss(mu.float(), logvar.float())
         if c_fake is not None:
             g_aux = F.cross_entropy(c_fake.float(), target)

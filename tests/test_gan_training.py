@@ -70,3 +70,21 @@ def test_training_resumes_where_it_stopped(tiny_data, tmp_path):
 def test_a_folder_without_captions_says_how_to_make_one(tmp_path):
     with pytest.raises(DatasetError, match="imagine dataset --out"):
         load_captioned_images(tmp_path)
+
+
+def test_diff_augment_shifts_and_cuts_but_keeps_colours_and_gradients():
+    import torch
+
+    from perception.gan_training import diff_augment
+
+    torch.manual_seed(0)
+    images = torch.rand(6, 3, 64, 64, requires_grad=True)
+    out = diff_augment(images, 0.125, 0.5)
+    assert out.shape == images.shape
+    # Every pixel is either an input pixel (shifted) or zero: no colour is invented.
+    values = set(images.detach().flatten().tolist()) | {0.0}
+    assert set(out.detach().flatten()[:500].tolist()) <= values
+    assert (out == 0).float().mean() > 0.1  # the cut-out and the shift's fill
+    out.sum().backward()
+    assert images.grad is not None and images.grad.abs().sum() > 0
+    assert diff_augment(images, 0.0, 0.0) is images
