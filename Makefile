@@ -8,7 +8,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 # Debian packages the tests need, installed with apt-get when missing.
-SYSTEM_PACKAGES ?=
+SYSTEM_PACKAGES ?= espeak-ng
 DEMO_OUT ?= runs/demo
 
 .PHONY: venv demo test lint typecheck pytest bench clean system-packages

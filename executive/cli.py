@@ -179,6 +179,25 @@ def _cmd_classifier(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _cmd_hear(args: argparse.Namespace) -> int:
+    from perception.speech import Transcriber
+    from sim_world.house import DEFAULT_HOUSE
+
+    print(Transcriber(DEFAULT_HOUSE.room_aliases).transcribe(Path(args.wav)))
+    return EXIT_OK
+
+
+def _cmd_parse(args: argparse.Namespace) -> int:
+    import json
+
+    from perception.command import parse_command
+    from sim_world.house import DEFAULT_HOUSE
+
+    command = parse_command(args.text, DEFAULT_HOUSE.room_aliases)
+    print(json.dumps({"room": command.room, "description": command.description}))
+    return EXIT_OK
+
+
 def _not_built(name: str) -> Callable[[argparse.Namespace], int]:
     def run(args: argparse.Namespace) -> int:
         raise UsageError(f"imagine {name}: not built yet; see the project's open issues")
@@ -218,11 +237,11 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("hear", help="speech to text")
     p.add_argument("wav", metavar="WAV")
-    p.set_defaults(run=_not_built("hear"))
+    p.set_defaults(run=_cmd_hear)
 
     p = sub.add_parser("parse", help="split a command into room and description")
     p.add_argument("text", metavar="TEXT")
-    p.set_defaults(run=_not_built("parse"))
+    p.set_defaults(run=_cmd_parse)
 
     p = sub.add_parser("picture", help="imagine a description as a grid of images")
     p.add_argument("description", metavar="DESCRIPTION")
@@ -282,7 +301,9 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     """Run `imagine`; returns the exit code (the console script exits with it)."""
     from navigation.occupancy_grid import MapFormatError
+    from perception.command import CommandError
     from perception.errors import CheckpointError, DatasetError
+    from perception.speech import AudioError
     from sim_world.scenario import ScenarioError
 
     args_list = list(sys.argv[1:] if argv is None else argv)
@@ -295,7 +316,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return int(e.code or 0)
         code: int = args.run(args)
         return code
-    except (UsageError, ScenarioError, MapFormatError, DatasetError, CheckpointError) as e:
+    except (UsageError, ScenarioError, MapFormatError, DatasetError, CheckpointError,
+            CommandError, AudioError) as e:
         _report(e, debug)
         return EXIT_BAD_INPUT
     except OSError as e:

@@ -187,6 +187,11 @@ class HouseLayout:
                 self._aliases[name.lower()] = room.name
 
     @property
+    def room_aliases(self) -> dict[str, str]:
+        """Every name a person may use for a room (lower case) -> its canonical name."""
+        return dict(self._aliases)
+
+    @property
     def room_names(self) -> tuple[str, ...]:
         """Canonical room names in layout order."""
         return tuple(room.name for room in self.rooms)

@@ -24,8 +24,19 @@ def test_usage_errors_are_one_line_and_exit_2(capsys):
 
 
 def test_sub_commands_not_built_yet_say_so(capsys):
-    assert main(["parse", "get me an apple from the hall"]) == 2
+    assert main(["tree"]) == 2
     assert "not built yet" in capsys.readouterr().err
+
+
+def test_parse_prints_room_and_description_as_json(capsys):
+    import json
+
+    assert main(["parse", "Fetch me a fresh red round apple from Hall"]) == 0
+    assert json.loads(capsys.readouterr().out) == {"room": "hall",
+                                                   "description": "fresh red round apple"}
+    assert main(["parse", "get me an apple from the garage"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "known rooms: bedroom, hall, kitchen, living room" in err
 
 
 @pytest.mark.sim

@@ -1,0 +1,224 @@
+"""Perception figures on this machine: speed of each piece, speech accuracy, proposal recall.
+
+Prints, as one JSON object on its last line:
+- ``proposals_ms``: median of box proposals plus the colour filter on a 320x240 frame;
+- ``similarity_16_ms``: median deep similarity of 16 crops against 4 imagined images
+  (their features computed once, as during a search);
+- ``tracker_ms``: median CSRT update while the robot turns towards a fruit;
+- ``speech_word_accuracy``: 1 - word error rate over commands synthesised with espeak-ng in
+  two voices at two speaking rates;
+- ``proposal_recall``: share of visible fruit (ground truth from the segmentation buffer,
+  40 pixels or more) with a proposal of IoU >= 0.5, over frames rendered from every room's
+  goal and corners in several seeded scenes;
+- ``proposal_recall_after_colour``: the same after the colour filter, with the colours of
+  images imagined from a description of that fruit;
+- ``false_boxes_removed``: share of proposals not on that fruit which the colour filter removes.
+
+    .venv/bin/python benchmarks/perception.py [--scenes N] [--voices-only]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import shutil
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+# benchmarks/sim_world.py would shadow the sim_world package: drop this folder from the path.
+sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__).parent.resolve()]
+
+from perception.colours import dominant_colours  # noqa: E402
+from perception.command import words_of  # noqa: E402
+from perception.imagination import Imaginer  # noqa: E402
+from perception.proposals import Box, filter_by_colour, propose_boxes  # noqa: E402
+from perception.similarity import DeepSimilarity  # noqa: E402
+from perception.speech import Transcriber, read_wav  # noqa: E402
+from perception.tracker import Tracker  # noqa: E402
+from sim_world.house import DEFAULT_HOUSE  # noqa: E402
+from sim_world.scenario import scenario_from_dict  # noqa: E402
+from sim_world.world import World  # noqa: E402
+
+SPEECH_COMMANDS = (
+    "get me a fresh ripe orange from the kitchen",
+    "could you bring the yellow banana in the living room please",
+    "throw away rotten orange from the kitchen",
+    "fetch me a fresh red round apple from hall",
+    "bring me an orange with a greenish tinge from the kitchen",
+    "get me a reddish banana from the bedroom",
+    "find the green apple in the drawing room",
+    "please bring me a small rotten apple from the lounge",
+    "can you fetch the curved green banana from the hallway",
+    "give me a bright orange from the bedroom",
+)
+VOICES = ("en-us", "en-gb")
+RATES_WPM = (130, 170)
+DESCRIPTIONS = {
+    ("apple", "red"): "a fresh red apple", ("apple", "green"): "a green apple",
+    ("apple", "yellow"): "a yellow apple", ("apple", "rotten"): "a rotten apple",
+    ("orange", "fresh"): "a fresh orange",
+    ("orange", "greenish"): "an orange with a greenish tinge",
+    ("orange", "rotten"): "a rotten orange", ("banana", "yellow"): "a ripe yellow banana",
+    ("banana", "green"): "a green banana", ("banana", "reddish"): "a reddish banana",
+    ("banana", "rotten"): "a rotten banana",
+}
+
+
+def _word_errors(ref: list[str], hyp: list[str]) -> int:
+    d = list(range(len(hyp) + 1))
+    for i, r in enumerate(ref, 1):
+        prev, d[0] = d[0], i
+        for j, h in enumerate(hyp, 1):
+            prev, d[j] = d[j], min(d[j] + 1, d[j - 1] + 1, prev + (r != h))
+    return d[-1]
+
+
+def speech_accuracy() -> tuple[float, int]:
+    """(word accuracy, clips) over the synthesised commands."""
+    if shutil.which("espeak-ng") is None:
+        raise SystemExit("benchmarks/perception.py: needs espeak-ng (apt-get install espeak-ng)")
+    transcriber = Transcriber(DEFAULT_HOUSE.room_aliases)
+    errors = words = clips = 0
+    with tempfile.TemporaryDirectory() as tmp:
+        for voice in VOICES:
+            for rate in RATES_WPM:
+                for text in SPEECH_COMMANDS:
+                    wav = Path(tmp) / "c.wav"
+                    subprocess.run(["espeak-ng", "-v", voice, "-s", str(rate), "-w", str(wav),
+                                    text], check=True, capture_output=True)
+                    heard = transcriber.transcribe_samples(read_wav(wav))
+                    errors += _word_errors(words_of(text), words_of(heard))
+                    words += len(words_of(text))
+                    clips += 1
+    return 1.0 - errors / words, clips
+
+
+def _scene(seed: int) -> dict:
+    rng = np.random.default_rng(seed)
+    room = DEFAULT_HOUSE.rooms[seed % len(DEFAULT_HOUSE.rooms)].name
+    kinds = list(DESCRIPTIONS)
+    picks = rng.choice(len(kinds), size=5, replace=False)
+    objects = [{"kind": kinds[i][0], "variant": kinds[i][1], "room": room,
+                "support": "table" if n == 0 else "floor"} for n, i in enumerate(picks)]
+    return {"name": f"bench-{seed}", "seed": seed, "objects": objects,
+            "lighting": {"randomise": True}}
+
+
+def rendered_frames(scenes: int) -> list[tuple[np.ndarray, list[tuple[tuple[str, str], Box]]]]:
+    """Frames with their visible fruit: (rgb, [((kind, variant), ground-truth box)])."""
+    out = []
+    for seed in range(100, 100 + scenes):  # not the seeds the defaults were tuned on (0-3)
+        scenario = scenario_from_dict(_scene(seed))
+        with World(scenario) as world:
+            room = DEFAULT_HOUSE.resolve_room(scenario.placed[0].room)
+            assert room is not None
+            for x, y in (room.goal_xy_m, *room.corners_xy_m):
+                for yaw in np.linspace(0, 2 * math.pi, 8, endpoint=False):
+                    world.set_robot_pose(x, y, float(yaw))
+                    world.step(1)
+                    rgb, ids = world.ground_truth_frame()
+                    visible = []
+                    for obj in scenario.placed:
+                        rows, cols = np.nonzero(ids == obj.index)
+                        if len(rows) >= 40:
+                            box = Box(int(cols.min()), int(rows.min()),
+                                      int(cols.max() - cols.min() + 1),
+                                      int(rows.max() - rows.min() + 1))
+                            visible.append(((obj.kind, obj.variant), box))
+                    if visible:
+                        out.append((rgb, visible))
+    return out
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--scenes", type=int, default=4, help="seeded scenes to render")
+    args = parser.parse_args()
+
+    imaginer = Imaginer()
+    rng = np.random.default_rng(0)
+    colours = {key: dominant_colours(imaginer.imagine(text, 1, rng)[0])
+               for key, text in DESCRIPTIONS.items()}
+    frames = rendered_frames(args.scenes)
+
+    # Recall before and after the colour filter, and false boxes removed.
+    found = found_after = targets = false_total = false_removed = 0
+    timings = []
+    for rgb, visible in frames:
+        boxes = propose_boxes(rgb)
+        for key, truth in visible:
+            t0 = time.perf_counter()
+            kept = filter_by_colour(rgb, propose_boxes(rgb), colours[key])
+            timings.append((time.perf_counter() - t0) * 1e3)
+            targets += 1
+            found += any(b.iou(truth) >= 0.5 for b in boxes)
+            found_after += any(m.box.iou(truth) >= 0.5 for m in kept)
+            kept_boxes = {m.box for m in kept}
+            false = [b for b in boxes if b.iou(truth) < 0.5]
+            false_total += len(false)
+            false_removed += sum(b not in kept_boxes for b in false)
+
+    # Similarity: 16 crops of a frame against 4 imagined images.
+    similarity = DeepSimilarity()
+    reference = similarity.features(imaginer.imagine("a fresh orange", 4, rng))
+    rgb = frames[0][0]
+    crops = [Box(int(x), int(y), 40, 40).crop(rgb)
+             for x, y in zip(rng.integers(0, 280, 16), rng.integers(0, 200, 16), strict=True)]
+    similarity.similarity_to_features(reference, crops)
+    sim_ms = []
+    for _ in range(15):
+        t0 = time.perf_counter()
+        similarity.similarity_to_features(reference, crops)
+        sim_ms.append((time.perf_counter() - t0) * 1e3)
+
+    # Tracker: the robot turns slowly with a fruit in view.
+    scenario = scenario_from_dict(_scene(100))
+    track_ms = []
+    with World(scenario) as world:
+        obj = scenario.placed[1]
+        ox, oy = obj.x_m, obj.y_m
+        room = DEFAULT_HOUSE.resolve_room(obj.room)
+        assert room is not None
+        gx, gy = room.goal_xy_m
+        yaw0 = math.atan2(oy - gy, ox - gx)
+        world.set_robot_pose(gx, gy, yaw0 - 0.2)
+        world.step(1)
+        rgb, ids = world.ground_truth_frame()
+        rows, cols = np.nonzero(ids == obj.index)
+        if len(rows):
+            tracker = Tracker()
+            tracker.start(rgb, Box(int(cols.min()), int(rows.min()),
+                                   int(cols.ptp() + 1), int(rows.ptp() + 1)))
+            for _ in range(30):
+                world.robot.drive(0.0, 0.3)
+                world.step(24)
+                frame = world.robot.camera().rgb
+                t0 = time.perf_counter()
+                tracker.update(frame)
+                track_ms.append((time.perf_counter() - t0) * 1e3)
+
+    accuracy, clips = speech_accuracy()
+    result = {
+        "proposals_ms": round(statistics.median(timings), 2),
+        "similarity_16_ms": round(statistics.median(sim_ms), 2),
+        "tracker_ms": round(statistics.median(track_ms), 2) if track_ms else None,
+        "speech_word_accuracy": round(accuracy, 4),
+        "speech_clips": clips,
+        "proposal_recall": round(found / targets, 4),
+        "proposal_recall_after_colour": round(found_after / targets, 4),
+        "false_boxes_removed": round(false_removed / max(1, false_total), 4),
+        "frames": len(frames),
+        "fruit_in_view": targets,
+    }
+    print(json.dumps(result))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,185 @@
+"""Offline speech to text: pocketsphinx constrained by a JSGF grammar of the command vocabulary.
+
+The grammar is generated from :mod:`perception.command`'s vocabulary and the house's room names,
+so the recogniser can only hear sentences the parser understands: with it, word accuracy on
+synthesised commands is far above that of the free language model (see DESIGN.md: ~95 %
+against ~30 %). Audio is 16-bit PCM WAV at any common rate, mono or stereo; it is mixed down,
+resampled to 16 kHz and padded with half a second of silence at both ends (recognition drops
+the last word without it).
+
+Reference: Huggins-Daines et al., "PocketSphinx: a free, real-time continuous speech
+recognition system for hand-held devices", ICASSP 2006; the JSGF specification (W3C note,
+2000).
+"""
+
+from __future__ import annotations
+
+import wave
+from collections.abc import Iterable, Mapping
+from math import gcd
+from pathlib import Path
+
+import numpy as np
+
+from perception.command import (
+    ARTICLES,
+    FRESHNESS,
+    HUES,
+    OBJECTS,
+    POLITENESS,
+    REQUESTS,
+    ROOM_PREPOSITIONS,
+    SHAPES,
+    SIZES,
+    TONES,
+    WITH_PHRASES,
+    words_of,
+)
+
+SAMPLE_RATE_HZ = 16000
+PAD_S = 0.5
+CHUNK_BYTES = 4096
+SILENCE_RMS = 1e-3
+"""Below this RMS (full scale 1.0) a clip holds no speech."""
+
+EXTRA_PRONUNCIATIONS = {
+    "unripe": "AH N R AY P",
+    "banana(2)": "B AH N AA N AH",
+    "bananas(2)": "B AH N AA N AH Z",
+}
+"""Words missing from the CMU dictionary that ships with pocketsphinx, and British variants
+("banAHna": without it a British voice's banana fell into silence or became an apple)."""
+
+
+class AudioError(ValueError):
+    """Audio that cannot be transcribed; the message says what is wrong with it."""
+
+
+def _alternatives(phrases: Iterable[str]) -> str:
+    return " | ".join(sorted({" ".join(words_of(p)) for p in phrases if words_of(p)}))
+
+
+def command_grammar(rooms: Iterable[str]) -> str:
+    """The JSGF grammar of the commands, for these room names and aliases.
+
+    The description's words sit in fixed slots (freshness, size, colour, shape, object,
+    with-phrase) rather than in a free list: a free list of attributes let the decoder
+    trade one short word for another (10 of 19 synthesised commands wrong here).
+    """
+    objects = [*OBJECTS, *(k + "s" for k in OBJECTS)]
+    rules = [
+        "#JSGF V1.0;",
+        "grammar robot_command;",
+        f"<polite> = {_alternatives(POLITENESS)};",
+        # "bring me an orange" was heard as "bring the orange": prefer the "... me" forms.
+        "<request> = " + " | ".join(f"/{4 if r.endswith(' me') else 1}/ {r}"
+                                    for r in _alternatives(REQUESTS).split(" | ")) + ";",
+        f"<article> = {_alternatives(ARTICLES)};",
+        f"<fresh> = {_alternatives(FRESHNESS)};",
+        f"<size> = {_alternatives(SIZES)};",
+        f"<tone> = {_alternatives(TONES)};",
+        f"<hue> = {_alternatives(HUES)};",
+        "<colour> = [<tone>] <hue> [and <hue>];",
+        f"<shape> = {_alternatives(SHAPES)};",
+        f"<object> = {_alternatives(objects)};",
+        f"<with> = with ({_alternatives(WITH_PHRASES)});",
+        f"<room> = {_alternatives(rooms)};",
+        f"<where> = ({_alternatives(ROOM_PREPOSITIONS)}) [the] <room>;",
+        "public <command> = [<polite>] <request> [<article>] [<fresh>] [<fresh>] [<size>]"
+        " [<colour>] [<shape>] <object> [<with>] <where> [please];",
+    ]
+    return "\n".join(rules) + "\n"
+
+
+def read_wav(path: Path) -> np.ndarray:
+    """A WAV file as 16 kHz mono int16, padded with silence at both ends.
+
+    Raises:
+        AudioError: Missing, not a WAV, not 16-bit PCM, empty, or silence only.
+    """
+    if not path.is_file():
+        raise AudioError(f"{path}: no such audio file")
+    try:
+        with wave.open(str(path), "rb") as w:
+            channels, width, rate = w.getnchannels(), w.getsampwidth(), w.getframerate()
+            frames = w.readframes(w.getnframes())
+    except (wave.Error, EOFError) as e:
+        why = f" ({e})" if str(e) else ""
+        raise AudioError(f"{path}: not a readable WAV file{why}; give 16-bit PCM WAV") from e
+    if width != 2:
+        raise AudioError(f"{path}: {8 * width}-bit samples; give 16-bit PCM WAV "
+                         "(e.g. `sox in.wav -b 16 out.wav`)")
+    if not 8000 <= rate <= 192000:
+        raise AudioError(f"{path}: sample rate {rate} Hz; allowed 8000..192000")
+    samples = np.frombuffer(frames, dtype="<i2").astype(np.float32) / 32768.0
+    if samples.size < channels:
+        raise AudioError(f"{path}: the file holds no audio")
+    mono = samples[: samples.size // channels * channels].reshape(-1, channels).mean(axis=1)
+    if float(np.sqrt(np.mean(mono**2))) < SILENCE_RMS:
+        raise AudioError(f"{path}: silence only ({mono.size / rate:.1f} s); record the command "
+                         "again")
+    if rate != SAMPLE_RATE_HZ:
+        from scipy.signal import resample_poly
+
+        g = gcd(rate, SAMPLE_RATE_HZ)
+        mono = resample_poly(mono, SAMPLE_RATE_HZ // g, rate // g).astype(np.float32)
+    pad = np.zeros(int(PAD_S * SAMPLE_RATE_HZ), np.float32)
+    padded = np.concatenate([pad, mono, pad])
+    return np.clip(np.round(padded * 32767.0), -32768, 32767).astype(np.int16)
+
+
+class Transcriber:
+    """Speech to text for commands; build once per process (loading takes about a second).
+
+    Args:
+        rooms: Every room name and alias the grammar should accept (or a mapping whose
+            keys are those).
+    """
+
+    def __init__(self, rooms: Iterable[str] | Mapping[str, str]) -> None:
+        from pocketsphinx import Decoder
+
+        self.grammar = command_grammar(list(rooms))
+        self._decoder = Decoder(lm=None, samprate=SAMPLE_RATE_HZ, loglevel="FATAL")
+        for word, phones in EXTRA_PRONUNCIATIONS.items():
+            if self._decoder.lookup_word(word) is None:
+                self._decoder.add_word(word, phones, True)
+        self._decoder.add_jsgf_string("command", self.grammar)
+        self._decoder.activate_search("command")
+        self._initial_cmn = self._decoder.get_cmn(False)
+
+    def _decode(self, data: bytes) -> str:
+        self._decoder.start_utt()
+        # Fed as a stream, in chunks: given the whole clip at once (full_utt) the decoder
+        # dropped the first and last words of every synthesised command here.
+        for i in range(0, len(data), CHUNK_BYTES):
+            self._decoder.process_raw(data[i:i + CHUNK_BYTES], False, False)
+        self._decoder.end_utt()
+        hyp = self._decoder.hyp()
+        return "" if hyp is None else str(hyp.hypstr)
+
+    def transcribe_samples(self, samples: np.ndarray) -> str:
+        """Text of 16 kHz mono int16 samples ('' if nothing in the grammar matched).
+
+        Two passes: the first estimates this clip's cepstral mean, the second decodes with
+        it (word accuracy 0.85 with one pass, 0.93 with two, on 28 synthesised commands).
+        Each clip starts from the model's initial mean, so results do not depend on the
+        clips decoded before it.
+        """
+        data = np.ascontiguousarray(samples, dtype=np.int16).tobytes()
+        self._decoder.set_cmn(self._initial_cmn)
+        self._decode(data)
+        self._decoder.set_cmn(self._decoder.get_cmn(True))
+        return self._decode(data)
+
+    def transcribe(self, path: Path) -> str:
+        """Text of a WAV file.
+
+        Raises:
+            AudioError: If the audio is unusable or nothing in it matched the grammar.
+        """
+        text = self.transcribe_samples(read_wav(path))
+        if not text:
+            raise AudioError(f"{path}: heard no command; speak e.g. 'get me a red apple from "
+                             "the kitchen'")
+        return text

@@ -1,0 +1,81 @@
+"""Box proposals and the colour filter (Algorithm 3) on synthetic frames."""
+
+import cv2
+import numpy as np
+import pytest
+
+from perception.colours import dominant_colours
+from perception.proposals import (
+    Box,
+    ColourFilterConfig,
+    ProposalConfig,
+    colour_mask,
+    filter_by_colour,
+    propose_boxes,
+)
+
+
+def _frame(rng):
+    """A 320x240 floor with texture, an orange disc and a green disc."""
+    frame = np.full((240, 320, 3), (150, 140, 130), np.uint8)
+    frame = np.clip(frame + rng.normal(0, 4, frame.shape), 0, 255).astype(np.uint8)
+    cv2.line(frame, (0, 200), (319, 190), (110, 105, 100), 2)  # a floor seam
+    cv2.circle(frame, (80, 120), 22, (235, 130, 20), -1)
+    cv2.circle(frame, (230, 110), 20, (60, 170, 40), -1)
+    return frame
+
+
+def _imagined(rgb):
+    img = np.full((64, 64, 3), (200, 200, 205), np.uint8)
+    cv2.circle(img, (32, 32), 20, rgb, -1)
+    return img
+
+
+ORANGE_BOX, GREEN_BOX = Box(58, 98, 45, 45), Box(210, 90, 41, 41)
+
+
+def test_each_disc_gets_a_tight_proposal():
+    boxes = propose_boxes(_frame(np.random.default_rng(0)))
+    assert max(b.iou(ORANGE_BOX) for b in boxes) >= 0.7
+    assert max(b.iou(GREEN_BOX) for b in boxes) >= 0.7
+    # The seam runs across the frame: too long and thin to be an object.
+    assert all(b.w < 300 for b in boxes)
+
+
+def test_the_colour_filter_keeps_the_imagined_colour_only():
+    frame = _frame(np.random.default_rng(1))
+    boxes = propose_boxes(frame)
+    colours = dominant_colours(_imagined((240, 135, 25)))
+    kept = filter_by_colour(frame, boxes, colours)
+    assert kept and kept[0].box.iou(ORANGE_BOX) >= 0.7 and kept[0].ratio > 0.5
+    assert all(m.box.iou(GREEN_BOX) < 0.3 for m in kept)
+    green = filter_by_colour(frame, boxes, dominant_colours(_imagined((60, 175, 45))))
+    assert green and green[0].box.iou(GREEN_BOX) >= 0.7
+
+
+def test_lightness_counts_less_than_hue():
+    frame = np.zeros((10, 20, 3), np.uint8)
+    frame[:, :10] = (240, 135, 25)   # lit orange
+    frame[:, 10:] = (150, 84, 15)    # the same orange in shade
+    colours = dominant_colours(_imagined((240, 135, 25)))
+    mask = colour_mask(frame, colours)
+    assert mask[:, :10].all() and mask[:, 10:].mean() > 0.9
+    blue = np.full((4, 4, 3), (30, 60, 200), np.uint8)
+    assert not colour_mask(blue, colours).any()
+
+
+def test_bad_settings_are_refused():
+    with pytest.raises(ValueError, match="odd"):
+        ProposalConfig(blur_kernel_px=4)
+    with pytest.raises(ValueError, match="area fractions"):
+        ProposalConfig(min_area_frac=0.5, max_area_frac=0.1)
+    with pytest.raises(ValueError, match="no dominant colour"):
+        colour_mask(np.zeros((4, 4, 3), np.uint8), [], ColourFilterConfig())
+
+
+def test_box_geometry():
+    a, b = Box(0, 0, 10, 10), Box(5, 0, 10, 10)
+    assert a.iou(b) == pytest.approx(50 / 150)
+    assert a.iou(a) == 1.0 and a.iou(Box(20, 20, 2, 2)) == 0.0
+    assert a.centre == (5.0, 5.0)
+    assert a.crop(np.zeros((30, 30, 3), np.uint8)).shape == (10, 10, 3)
