@@ -5,8 +5,8 @@ Prints, as one JSON object on its last line:
 - ``similarity_16_ms``: median deep similarity of 16 crops against 4 imagined images
   (their features computed once, as during a search);
 - ``tracker_ms``: median CSRT update while the robot turns towards a fruit;
-- ``speech_word_accuracy``: 1 - word error rate over commands synthesised with espeak-ng in
-  two voices at two speaking rates;
+- ``speech_word_accuracy``: 1 - word error rate over ten commands synthesised with espeak-ng
+  in two voices at two speaking rates (``..._issue_commands``: the issue's four only);
 - ``proposal_recall``: share of visible fruit (ground truth from the segmentation buffer,
   40 pixels or more) with a proposal of IoU >= 0.5, over frames rendered from every room's
   goal and corners in several seeded scenes;
@@ -80,7 +80,7 @@ def _word_errors(ref: list[str], hyp: list[str]) -> int:
     return d[-1]
 
 
-def speech_accuracy() -> tuple[float, int]:
+def speech_accuracy(commands: tuple[str, ...] = SPEECH_COMMANDS) -> tuple[float, int]:
     """(word accuracy, clips) over the synthesised commands."""
     if shutil.which("espeak-ng") is None:
         raise SystemExit("benchmarks/perception.py: needs espeak-ng (apt-get install espeak-ng)")
@@ -89,7 +89,7 @@ def speech_accuracy() -> tuple[float, int]:
     with tempfile.TemporaryDirectory() as tmp:
         for voice in VOICES:
             for rate in RATES_WPM:
-                for text in SPEECH_COMMANDS:
+                for text in commands:
                     wav = Path(tmp) / "c.wav"
                     subprocess.run(["espeak-ng", "-v", voice, "-s", str(rate), "-w", str(wav),
                                     text], check=True, capture_output=True)
@@ -205,12 +205,14 @@ def main() -> None:
                 track_ms.append((time.perf_counter() - t0) * 1e3)
 
     accuracy, clips = speech_accuracy()
+    issue_accuracy, _ = speech_accuracy(SPEECH_COMMANDS[:4])
     result = {
         "proposals_ms": round(statistics.median(timings), 2),
         "similarity_16_ms": round(statistics.median(sim_ms), 2),
         "tracker_ms": round(statistics.median(track_ms), 2) if track_ms else None,
         "speech_word_accuracy": round(accuracy, 4),
         "speech_clips": clips,
+        "speech_word_accuracy_issue_commands": round(issue_accuracy, 4),
         "proposal_recall": round(found / targets, 4),
         "proposal_recall_after_colour": round(found_after / targets, 4),
         "false_boxes_removed": round(false_removed / max(1, false_total), 4),

@@ -7,6 +7,7 @@ Exit codes: 0 ok (fetch: fetched), 1 not found (fetch only), 2 bad input or usag
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import sys
 import traceback
 from collections.abc import Callable, Sequence
@@ -198,6 +199,49 @@ def _cmd_parse(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _cmd_fetch(args: argparse.Namespace) -> int:
+    import json
+
+    from executive.runner import FetchOptions, run_fetch
+    from sim_world.scenario import load_scenario
+
+    scenario = load_scenario(args.scenario)
+    if args.seed is not None:
+        scenario = scenario.with_seed(args.seed)
+    if args.audio:
+        audio = Path(args.audio)
+        if not audio.is_file():
+            raise UsageError(f"imagine fetch: --audio {audio}: no such file")
+        scenario = dataclasses.replace(scenario, command_audio=audio, command_text=None)
+    elif args.text:
+        scenario = scenario.with_command(args.text)
+    if scenario.command_text is None and scenario.command_audio is None:
+        raise UsageError("imagine fetch: give a COMMAND, --audio WAV, or a scenario with one")
+    out = Path(args.out) if args.out else Path("runs") / f"fetch-{scenario.name}-{scenario.seed}"
+    summary = run_fetch(FetchOptions(scenario, out, snapshots=args.snapshots,
+                                     unicode=args.unicode, gui=args.gui))
+    print(f"run folder: {out}")
+    print(json.dumps(summary))
+    return {"fetched": EXIT_OK, "not_found": EXIT_NOT_FOUND}.get(summary["outcome"],
+                                                                 EXIT_FAILED)
+
+
+def _cmd_tree(args: argparse.Namespace) -> int:
+    import py_trees
+
+    from executive.tree import create_root
+    from sim_world.house import DEFAULT_HOUSE
+
+    root = create_root(DEFAULT_HOUSE)
+    if args.format == "dot":
+        print(py_trees.display.dot_tree(root).to_string())
+    elif args.format == "unicode":
+        print(py_trees.display.unicode_tree(root))
+    else:
+        print(py_trees.display.ascii_tree(root))
+    return EXIT_OK
+
+
 def _not_built(name: str) -> Callable[[argparse.Namespace], int]:
     def run(args: argparse.Namespace) -> int:
         raise UsageError(f"imagine {name}: not built yet; see the project's open issues")
@@ -221,8 +265,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, help="override the scenario's seed")
     p.add_argument("--snapshots", choices=("change", "every", "final", "none"), default="change")
     p.add_argument("--out", help="run folder")
+    p.add_argument("--unicode", action="store_true", help="unicode tree snapshots")
     p.add_argument("--gui", action="store_true", help="open the pybullet GUI")
-    p.set_defaults(run=_not_built("fetch"))
+    p.set_defaults(run=_cmd_fetch)
 
     p = sub.add_parser("scene", help="top-down picture, camera frame and lidar plot")
     p.add_argument("--scenario", help="scenario TOML (default: the shipped one)")
@@ -287,7 +332,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("tree", help="print the fetch tree (no simulator)")
     p.add_argument("--format", choices=("ascii", "unicode", "dot"), default="ascii")
-    p.set_defaults(run=_not_built("tree"))
+    p.set_defaults(run=_cmd_tree)
 
     p = sub.add_parser("evaluate", help="run scenario suites and write a report")
     p.add_argument("suites", nargs="+", metavar="SUITE_OR_FILES")

@@ -195,13 +195,17 @@ def colour_mask(rgb: NDArray[np.uint8], colours: Sequence[Colour],
                 config: ColourFilterConfig | None = None) -> NDArray[np.bool_]:
     """(H, W) True where a pixel carries one of the colours.
 
+    Colours under ``min_share`` are left out, except the most common one, which always
+    counts.
+
     Raises:
-        ValueError: If no colour has at least ``min_share``.
+        ValueError: If no colour is given.
     """
     config = config or ColourFilterConfig()
-    used = [c for c in colours if c.share >= config.min_share]
-    if not used:
-        raise ValueError("no dominant colour with enough share to filter by")
+    if not colours:
+        raise ValueError("no dominant colour to filter by")
+    top = max(colours, key=lambda c: c.share)
+    used = [c for c in colours if c.share >= config.min_share or c is top]
     lab = to_lab(rgb)
     chroma, hue = _chroma_hue(lab)
     mask = np.zeros(rgb.shape[:2], dtype=bool)

@@ -39,6 +39,7 @@ from perception.command import (
 SAMPLE_RATE_HZ = 16000
 PAD_S = 0.5
 CHUNK_BYTES = 4096
+WEIGHT_ME = 4
 SILENCE_RMS = 1e-3
 """Below this RMS (full scale 1.0) a clip holds no speech."""
 
@@ -72,7 +73,7 @@ def command_grammar(rooms: Iterable[str]) -> str:
         "grammar robot_command;",
         f"<polite> = {_alternatives(POLITENESS)};",
         # "bring me an orange" was heard as "bring the orange": prefer the "... me" forms.
-        "<request> = " + " | ".join(f"/{4 if r.endswith(' me') else 1}/ {r}"
+        "<request> = " + " | ".join(f"/{WEIGHT_ME if r.endswith(' me') else 1}/ {r}"
                                     for r in _alternatives(REQUESTS).split(" | ")) + ";",
         f"<article> = {_alternatives(ARTICLES)};",
         f"<fresh> = {_alternatives(FRESHNESS)};",
@@ -85,8 +86,12 @@ def command_grammar(rooms: Iterable[str]) -> str:
         f"<with> = with ({_alternatives(WITH_PHRASES)});",
         f"<room> = {_alternatives(rooms)};",
         f"<where> = ({_alternatives(ROOM_PREPOSITIONS)}) [the] <room>;",
-        "public <command> = [<polite>] <request> [<article>] [<fresh>] [<fresh>] [<size>]"
-        " [<colour>] [<shape>] <object> [<with>] <where> [please];",
+        # Size and shape may come on either side of freshness and colour:
+        # "a small rotten apple", "a rotten small apple", "the curved green banana".
+        # "a bright orange": a tone alone before the fruit that is also a colour.
+        "<description> = [<size>] [<fresh>] [<fresh>] [<size>] [<shape>]"
+        " ([<colour>] [<shape>] <object> | <tone> (orange | oranges)) [<with>];",
+        "public <command> = [<polite>] <request> [<article>] <description> <where> [please];",
     ]
     return "\n".join(rules) + "\n"
 

@@ -108,6 +108,13 @@ class LaserScan:
         index = np.arange(len(self.ranges_m), dtype=np.float64)
         return np.asarray(self.angle_min_rad + self.angle_increment_rad * index, dtype=np.float64)
 
+    def ahead_m(self, half_width_rad: float = math.radians(5.0)) -> float:
+        """Shortest range within ``half_width_rad`` of straight ahead (range_max if none)."""
+        near = np.abs(self.angles_rad) <= half_width_rad
+        if not near.any():
+            return self.range_max_m
+        return float(np.min(self.ranges_m[near]))
+
 
 @dataclass(frozen=True)
 class Odometry:

@@ -24,7 +24,7 @@ def test_usage_errors_are_one_line_and_exit_2(capsys):
 
 
 def test_sub_commands_not_built_yet_say_so(capsys):
-    assert main(["tree"]) == 2
+    assert main(["evaluate", "standard", "--out", "x"]) == 2
     assert "not built yet" in capsys.readouterr().err
 
 

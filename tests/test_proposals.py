@@ -69,7 +69,7 @@ def test_bad_settings_are_refused():
         ProposalConfig(blur_kernel_px=4)
     with pytest.raises(ValueError, match="area fractions"):
         ProposalConfig(min_area_frac=0.5, max_area_frac=0.1)
-    with pytest.raises(ValueError, match="no dominant colour"):
+    with pytest.raises(ValueError, match="no dominant colour to filter by"):
         colour_mask(np.zeros((4, 4, 3), np.uint8), [], ColourFilterConfig())
 
 

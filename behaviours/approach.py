@@ -1,0 +1,169 @@
+"""Algorithm 5: align on the matched box with a CSRT tracker, then drive up to it.
+
+Phases, one per tick:
+1. start: the match's box is carried into a plain (zoom 1) frame (a magnified box scales
+   about the image centre by 1/zoom) and the tracker starts on it;
+2. align: turn towards the side the box is on until its centre is within ``align_px`` of
+   the frame's centre column;
+3. approach: drive straight (steering gently on the tracked box) until the laser straight
+   ahead reads the safe distance.
+If the track is lost, the behaviour re-acquires the object by matching the next frames
+around the last box; after ``reacquire_frames`` frames without it, it FAILS, so that the
+tree can fall back to the search.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from py_trees.common import Access, Status
+
+from behaviours import keys
+from behaviours.search import Match
+from behaviours.sensors import _RobotBehaviour
+from perception.matcher import MatchConfig, score_frame
+from perception.proposals import Box
+from perception.tracker import Tracker
+
+
+@dataclass(frozen=True)
+class ApproachConfig:
+    """Settings of Algorithm 5.
+
+    Attributes:
+        align_px: Centre-column tolerance for the alignment.
+        turn_radps: Largest turn rate while aligning.
+        turn_gain: Turn rate per pixel of offset (rad/s per px), capped by ``turn_radps``.
+        speed_mps: Forward speed of the approach.
+        steer_gain: Turn rate per pixel of offset while driving.
+        safe_distance_m: Stop when the laser ahead reads this (from the lidar).
+        reacquire_frames: Frames to look for a lost object before failing.
+        match: Settings of the re-acquisition match.
+    """
+
+    align_px: float = 8.0
+    turn_radps: float = 0.4
+    turn_gain: float = 0.006
+    speed_mps: float = 0.2
+    steer_gain: float = 0.003
+    safe_distance_m: float = 0.25
+    reacquire_frames: int = 10
+    match: MatchConfig = field(default_factory=MatchConfig)
+
+
+def unzoom(box: Box, zoom: float, width_px: int, height_px: int) -> Box:
+    """A box from a frame rendered at ``zoom`` in the coordinates of a zoom-1 frame."""
+    cx, cy = width_px / 2.0, height_px / 2.0
+    x0 = cx + (box.x - cx) / zoom
+    y0 = cy + (box.y - cy) / zoom
+    return Box(round(x0), round(y0), max(2, round(box.w / zoom)), max(2, round(box.h / zoom)))
+
+
+class AlignAndApproach(_RobotBehaviour):
+    """Turn onto the matched object and drive to the safe distance.
+
+    Args:
+        config: Settings.
+
+    Blackboard variables:
+        /search/match [r], /sensors/camera [r], /sensors/scan [r]
+        /imagination/colours [r], /imagination/features [r], /services/similarity [r]
+        /sensors/camera_request [w]: a plain frame every tick.
+    """
+
+    def __init__(self, config: ApproachConfig | None = None,
+                 name: str = "AlignAndApproach") -> None:
+        super().__init__(name)
+        self.config = config or ApproachConfig()
+        for key in (keys.MATCH, keys.CAMERA, keys.SCAN, keys.COLOURS, keys.FEATURES,
+                    keys.SIMILARITY):
+            self.bb.register_key(key, access=Access.READ)
+        self.bb.register_key(keys.CAMERA_REQUEST, access=Access.WRITE)
+        self.tracker = Tracker()
+        self.phase = "start"
+        self.box: Box | None = None
+        self.missing = 0
+
+    def initialise(self) -> None:
+        """Take the match; the tracker starts on the next plain frame."""
+        match: Match | None = self.bb.get(keys.MATCH)
+        self.box = None if match is None else unzoom(match.candidate.box, match.zoom,
+                                                     match.width_px, match.height_px)
+        self.tracker = Tracker()
+        self.phase = "start"
+        self.missing = 0
+
+    def _reacquire(self, frame) -> Box | None:  # type: ignore[no-untyped-def]
+        candidates = score_frame(frame.rgb, self.bb.get(keys.COLOURS),
+                                 self.bb.get(keys.FEATURES), self.bb.get(keys.SIMILARITY),
+                                 self.config.match)
+        good = [c for c in candidates if c.score >= self.config.match.threshold]
+        if not good:
+            return None
+        if self.box is None:
+            return good[0].box
+        last = self.box.centre
+        return min(good, key=lambda c: abs(c.box.centre[0] - last[0])
+                   + abs(c.box.centre[1] - last[1])).box
+
+    def update(self) -> Status:
+        """RUNNING while aligning and approaching; SUCCESS at the safe distance."""
+        if self.box is None and self.phase == "start":
+            self.feedback_message = "no match to approach"
+            return Status.FAILURE
+        self.bb.set(keys.CAMERA_REQUEST, 1.0)
+        frame = self.bb.get(keys.CAMERA)
+        if frame is None:
+            self._robot.drive(0.0, 0.0)
+            self.feedback_message = "waiting for a frame"
+            return Status.RUNNING
+        if self.phase == "start":
+            self.tracker.start(frame.rgb, self._clip(self.box, frame.rgb))
+            self.phase = "align"
+            self.feedback_message = f"tracking {self.box.as_tuple()}" if self.box else ""
+            return Status.RUNNING
+        box = self.tracker.update(frame.rgb)
+        if box is None:
+            self._robot.drive(0.0, 0.0)
+            found = self._reacquire(frame)
+            if found is None:
+                self.missing += 1
+                self.feedback_message = f"lost the object ({self.missing} frames)"
+                if self.missing >= self.config.reacquire_frames:
+                    return Status.FAILURE
+                return Status.RUNNING
+            self.tracker.start(frame.rgb, self._clip(found, frame.rgb))
+            box = found
+        self.missing = 0
+        self.box = box
+        offset_px = box.centre[0] - frame.intrinsics.cx_px  # > 0: right of centre
+        c = self.config
+        if self.phase == "align":
+            if abs(offset_px) <= c.align_px:
+                self.phase = "approach"
+            else:
+                w = -max(-c.turn_radps, min(c.turn_radps, c.turn_gain * offset_px))
+                self._robot.drive(0.0, w)
+                self.feedback_message = f"aligning, {offset_px:+.0f} px off centre"
+                return Status.RUNNING
+        ahead = self.bb.get(keys.SCAN).ahead_m()
+        if ahead <= c.safe_distance_m:
+            self._robot.drive(0.0, 0.0)
+            self.feedback_message = f"stopped {ahead:.2f} m from the object"
+            return Status.SUCCESS
+        w = -max(-c.turn_radps, min(c.turn_radps, c.steer_gain * offset_px))
+        self._robot.drive(c.speed_mps, w)
+        self.feedback_message = f"approaching, laser {ahead:.2f} m, {offset_px:+.0f} px"
+        return Status.RUNNING
+
+    @staticmethod
+    def _clip(box: Box | None, rgb) -> Box:  # type: ignore[no-untyped-def]
+        assert box is not None
+        h, w = rgb.shape[:2]
+        x0, y0 = max(0, min(box.x, w - 2)), max(0, min(box.y, h - 2))
+        return Box(x0, y0, max(2, min(box.w, w - x0)), max(2, min(box.h, h - y0)))
+
+    def terminate(self, new_status: Status) -> None:
+        """Stop the wheels however it ended."""
+        if self.robot is not None:
+            self.robot.drive(0.0, 0.0)

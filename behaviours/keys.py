@@ -1,0 +1,50 @@
+"""Blackboard keys of the fetch tree, in one place (py_trees namespaces, absolute names).
+
+Only the data-gathering branch writes the raw sensor keys; every other behaviour lists the keys
+it reads [r] and writes [w] in its docstring.
+"""
+
+from __future__ import annotations
+
+# Sensors (written by the data-gathering branch only).
+CAMERA = "/sensors/camera"            # Frame | None: the frame rendered on this tick
+CAMERA_REQUEST = "/sensors/camera_request"  # float | None: zoom wanted on the next tick
+SCAN = "/sensors/scan"                # LaserScan
+ODOMETRY = "/sensors/odometry"        # Odometry
+TIME_S = "/sensors/time_s"            # simulated time of this tick
+
+# Localisation.
+POSE = "/localisation/pose"           # (3,) map-frame x, y, yaw
+COVARIANCE = "/localisation/covariance"  # (3, 3)
+
+# Mission.
+UTTERANCE = "/mission/utterance"      # Path | None: the WAV to transcribe
+TEXT = "/mission/text"                # str: what was said
+ROOM = "/mission/room"                # str: canonical room name
+DESCRIPTION = "/mission/description"  # str: the object as described
+KIND = "/mission/kind"                # str: apple | orange | banana
+
+# Imagination.
+IMAGES = "/imagination/images"        # list of (64, 64, 3) uint8
+COLOURS = "/imagination/colours"      # list[Colour]: dominant colours over the images
+FEATURES = "/imagination/features"    # (N, 1280) similarity features of the images
+
+# Navigation.
+GOAL_DESIRED = "/navigation/goal_desired"    # (x, y): the room's stored coordinate
+GOAL_ADJUSTED = "/navigation/goal_adjusted"  # (x, y): the sampled, reachable goal
+PATH = "/navigation/path"                    # (M, 2) map-frame points | None
+
+# Search.
+CANDIDATES = "/search/candidates"     # list[Candidate]: this frame's scored boxes
+MATCH = "/search/match"               # Candidate | None: the accepted match
+ROTATIONS = "/search/rotations"       # int: rotations done so far
+
+# Outcome.
+OUTCOME = "/outcome"                  # Outcome | None
+
+# Services, loaded once per process.
+IMAGINE = "/services/imagine"
+SIMILARITY = "/services/similarity"
+PLANNER = "/services/planner"
+LOCALISER = "/services/localiser"
+TRANSCRIBER = "/services/transcriber"

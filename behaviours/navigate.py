@@ -1,0 +1,166 @@
+"""Going somewhere: sample a goal (Algorithm 1), plan with A*, follow the path.
+
+The planner service (``/services/planner``) is the navigation stack: ``costmap``,
+``smoothed_path(start_xy, goal_xy)`` and the follower settings. FollowPath drives the robot
+with pure pursuit on the localiser's pose and stops the wheels whenever it stops running.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+import py_trees
+from py_trees.common import Access, Status
+
+from behaviours import keys
+from behaviours.sensors import _RobotBehaviour
+from navigation.goal_sampling import GoalSamplingError, sample_goal
+from navigation.pure_pursuit import FollowStatus, PurePursuit
+
+GoalSource = Callable[[Any], tuple[float, float]]
+"""Gives a goal (x, y) from the blackboard client (e.g. the commanded room's stored goal)."""
+
+
+class SampleGoal(py_trees.behaviour.Behaviour):
+    """Algorithm 1: a random reachable free goal near a stored coordinate.
+
+    Args:
+        desired: Where the stored coordinate comes from (called with the blackboard client).
+        radius_m: Radius of the disc the goal is drawn from.
+
+    Blackboard variables:
+        /localisation/pose [r]
+        /services/planner [r]: the navigation stack (its cost map).
+        /navigation/goal_desired [w], /navigation/goal_adjusted [w]
+    """
+
+    def __init__(self, desired: GoalSource, radius_m: float = 0.5,
+                 name: str = "SampleGoal") -> None:
+        super().__init__(name)
+        self.desired = desired
+        self.radius_m = radius_m
+        self.rng = np.random.default_rng(0)
+        self.bb = self.attach_blackboard_client(name=name)
+        for key in (keys.POSE, keys.PLANNER, keys.ROOM):
+            self.bb.register_key(key, access=Access.READ)
+        self.bb.register_key(keys.GOAL_DESIRED, access=Access.WRITE)
+        self.bb.register_key(keys.GOAL_ADJUSTED, access=Access.WRITE)
+        self.bb.set(keys.GOAL_DESIRED, None, overwrite=False)
+        self.bb.set(keys.GOAL_ADJUSTED, None, overwrite=False)
+
+    def setup(self, **kwargs: Any) -> None:
+        """Take the mission's random generator (``rng=``), if given."""
+        if "rng" in kwargs:
+            self.rng = kwargs["rng"]
+
+    def update(self) -> Status:
+        """SUCCESS with a goal; FAILURE if none is reachable."""
+        desired = self.desired(self.bb)
+        pose = self.bb.get(keys.POSE)
+        try:
+            goal = sample_goal(desired, self.bb.get(keys.PLANNER).costmap, self.rng,
+                               self.radius_m, reachable_from_xy_m=(float(pose[0]),
+                                                                   float(pose[1])))
+        except GoalSamplingError as e:
+            self.feedback_message = str(e)
+            return Status.FAILURE
+        self.bb.set(keys.GOAL_DESIRED, desired)
+        self.bb.set(keys.GOAL_ADJUSTED, goal)
+        self.feedback_message = f"goal ({goal[0]:.2f}, {goal[1]:.2f}) near ({desired[0]:.2f}, " \
+                                f"{desired[1]:.2f})"
+        return Status.SUCCESS
+
+
+class PlanPath(py_trees.behaviour.Behaviour):
+    """A* (then any-angle smoothing) from the estimated pose to the adjusted goal.
+
+    Blackboard variables:
+        /localisation/pose [r], /navigation/goal_adjusted [r]
+        /services/planner [r]
+        /navigation/path [w]: (M, 2) points, or None when there is no path.
+    """
+
+    def __init__(self, name: str = "PlanPath") -> None:
+        super().__init__(name)
+        self.bb = self.attach_blackboard_client(name=name)
+        for key in (keys.POSE, keys.GOAL_ADJUSTED, keys.PLANNER):
+            self.bb.register_key(key, access=Access.READ)
+        self.bb.register_key(keys.PATH, access=Access.WRITE)
+        self.bb.set(keys.PATH, None, overwrite=False)
+
+    def update(self) -> Status:
+        """SUCCESS with a path; FAILURE if the planner finds none."""
+        pose, goal = self.bb.get(keys.POSE), self.bb.get(keys.GOAL_ADJUSTED)
+        points = self.bb.get(keys.PLANNER).smoothed_path((float(pose[0]), float(pose[1])),
+                                                          goal)
+        self.bb.set(keys.PATH, points)
+        if points is None:
+            self.feedback_message = f"no path to ({goal[0]:.2f}, {goal[1]:.2f})"
+            return Status.FAILURE
+        length = float(np.linalg.norm(np.diff(points, axis=0), axis=1).sum())
+        self.feedback_message = f"{len(points)} waypoints, {length:.1f} m"
+        return Status.SUCCESS
+
+
+class FollowPath(_RobotBehaviour):
+    """Pure pursuit along the planned path on the localiser's pose.
+
+    Args:
+        dt_s: Control period (the tick period).
+        blocked_limit_s: FAILURE after the way has been blocked this long.
+
+    Blackboard variables:
+        /navigation/path [r], /localisation/pose [r], /sensors/scan [r]
+        /services/planner [r]: its follower settings.
+    """
+
+    def __init__(self, dt_s: float = 0.1, blocked_limit_s: float = 3.0,
+                 name: str = "FollowPath") -> None:
+        super().__init__(name)
+        self.dt_s = dt_s
+        self.blocked_limit_s = blocked_limit_s
+        for key in (keys.PATH, keys.POSE, keys.SCAN, keys.PLANNER):
+            self.bb.register_key(key, access=Access.READ)
+        self.follower: PurePursuit | None = None
+        self.blocked_s = 0.0
+
+    def initialise(self) -> None:
+        """Start following the current path."""
+        path = self.bb.get(keys.PATH)
+        self.follower = None if path is None else PurePursuit(
+            path, self.bb.get(keys.PLANNER).follower)
+        self.blocked_s = 0.0
+
+    def update(self) -> Status:
+        """RUNNING while driving; SUCCESS on arrival; FAILURE if blocked or pathless."""
+        if self.follower is None:
+            self.feedback_message = "no path to follow"
+            return Status.FAILURE
+        pose, scan = self.bb.get(keys.POSE), self.bb.get(keys.SCAN)
+        v, w = self.follower.step((float(pose[0]), float(pose[1]), float(pose[2])), self.dt_s,
+                                  scan.ranges_m, scan.angles_rad)
+        status = self.follower.status
+        if status is FollowStatus.ARRIVED:
+            self._robot.drive(0.0, 0.0)
+            self.feedback_message = "arrived"
+            return Status.SUCCESS
+        if status is FollowStatus.BLOCKED:
+            self.blocked_s += self.dt_s
+            if self.blocked_s >= self.blocked_limit_s:
+                self._robot.drive(0.0, 0.0)
+                self.feedback_message = f"blocked for {self.blocked_s:.1f} s"
+                return Status.FAILURE
+        else:
+            self.blocked_s = 0.0
+        self._robot.drive(v, w)
+        self.feedback_message = (f"{self.follower.remaining_m:.1f} m to go, v {v:.2f} m/s, "
+                                 f"w {math.degrees(w):.0f} deg/s")
+        return Status.RUNNING
+
+    def terminate(self, new_status: Status) -> None:
+        """Stop the wheels however it ended (preempted included)."""
+        if self.robot is not None:
+            self.robot.drive(0.0, 0.0)

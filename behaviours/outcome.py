@@ -1,0 +1,38 @@
+"""The mission's outcome: ``fetched``, ``not_found`` or ``failed`` with a reason."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+from behaviours import keys
+
+OUTCOMES = ("fetched", "not_found", "failed")
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """How the mission ended.
+
+    Attributes:
+        kind: ``fetched``, ``not_found`` or ``failed``.
+        reason: Why, in one line.
+    """
+
+    kind: str
+    reason: str
+
+    def __post_init__(self) -> None:
+        if self.kind not in OUTCOMES:
+            raise ValueError(f"outcome {self.kind!r}: allowed {', '.join(OUTCOMES)}")
+
+    @staticmethod
+    def failed(reason: str) -> Outcome:
+        """A failure with its reason."""
+        return Outcome("failed", reason)
+
+
+def record(bb: Any, outcome: Outcome) -> None:
+    """Write the outcome unless one was recorded already (the first cause wins)."""
+    if bb.get(keys.OUTCOME) is None:
+        bb.set(keys.OUTCOME, outcome)

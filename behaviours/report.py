@@ -1,0 +1,115 @@
+"""Ending the mission: outcome leaves, the report, and a simulated-time timeout.
+
+- ``Declare(outcome)`` records an outcome and returns a set status (e.g. ``not_found`` after
+  the whole search failed, then FAILURE so the mission stops there);
+- ``Conclude`` closes a mission that failed without saying why;
+- ``Report`` writes a one-line feedback of the outcome (the runner writes the files);
+- ``SimTimeout`` fails its child after a duration of *simulated* time (py_trees' Timeout
+  uses the wall clock, which would make runs depend on the machine's speed).
+"""
+
+from __future__ import annotations
+
+import py_trees
+from py_trees.common import Access, Status
+
+from behaviours import keys
+from behaviours.outcome import Outcome, record
+
+
+class Declare(py_trees.behaviour.Behaviour):
+    """Records an outcome (unless one exists) and returns ``status``.
+
+    Blackboard variables:
+        /outcome [w]
+    """
+
+    def __init__(self, outcome: Outcome, status: Status, name: str | None = None) -> None:
+        super().__init__(name or f"Declare {outcome.kind}")
+        self.outcome = outcome
+        self.status_to_return = status
+        self.bb = self.attach_blackboard_client(name=self.name)
+        self.bb.register_key(keys.OUTCOME, access=Access.WRITE)
+        self.bb.set(keys.OUTCOME, None, overwrite=False)
+
+    def update(self) -> Status:
+        """The configured status."""
+        record(self.bb, self.outcome)
+        self.feedback_message = f"{self.outcome.kind}: {self.outcome.reason}"
+        return self.status_to_return
+
+
+class Conclude(py_trees.behaviour.Behaviour):
+    """After a failed mission: records ``failed`` with the failing step if nothing else did.
+
+    Args:
+        steps: The mission's steps, to name the one that failed.
+
+    Blackboard variables:
+        /outcome [w]
+    """
+
+    def __init__(self, steps: py_trees.behaviour.Behaviour, name: str = "Conclude") -> None:
+        super().__init__(name)
+        self.steps = steps
+        self.bb = self.attach_blackboard_client(name=name)
+        self.bb.register_key(keys.OUTCOME, access=Access.WRITE)
+        self.bb.set(keys.OUTCOME, None, overwrite=False)
+
+    def update(self) -> Status:
+        """SUCCESS (the mission is over either way)."""
+        failed = [b for b in self.steps.iterate() if b.status == Status.FAILURE
+                  and not b.children]
+        where = f"{failed[0].name}: {failed[0].feedback_message}" if failed else "unknown step"
+        record(self.bb, Outcome.failed(where))
+        self.feedback_message = str(self.bb.get(keys.OUTCOME).kind)
+        return Status.SUCCESS
+
+
+class Report(py_trees.behaviour.Behaviour):
+    """Says the outcome; SUCCESS ends the mission.
+
+    Blackboard variables:
+        /outcome [r]
+    """
+
+    def __init__(self, name: str = "Report") -> None:
+        super().__init__(name)
+        self.bb = self.attach_blackboard_client(name=name)
+        self.bb.register_key(keys.OUTCOME, access=Access.READ)
+
+    def update(self) -> Status:
+        """SUCCESS."""
+        outcome = self.bb.get(keys.OUTCOME)
+        self.feedback_message = f"{outcome.kind}: {outcome.reason}" if outcome else "no outcome"
+        return Status.SUCCESS
+
+
+class SimTimeout(py_trees.decorators.Decorator):
+    """FAILURE once the child has been running for ``duration_s`` of simulated time.
+
+    Blackboard variables:
+        /sensors/time_s [r]
+    """
+
+    def __init__(self, child: py_trees.behaviour.Behaviour, duration_s: float,
+                 name: str | None = None) -> None:
+        super().__init__(name=name or f"Timeout {duration_s:g}s", child=child)
+        self.duration_s = duration_s
+        self.start_s = 0.0
+        self.bb = self.attach_blackboard_client(name=self.name)
+        self.bb.register_key(keys.TIME_S, access=Access.READ)
+
+    def initialise(self) -> None:
+        """Start the clock."""
+        self.start_s = float(self.bb.get(keys.TIME_S))
+
+    def update(self) -> Status:
+        """The child's status, or FAILURE when time is up."""
+        elapsed = float(self.bb.get(keys.TIME_S)) - self.start_s
+        if self.decorated.status == Status.RUNNING and elapsed >= self.duration_s:
+            self.feedback_message = f"timed out after {elapsed:.1f} s"
+            self.decorated.stop(Status.INVALID)
+            return Status.FAILURE
+        self.feedback_message = f"{elapsed:.1f} of {self.duration_s:g} s"
+        return self.decorated.status

@@ -1,0 +1,121 @@
+"""The search (Algorithm 2): turn once in place, scoring every frame (Algorithms 3 and 4).
+
+RotateScan asks for a frame on every tick while it turns at a set rate, scores each frame
+against the imagined object (proposals, colour filter, deep similarity) and stops the robot
+on the first tick whose best box reaches the threshold. The magnified variant renders through
+the camera's optical zoom (see perception.magnify). A full turn without a match is a FAILURE,
+so a selector can move on to the magnified turn and then to the corner tour.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from py_trees.common import Access, Status
+
+from behaviours import keys
+from behaviours.sensors import _RobotBehaviour
+from perception.matcher import Candidate, MatchConfig, best_match, score_frame
+
+
+@dataclass(frozen=True)
+class Match:
+    """A box accepted as the object, with where it was seen.
+
+    Attributes:
+        candidate: The box and its scores.
+        zoom: The zoom of the frame it was found in.
+        stamp_s: Simulated time of that frame.
+        width_px: Width of that frame.
+        height_px: Height of that frame.
+    """
+
+    candidate: Candidate
+    zoom: float
+    stamp_s: float
+    width_px: int
+    height_px: int
+
+
+class RotateScan(_RobotBehaviour):
+    """One full turn in place, matching every frame; stops at the first match.
+
+    Args:
+        zoom: Camera zoom of the frames (1: plain turn, 2: the magnified turn).
+        angular_radps: Turn rate.
+        config: Match settings (threshold, proposal and colour settings).
+
+    Blackboard variables:
+        /sensors/camera [r], /localisation/pose [r]
+        /imagination/colours [r], /imagination/features [r]
+        /services/similarity [r]
+        /sensors/camera_request [w]: a frame at this zoom, every tick.
+        /search/candidates [w]: the last frame's scored boxes.
+        /search/match [w]: the accepted match.
+        /search/rotations [w]: turns completed.
+    """
+
+    def __init__(self, zoom: float = 1.0, angular_radps: float = 0.5,
+                 config: MatchConfig | None = None, name: str = "RotateScan") -> None:
+        super().__init__(name)
+        self.zoom = zoom
+        self.angular_radps = angular_radps
+        self.config = config or MatchConfig()
+        for key in (keys.CAMERA, keys.POSE, keys.COLOURS, keys.FEATURES, keys.SIMILARITY):
+            self.bb.register_key(key, access=Access.READ)
+        for key in (keys.CAMERA_REQUEST, keys.CANDIDATES, keys.MATCH, keys.ROTATIONS):
+            self.bb.register_key(key, access=Access.WRITE)
+        self.bb.set(keys.CANDIDATES, [], overwrite=False)
+        self.bb.set(keys.MATCH, None, overwrite=False)
+        self.bb.set(keys.ROTATIONS, 0, overwrite=False)
+        self.turned_rad = 0.0
+        self.last_yaw: float | None = None
+        self.frames = 0
+
+    def initialise(self) -> None:
+        """Start a turn from the current heading."""
+        self.turned_rad = 0.0
+        self.last_yaw = None
+        self.frames = 0
+        self.bb.set(keys.MATCH, None)
+
+    def update(self) -> Status:
+        """RUNNING while turning; SUCCESS on a match; FAILURE after a full turn."""
+        yaw = float(self.bb.get(keys.POSE)[2])
+        if self.last_yaw is not None:
+            self.turned_rad += abs(math.remainder(yaw - self.last_yaw, math.tau))
+        self.last_yaw = yaw
+        frame = self.bb.get(keys.CAMERA)
+        if frame is not None:
+            self.frames += 1
+            candidates = score_frame(frame.rgb, self.bb.get(keys.COLOURS),
+                                     self.bb.get(keys.FEATURES), self.bb.get(keys.SIMILARITY),
+                                     self.config)
+            self.bb.set(keys.CANDIDATES, candidates)
+            match = best_match(candidates, self.config.threshold)
+            if match is not None:
+                self._robot.drive(0.0, 0.0)
+                self.bb.set(keys.MATCH, Match(match, self.zoom, frame.stamp_s,
+                                              frame.intrinsics.width_px,
+                                              frame.intrinsics.height_px))
+                self.feedback_message = (f"match {match.score:.2f} at box "
+                                         f"{match.box.as_tuple()} after "
+                                         f"{math.degrees(self.turned_rad):.0f} deg")
+                return Status.SUCCESS
+        if self.turned_rad >= math.tau:
+            self._robot.drive(0.0, 0.0)
+            self.bb.set(keys.ROTATIONS, int(self.bb.get(keys.ROTATIONS)) + 1)
+            self.feedback_message = f"full turn, {self.frames} frames, no match"
+            return Status.FAILURE
+        self.bb.set(keys.CAMERA_REQUEST, self.zoom)
+        self._robot.drive(0.0, self.angular_radps)
+        best = self.bb.get(keys.CANDIDATES)
+        top = f", best {best[0].score:.2f}" if best else ""
+        self.feedback_message = f"turned {math.degrees(self.turned_rad):.0f} deg{top}"
+        return Status.RUNNING
+
+    def terminate(self, new_status: Status) -> None:
+        """Stop the wheels however it ended."""
+        if self.robot is not None:
+            self.robot.drive(0.0, 0.0)

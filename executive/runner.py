@@ -1,0 +1,266 @@
+"""The runner: ticks the fetch tree in lock-step with the simulation and keeps the record.
+
+Each control period: tick the tree once, then step the world ``physics_hz / control_hz``
+physics steps (STYLE.md 9: not py_trees' tick_tock, which sleeps on the wall clock). The
+run is deterministic for a scenario and seed. While it runs, events go to
+``events.jsonl`` line by line (flushed, so a crash loses nothing); at the end the folder
+gets the final snapshot, ``summary.json``, the imagined images, the map picture and the
+camera GIF (see :mod:`executive.run_folder`). The executive reads only the robot interface;
+the world's ground truth is read here for scoring and pictures, never by the tree.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import py_trees
+from py_trees.common import Status
+
+from behaviours import keys
+from executive.run_folder import RunRecorder
+from executive.services import Services, load_services
+from executive.tree import TreeConfig, create_root
+from sim_world.scenario import Scenario
+from sim_world.world import World
+
+PHASES = ("Understand", "GoToRoom", "Search", "Timeout AlignAndApproach", "Report")
+REACHED_M = 0.5
+FACING_RAD = math.radians(30.0)
+
+
+@dataclass(frozen=True)
+class FetchOptions:
+    """One mission.
+
+    Attributes:
+        scenario: The world, the objects and (unless overridden) the command.
+        out_dir: The run folder.
+        snapshots: ``change``, ``every``, ``final`` or ``none``.
+        unicode: Snapshots with unicode symbols rather than ASCII.
+        gui: Open the pybullet GUI.
+        tree: The tree's settings.
+        gif_every: Keep every n-th camera frame in the GIF.
+    """
+
+    scenario: Scenario
+    out_dir: Path
+    snapshots: str = "change"
+    unicode: bool = False
+    gui: bool = False
+    tree: TreeConfig = dataclasses.field(default_factory=TreeConfig)
+    gif_every: int = 2
+
+
+def _snapshot(root: py_trees.behaviour.Behaviour, unicode: bool) -> str:
+    render = py_trees.display.unicode_tree if unicode else py_trees.display.ascii_tree
+    return render(root, show_status=True)
+
+
+def _statuses(root: py_trees.behaviour.Behaviour) -> dict[str, tuple[str, str]]:
+    return {b.name: (b.status.name, b.feedback_message) for b in root.iterate()}
+
+
+def _changed_keys(bb: py_trees.blackboard.Client, before: dict[str, int]) -> list[str]:
+    """Non-sensor keys whose value object changed since ``before`` (updated in place)."""
+    changed = []
+    for key in _WATCHED:
+        try:
+            value = bb.get(key)
+        except KeyError:
+            continue
+        ident = id(value)
+        if before.get(key) != ident:
+            before[key] = ident
+            changed.append(key)
+    return changed
+
+
+_WATCHED = (keys.TEXT, keys.ROOM, keys.DESCRIPTION, keys.IMAGES, keys.GOAL_DESIRED,
+            keys.GOAL_ADJUSTED, keys.PATH, keys.MATCH, keys.ROTATIONS, keys.OUTCOME)
+
+
+def _summarise(value: Any) -> Any:
+    """A JSON-able short form of a blackboard value for the event log."""
+    if value is None or isinstance(value, str | int | float | bool):
+        return value
+    if isinstance(value, tuple) and all(isinstance(v, float | int) for v in value):
+        return [round(float(v), 3) for v in value]
+    if isinstance(value, np.ndarray):
+        return f"array{tuple(value.shape)}"
+    if isinstance(value, list):
+        return f"{len(value)} items"
+    if dataclasses.is_dataclass(value):
+        return repr(value)[:200]
+    return type(value).__name__
+
+
+def score_against_ground_truth(world: World, expected: int | None
+                               ) -> tuple[bool | None, int | None, list[dict[str, float]]]:
+    """(target_reached, chosen_object, per-object distance and bearing) from ground truth.
+
+    The chosen object is the nearest fruit within ``REACHED_M`` (robot centre to fruit
+    centre, in the plane) that the robot faces within ``FACING_RAD``; the target is reached
+    when it is the expected one. With no object expected, target_reached is None.
+    """
+    x, y, yaw = world.robot_pose()
+    rows = []
+    for obj in world.objects:
+        dx, dy = obj.placed.x_m - x, obj.placed.y_m - y
+        rows.append({"distance_m": round(math.hypot(dx, dy), 3),
+                     "bearing_deg": round(math.degrees(math.remainder(math.atan2(dy, dx) - yaw,
+                                                                      math.tau)), 1)})
+    near = [i for i, r in enumerate(rows) if r["distance_m"] <= REACHED_M
+            and abs(math.radians(r["bearing_deg"])) <= FACING_RAD]
+    chosen = min(near, key=lambda i: rows[i]["distance_m"]) if near else None
+    reached = None if expected is None or expected < 0 else chosen == expected
+    return reached, chosen, rows
+
+
+def run_fetch(options: FetchOptions, services: Services | None = None,
+              echo: Callable[[str], None] = print) -> dict[str, Any]:
+    """Run one fetch mission in the simulator and write its run folder.
+
+    Args:
+        options: The mission.
+        services: Loaded models (default: loaded once per process).
+        echo: Where snapshots go.
+
+    Returns:
+        The summary (also written to ``summary.json``).
+    """
+    wall0 = time.perf_counter()
+    scenario = options.scenario
+    config = options.tree
+    services = services or load_services(scenario.layout, audio=scenario.command_audio
+                                         is not None)
+    py_trees.blackboard.Blackboard.clear()
+    rng = np.random.default_rng([scenario.seed, 301])
+    root = create_root(scenario.layout, config)
+    tree = py_trees.trees.BehaviourTree(root)
+    bb = py_trees.blackboard.Client(name="runner")
+    for key in (keys.UTTERANCE, keys.TEXT, keys.IMAGINE, keys.SIMILARITY, keys.PLANNER,
+                keys.LOCALISER, keys.TRANSCRIBER):
+        bb.register_key(key, access=py_trees.common.Access.WRITE)
+    for key in (*_WATCHED, keys.POSE, keys.CAMERA, keys.CANDIDATES):
+        bb.register_key(key, access=py_trees.common.Access.READ)
+    recorder = RunRecorder(options.out_dir, scenario, gif_every=options.gif_every)
+    with World(scenario, _world_config(options.gui)) as world:
+        stack = services.navigation(rng)
+        sx, sy, syaw = scenario.robot_start
+        stack.localiser.start_at(sx, sy, math.radians(syaw))
+        bb.set(keys.UTTERANCE, scenario.command_audio)
+        bb.set(keys.TEXT, scenario.command_text)
+        bb.set(keys.IMAGINE, services.imaginer)
+        bb.set(keys.SIMILARITY, services.similarity)
+        bb.set(keys.PLANNER, stack)
+        bb.set(keys.LOCALISER, stack.localiser)
+        bb.set(keys.TRANSCRIBER, services.transcriber)
+        tree.setup(robot=world.robot, rng=rng)
+        steps_per_tick = round(world.config.physics_hz / config.control_hz)
+        seen: dict[str, int] = {}
+        before = _statuses(root)
+        phases = _PhaseClock(root)
+        ticks = 0
+        recorder.event(world.time_s, "start", command=scenario.command_text,
+                       audio=str(scenario.command_audio) if scenario.command_audio else None,
+                       seed=scenario.seed)
+        try:
+            while root.status not in (Status.SUCCESS, Status.FAILURE):
+                tree.tick()
+                ticks += 1
+                now = world.time_s
+                after = _statuses(root)
+                changed = {n: s for n, s in after.items() if before.get(n, ("", ""))[0] != s[0]}
+                for name, (status, message) in changed.items():
+                    recorder.event(now, "status", behaviour=name, status=status,
+                                   message=message)
+                keys_changed = _changed_keys(bb, seen)
+                for key in keys_changed:
+                    recorder.event(now, "blackboard", key=key, value=_summarise(bb.get(key)))
+                phases.update(now)
+                frame = bb.get(keys.CAMERA)
+                if frame is not None:
+                    recorder.frame(frame.rgb, bb.get(keys.CANDIDATES), config.match.threshold)
+                recorder.pose(bb.get(keys.POSE), world.robot_pose())
+                if options.snapshots == "every" or (options.snapshots == "change" and changed):
+                    echo(f"--- tick {ticks}, t={now:.1f} s" + (
+                        f", changed: {', '.join(keys_changed)}" if keys_changed else ""))
+                    echo(_snapshot(root, options.unicode))
+                before = after
+                if root.status in (Status.SUCCESS, Status.FAILURE):
+                    break
+                world.step(steps_per_tick)
+        finally:
+            world.robot.drive(0.0, 0.0)
+            tree.shutdown()
+        outcome = bb.get(keys.OUTCOME)
+        reached, chosen, distances = score_against_ground_truth(world, scenario.expect_target)
+        final = _snapshot(root, options.unicode)
+        if options.snapshots == "final":
+            echo(final)
+        summary = {
+            "outcome": outcome.kind if outcome else "failed",
+            "reason": outcome.reason if outcome else "the tree ended without an outcome",
+            "room": _get(bb, keys.ROOM),
+            "description": _get(bb, keys.DESCRIPTION),
+            "text": _get(bb, keys.TEXT),
+            "target_reached": reached,
+            "chosen_object": chosen,
+            "expected_target": scenario.expect_target if scenario.expect_target != -1 else None,
+            "match_score": (round(bb.get(keys.MATCH).candidate.score, 4)
+                            if _get(bb, keys.MATCH) else None),
+            "sim_time_s": round(world.time_s, 2),
+            "wall_time_s": round(time.perf_counter() - wall0, 2),
+            "ticks": ticks,
+            "phases": phases.table(),
+            "objects": distances,
+            "scenario": scenario.name,
+            "seed": scenario.seed,
+        }
+        recorder.finish(summary, final, _get(bb, keys.IMAGES) or [], world, stack,
+                        _get(bb, keys.PATH))
+    return summary
+
+
+def _get(bb: py_trees.blackboard.Client, key: str) -> Any:
+    try:
+        return bb.get(key)
+    except KeyError:
+        return None
+
+
+def _world_config(gui: bool):  # type: ignore[no-untyped-def]
+    from sim_world.config import WorldConfig
+
+    return dataclasses.replace(WorldConfig(), gui=gui)
+
+
+class _PhaseClock:
+    """Simulated and wall time spent in each top-level phase."""
+
+    def __init__(self, root: py_trees.behaviour.Behaviour) -> None:
+        self.nodes = {b.name: b for b in root.iterate() if b.name in PHASES}
+        self.started: dict[str, tuple[float, float]] = {}
+        self.done: dict[str, dict[str, float | str]] = {}
+
+    def update(self, now_s: float) -> None:
+        wall = time.perf_counter()
+        for name, node in self.nodes.items():
+            if name in self.done:
+                continue
+            if node.status != Status.INVALID and name not in self.started:
+                self.started[name] = (now_s, wall)
+            if node.status in (Status.SUCCESS, Status.FAILURE) and name in self.started:
+                t0, w0 = self.started[name]
+                self.done[name] = {"sim_s": round(now_s - t0, 2), "wall_s": round(wall - w0, 2),
+                                   "status": node.status.name}
+
+    def table(self) -> dict[str, dict[str, float | str]]:
+        return dict(self.done)

@@ -1,0 +1,183 @@
+"""The fetch tree, composed from small factories (py_trees idioms, not one long function).
+
+```
+Executive (Parallel: succeeds when FetchAndReport does)
+├── Sensors2BB (Sequence): Camera2BB, Scan2BB, Odometry2BB, Localise
+└── FetchAndReport (Sequence, memory)
+    ├── Mission (Selector, memory)
+    │   ├── Timeout (mission limit)
+    │   │   └── Steps (Sequence, memory)
+    │   │       ├── Understand: Transcribe, ParseCommand, Imagine
+    │   │       ├── GoToRoom: Retry(Timeout(SampleGoal, PlanPath, FollowPath))
+    │   │       ├── Search (Selector, memory): RotateScan, RotateScan x2,
+    │   │       │   CornerTour (Selector: per corner GoTo, RotateScan, RotateScan x2),
+    │   │       │   Declare not_found (FAILURE)
+    │   │       ├── Timeout(AlignAndApproach)
+    │   │       └── Declare fetched
+    │   └── Conclude (records why the steps failed)
+    └── Report
+```
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import py_trees
+from py_trees.common import ParallelPolicy, Status
+
+from behaviours import keys
+from behaviours.approach import AlignAndApproach, ApproachConfig
+from behaviours.command import Imagine, ParseCommand, Transcribe
+from behaviours.navigate import FollowPath, GoalSource, PlanPath, SampleGoal
+from behaviours.outcome import Outcome
+from behaviours.report import Conclude, Declare, Report, SimTimeout
+from behaviours.search import RotateScan
+from behaviours.sensors import Camera2BB, Localise, Odometry2BB, Scan2BB
+from perception.magnify import MAGNIFY_ZOOM
+from perception.matcher import MatchConfig
+from sim_world.house import HouseLayout, Room
+
+
+@dataclass(frozen=True)
+class TreeConfig:
+    """Settings of the fetch tree (times are simulated seconds).
+
+    Attributes:
+        control_hz: Tick rate.
+        imagined: Pictures imagined per command.
+        scan_radps: Turn rate of the search rotations.
+        magnify_zoom: Camera zoom of the second rotation.
+        goal_retries: Attempts to reach a goal (each resamples it).
+        goal_radius_m: Radius of Algorithm 1's disc around the room's stored goal.
+        mission_limit_s: The whole mission's limit.
+        goto_limit_s: Limit of one drive to a goal.
+        approach_limit_s: Limit of the approach.
+        match: Per-frame match settings (threshold and all).
+        approach: Algorithm 5's settings.
+    """
+
+    control_hz: float = 10.0
+    imagined: int = 4
+    scan_radps: float = 0.5
+    magnify_zoom: float = MAGNIFY_ZOOM
+    goal_retries: int = 3
+    goal_radius_m: float = 0.5
+    mission_limit_s: float = 600.0
+    goto_limit_s: float = 90.0
+    approach_limit_s: float = 60.0
+    match: MatchConfig = field(default_factory=MatchConfig)
+    approach: ApproachConfig = field(default_factory=ApproachConfig)
+
+    @property
+    def rotate_limit_s(self) -> float:
+        """A full turn's time with a margin."""
+        return 1.5 * math.tau / self.scan_radps + 5.0
+
+
+def corner_order(room: Room) -> list[tuple[float, float]]:
+    """The room's corners as a tour: nearest first from the stored goal, then nearest next."""
+    left = list(room.corners_xy_m)
+    here = room.goal_xy_m
+    tour = []
+    while left:
+        nxt = min(left, key=lambda c: math.dist(c, here))
+        left.remove(nxt)
+        tour.append(nxt)
+        here = nxt
+    return tour
+
+
+def sensors_branch() -> py_trees.behaviour.Behaviour:
+    """Data gathering, every tick."""
+    return py_trees.composites.Sequence("Sensors2BB", memory=False, children=[
+        Camera2BB(), Scan2BB(), Odometry2BB(), Localise()])
+
+
+def understand(layout: HouseLayout, config: TreeConfig) -> py_trees.behaviour.Behaviour:
+    """Transcribe (if audio), parse, imagine."""
+    return py_trees.composites.Sequence("Understand", memory=True, children=[
+        Transcribe(), ParseCommand(layout.room_aliases), Imagine(config.imagined)])
+
+
+def go_to(name: str, desired: GoalSource, config: TreeConfig, radius_m: float
+          ) -> py_trees.behaviour.Behaviour:
+    """Sample a goal, plan and drive; retried with a fresh goal when any step fails."""
+    dt = 1.0 / config.control_hz
+    attempt = py_trees.composites.Sequence(f"{name} attempt", memory=True, children=[
+        SampleGoal(desired, radius_m, name=f"SampleGoal {name}"),
+        PlanPath(name=f"PlanPath {name}"), FollowPath(dt, name=f"FollowPath {name}")])
+    return py_trees.decorators.Retry(name, SimTimeout(attempt, config.goto_limit_s,
+                                                      name=f"Timeout {name}"),
+                                     config.goal_retries)
+
+
+def rotations(suffix: str, config: TreeConfig) -> list[py_trees.behaviour.Behaviour]:
+    """The plain and the magnified turn, each with its timeout."""
+    plain = RotateScan(1.0, config.scan_radps, config.match, name=f"RotateScan{suffix}")
+    magnified = RotateScan(config.magnify_zoom, config.scan_radps, config.match,
+                           name=f"RotateScan x{config.magnify_zoom:g}{suffix}")
+    return [SimTimeout(b, config.rotate_limit_s, name=f"Timeout {b.name}")
+            for b in (plain, magnified)]
+
+
+def _room(layout: HouseLayout, bb: Any) -> Room:
+    room = layout.resolve_room(bb.get(keys.ROOM))
+    if room is None:
+        raise KeyError(f"unknown room {bb.get(keys.ROOM)!r}")
+    return room
+
+
+def corner_tour(layout: HouseLayout, config: TreeConfig) -> py_trees.behaviour.Behaviour:
+    """Visit the commanded room's corners in tour order, both turns at each."""
+    corners = []
+    for k in range(4):
+        def desired(bb: Any, k: int = k) -> tuple[float, float]:
+            return corner_order(_room(layout, bb))[k]
+
+        # Reaching a corner is best effort: scanning from wherever the robot got to helps.
+        reach = py_trees.decorators.FailureIsSuccess(
+            f"Reach corner {k + 1}", go_to(f"GoToCorner{k + 1}", desired, config, 0.2))
+        scans = py_trees.composites.Selector(f"Scan corner {k + 1}", memory=True,
+                                             children=rotations(f" c{k + 1}", config))
+        corners.append(py_trees.composites.Sequence(f"Corner {k + 1}", memory=True,
+                                                    children=[reach, scans]))
+    return py_trees.composites.Selector("CornerTour", memory=True, children=corners)
+
+
+def search(layout: HouseLayout, config: TreeConfig) -> py_trees.behaviour.Behaviour:
+    """Algorithm 2: turn, turn magnified, tour the corners; else not found."""
+    not_found = Declare(Outcome("not_found", "task done, no matched object in the room"),
+                        Status.FAILURE, name="NotFound")
+    return py_trees.composites.Selector("Search", memory=True, children=[
+        *rotations("", config), corner_tour(layout, config), not_found])
+
+
+def create_root(layout: HouseLayout, config: TreeConfig | None = None
+                ) -> py_trees.behaviour.Behaviour:
+    """The whole fetch tree for a house."""
+    config = config or TreeConfig()
+
+    def room_goal(bb: Any) -> tuple[float, float]:
+        return _room(layout, bb).goal_xy_m
+
+    steps = py_trees.composites.Sequence("Steps", memory=True, children=[
+        understand(layout, config),
+        go_to("GoToRoom", room_goal, config, config.goal_radius_m),
+        search(layout, config),
+        SimTimeout(AlignAndApproach(config.approach), config.approach_limit_s,
+                   name="Timeout AlignAndApproach"),
+        Declare(Outcome("fetched", "stopped at the matched object"), Status.SUCCESS,
+                name="Fetched"),
+    ])
+    mission = py_trees.composites.Selector("Mission", memory=True, children=[
+        SimTimeout(steps, config.mission_limit_s, name="MissionLimit"), Conclude(steps)])
+    fetch_and_report = py_trees.composites.Sequence("FetchAndReport", memory=True,
+                                                    children=[mission, Report()])
+    return py_trees.composites.Parallel(
+        # synchronise=False: the sensors branch succeeds every tick and must run every tick.
+        "Executive",
+        policy=ParallelPolicy.SuccessOnSelected([fetch_and_report], synchronise=False),
+        children=[sensors_branch(), fetch_and_report])
