@@ -1,0 +1,58 @@
+"""A fake robot implementing the robot interface, for behaviour tests without a simulator."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from sim_world.interface import CameraIntrinsics, Frame, LaserScan, Odometry
+
+
+class FakeRobot:
+    """Integrates commanded twists exactly; frames and the range ahead are scripted.
+
+    Args:
+        frames: A function (yaw_rad, zoom) -> (H, W, 3) image, or None for blank frames.
+        ahead_m: A function (x_m) -> range straight ahead, or None for 5 m.
+    """
+
+    def __init__(self, frames=None, ahead_m=None, dt_s: float = 0.1) -> None:
+        self.x, self.y, self.yaw, self.t = 0.0, 0.0, 0.0, 0.0
+        self.v = self.w = 0.0
+        self.frames = frames
+        self.ahead = ahead_m
+        self.dt_s = dt_s
+        self.commands: list[tuple[float, float]] = []
+        self.renders: list[float] = []
+
+    def step(self) -> None:
+        """Advance one control period."""
+        self.x += self.v * math.cos(self.yaw) * self.dt_s
+        self.y += self.v * math.sin(self.yaw) * self.dt_s
+        self.yaw = math.remainder(self.yaw + self.w * self.dt_s, math.tau)
+        self.t += self.dt_s
+
+    def camera(self, zoom: float = 1.0) -> Frame:
+        self.renders.append(zoom)
+        rgb = (np.full((240, 320, 3), 128, np.uint8) if self.frames is None
+               else self.frames(self.yaw, zoom))
+        hfov = math.degrees(2 * math.atan(math.tan(math.radians(40.0)) / zoom))
+        return Frame(rgb, CameraIntrinsics(320, 240, hfov), self.t)
+
+    def scan(self) -> LaserScan:
+        ranges = np.full(181, 5.0, np.float32)
+        if self.ahead is not None:
+            ranges[85:96] = self.ahead(self.x)
+        return LaserScan(ranges, -math.pi / 2, math.pi / 2, math.radians(1.0), 0.02, 30.0,
+                         self.t)
+
+    def odometry(self) -> Odometry:
+        return Odometry(self.x, self.y, self.yaw, self.v, self.w, self.t)
+
+    def drive(self, linear_mps: float, angular_radps: float) -> None:
+        self.v, self.w = float(linear_mps), float(angular_radps)
+        self.commands.append((self.v, self.w))
+
+    def time_s(self) -> float:
+        return self.t

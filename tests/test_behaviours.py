@@ -1,0 +1,220 @@
+"""Behaviours tick by tick against a fake robot (no simulator, no models)."""
+
+import math
+
+import cv2
+import numpy as np
+import py_trees
+import pytest
+from py_trees.common import Access, Status
+
+from behaviours import keys
+from behaviours.approach import AlignAndApproach, ApproachConfig, unzoom
+from behaviours.navigate import FollowPath
+from behaviours.report import SimTimeout
+from behaviours.search import Match, RotateScan
+from behaviours.sensors import Camera2BB
+from executive.tree import TreeConfig, corner_order, create_root
+from perception.matcher import Candidate, MatchConfig, imagined_colours
+from perception.proposals import Box
+from sim_world.house import DEFAULT_HOUSE
+from tests.fakes import FakeRobot
+
+OBJECT_XY = (3.0, 0.0)
+FX = 160 / math.tan(math.radians(40))
+
+
+@pytest.fixture(autouse=True)
+def _clear_blackboard():
+    py_trees.blackboard.Blackboard.clear()
+    yield
+    py_trees.blackboard.Blackboard.clear()
+
+
+class StubSimilarity:
+    """Scores a crop by its share of orange pixels (the real model is tested elsewhere)."""
+
+    def similarity_to_features(self, reference, crops):
+        out = []
+        for crop in crops:
+            r, g, b = (crop[..., i].astype(int) for i in range(3))
+            out.append(float(((r > 180) & (g > 80) & (g < 170) & (b < 80)).mean()) * 1.5)
+        return np.array(out, np.float32)
+
+
+def _orange_at(robot):
+    """Frames with an orange disc where the object at OBJECT_XY would appear, if in view."""
+    def render(yaw, zoom):
+        frame = np.full((240, 320, 3), (120, 120, 125), np.uint8)
+        dx, dy = OBJECT_XY[0] - robot.x, OBJECT_XY[1] - robot.y
+        bearing = math.remainder(math.atan2(dy, dx) - yaw, math.tau)
+        if abs(bearing) < math.radians(38) / zoom:
+            u = int(160 - FX * zoom * math.tan(bearing))
+            radius = int(max(6, min(40, 25 / max(0.3, math.hypot(dx, dy)))) * zoom)
+            cv2.circle(frame, (u, 150), radius, (235, 130, 20), -1)
+        return frame
+    return render
+
+
+def _blackboard():
+    bb = py_trees.blackboard.Client(name="test")
+    for key in (keys.POSE, keys.COLOURS, keys.FEATURES, keys.SIMILARITY, keys.SCAN,
+                keys.CAMERA, keys.MATCH, keys.TIME_S, keys.PATH, keys.PLANNER):
+        bb.register_key(key, access=Access.WRITE)
+    disc = np.full((64, 64, 3), (200, 200, 205), np.uint8)
+    cv2.circle(disc, (32, 32), 20, (235, 130, 20), -1)
+    bb.set(keys.COLOURS, imagined_colours([disc]))
+    bb.set(keys.FEATURES, np.zeros((1, 1280), np.float32))
+    bb.set(keys.SIMILARITY, StubSimilarity())
+    bb.set(keys.TIME_S, 0.0)
+    return bb
+
+
+def _tick(behaviour, robot, bb, camera=None):
+    """One control period: sensors to the blackboard, tick, advance the fake."""
+    bb.set(keys.POSE, np.array([robot.x, robot.y, robot.yaw]))
+    bb.set(keys.SCAN, robot.scan())
+    bb.set(keys.TIME_S, robot.t)
+    if camera is not None:
+        camera.tick_once()
+    behaviour.tick_once()
+    robot.step()
+    return behaviour.status
+
+
+def test_camera_renders_only_when_asked():
+    robot = FakeRobot()
+    camera = Camera2BB()
+    camera.setup(robot=robot)
+    bb = py_trees.blackboard.Client(name="asker")
+    bb.register_key(keys.CAMERA_REQUEST, access=Access.WRITE)
+    bb.register_key(keys.CAMERA, access=Access.READ)
+    camera.tick_once()
+    assert bb.get(keys.CAMERA) is None and robot.renders == []
+    bb.set(keys.CAMERA_REQUEST, 2.0)
+    camera.tick_once()
+    assert bb.get(keys.CAMERA).intrinsics.hfov_deg < 50 and robot.renders == [2.0]
+    camera.tick_once()  # the request was used up
+    assert bb.get(keys.CAMERA) is None and robot.renders == [2.0]
+
+
+def _rotate_scan(robot, bb):
+    scan = RotateScan(1.0, 0.5, MatchConfig(threshold=0.5))
+    scan.setup(robot=robot)
+    camera = Camera2BB()
+    camera.setup(robot=robot)
+    return scan, camera
+
+
+def test_rotate_scan_stops_on_the_tick_a_frame_matches():
+    robot = FakeRobot()
+    robot.frames = _orange_at(robot)
+    robot.yaw = math.pi  # the object is behind the robot
+    bb = _blackboard()
+    scan, camera = _rotate_scan(robot, bb)
+    statuses = [_tick(scan, robot, bb, camera) for _ in range(200)
+                if scan.status != Status.SUCCESS]
+    assert statuses[-1] == Status.SUCCESS and set(statuses[:-1]) == {Status.RUNNING}
+    match = bb.get(keys.MATCH)
+    assert isinstance(match, Match) and match.candidate.score >= 0.5
+    # It turned about half a turn, no more than the camera's half angle past the object.
+    assert 0.5 * math.pi < scan.turned_rad < 1.5 * math.pi
+    assert robot.commands[-1] == (0.0, 0.0)
+
+
+def test_rotate_scan_fails_after_a_full_turn_without_a_match():
+    robot = FakeRobot()  # blank frames
+    bb = _blackboard()
+    scan, camera = _rotate_scan(robot, bb)
+    statuses = [_tick(scan, robot, bb, camera) for _ in range(200)
+                if scan.status not in (Status.SUCCESS, Status.FAILURE)]
+    assert statuses[-1] == Status.FAILURE and Status.SUCCESS not in statuses
+    turned = 0.5 * 0.1 * (len(statuses) - 1)
+    assert math.tau <= turned < math.tau + 0.2
+    assert robot.commands[-1] == (0.0, 0.0)
+
+
+def test_a_preempted_rotation_is_invalid_and_has_stopped_the_wheels():
+    robot = FakeRobot()
+    bb = _blackboard()
+    scan, camera = _rotate_scan(robot, bb)
+    for _ in range(5):
+        _tick(scan, robot, bb, camera)
+    assert scan.status == Status.RUNNING and robot.w > 0
+    scan.stop(Status.INVALID)
+    assert scan.status == Status.INVALID and robot.commands[-1] == (0.0, 0.0)
+
+
+@pytest.mark.parametrize("side", [+1, -1])
+def test_align_turns_towards_the_box_then_stops_at_the_safe_distance(side):
+    robot = FakeRobot(ahead_m=lambda x: OBJECT_XY[0] - x - 0.05)
+    robot.frames = _orange_at(robot)
+    robot.yaw = side * math.radians(15)  # object to the right (+1) or left (-1)
+    bb = _blackboard()
+    first = robot.camera().rgb
+    ys, xs = np.nonzero(first[..., 0] > 200)
+    bb.set(keys.MATCH, Match(Candidate(Box(int(xs.min()), int(ys.min()), int(np.ptp(xs)) + 1,
+                                           int(np.ptp(ys)) + 1), 0.9, 0.9), 1.0, 0.0, 320, 240))
+    approach = AlignAndApproach(ApproachConfig(safe_distance_m=0.3))
+    approach.setup(robot=robot)
+    camera = Camera2BB()
+    camera.setup(robot=robot)
+    statuses = [_tick(approach, robot, bb, camera) for _ in range(400)
+                if approach.status not in (Status.SUCCESS, Status.FAILURE)]
+    assert statuses[-1] == Status.SUCCESS
+    turns = [w for v, w in robot.commands if v == 0.0 and w != 0.0]
+    assert turns and all(np.sign(w) == -side for w in turns[:3])  # right: clockwise
+    assert abs(math.remainder(robot.yaw, math.tau)) < math.radians(6)
+    assert 0.2 <= OBJECT_XY[0] - robot.x - 0.05 <= 0.32
+    assert robot.commands[-1] == (0.0, 0.0)
+
+
+def test_a_magnified_box_maps_back_about_the_centre():
+    assert unzoom(Box(160, 120, 40, 20), 2.0, 320, 240) == Box(160, 120, 20, 10)
+    assert unzoom(Box(0, 0, 40, 40), 2.0, 320, 240) == Box(80, 60, 20, 20)
+
+
+def test_sim_timeout_fails_a_running_child_after_simulated_time():
+    bb = _blackboard()
+    child = py_trees.behaviours.Running(name="forever")
+    timeout = SimTimeout(child, 2.0)
+    statuses = []
+    for t in np.arange(0.0, 2.5, 0.5):
+        bb.set(keys.TIME_S, float(t))
+        timeout.tick_once()
+        statuses.append(timeout.status)
+    assert statuses == [Status.RUNNING] * 4 + [Status.FAILURE]
+    assert child.status == Status.INVALID
+
+
+def test_follow_path_preempted_stops_the_wheels():
+    robot = FakeRobot()
+    bb = _blackboard()
+
+    class Stack:
+        from navigation.pure_pursuit import FollowerConfig
+        follower = FollowerConfig()
+
+    bb.set(keys.PLANNER, Stack())
+    bb.set(keys.PATH, np.array([[0.0, 0.0], [2.0, 0.0]]))
+    follow = FollowPath()
+    follow.setup(robot=robot)
+    for _ in range(10):
+        _tick(follow, robot, bb)
+    assert follow.status == Status.RUNNING and robot.v > 0
+    follow.stop(Status.INVALID)
+    assert follow.status == Status.INVALID and robot.commands[-1] == (0.0, 0.0)
+
+
+def test_the_tree_has_every_phase_and_a_sensible_corner_order():
+    root = create_root(DEFAULT_HOUSE, TreeConfig())
+    names = {b.name for b in root.iterate()}
+    for name in ("Sensors2BB", "Camera2BB", "Localise", "Transcribe", "ParseCommand", "Imagine",
+                 "SampleGoal GoToRoom", "PlanPath GoToRoom", "FollowPath GoToRoom",
+                 "RotateScan", "RotateScan x2", "CornerTour", "AlignAndApproach", "Report"):
+        assert name in names
+    room = DEFAULT_HOUSE.room("kitchen")
+    tour = corner_order(room)
+    assert sorted(tour) == sorted(room.corners_xy_m)
+    assert math.dist(tour[0], room.goal_xy_m) == min(math.dist(c, room.goal_xy_m)
+                                                     for c in room.corners_xy_m)
