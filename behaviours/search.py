@@ -45,6 +45,8 @@ class RotateScan(_RobotBehaviour):
         zoom: Camera zoom of the frames (1: plain turn, 2: the magnified turn).
         angular_radps: Turn rate.
         config: Match settings (threshold, proposal and colour settings).
+        frame_every: Ask for a frame every this many ticks (at 0.5 rad/s and 10 Hz, every
+            third frame still sees an object in the 80 degree view about nine times).
 
     Blackboard variables:
         /sensors/camera [r], /localisation/pose [r]
@@ -57,9 +59,12 @@ class RotateScan(_RobotBehaviour):
     """
 
     def __init__(self, zoom: float = 1.0, angular_radps: float = 0.5,
-                 config: MatchConfig | None = None, name: str = "RotateScan") -> None:
+                 config: MatchConfig | None = None, frame_every: int = 3,
+                 name: str = "RotateScan") -> None:
         super().__init__(name)
         self.zoom = zoom
+        self.frame_every = max(1, frame_every)
+        self.ticks = 0
         self.angular_radps = angular_radps
         self.config = config or MatchConfig()
         for key in (keys.CAMERA, keys.POSE, keys.COLOURS, keys.FEATURES, keys.SIMILARITY):
@@ -78,6 +83,7 @@ class RotateScan(_RobotBehaviour):
         self.turned_rad = 0.0
         self.last_yaw = None
         self.frames = 0
+        self.ticks = 0
         self.bb.set(keys.MATCH, None)
 
     def update(self) -> Status:
@@ -108,7 +114,9 @@ class RotateScan(_RobotBehaviour):
             self.bb.set(keys.ROTATIONS, int(self.bb.get(keys.ROTATIONS)) + 1)
             self.feedback_message = f"full turn, {self.frames} frames, no match"
             return Status.FAILURE
-        self.bb.set(keys.CAMERA_REQUEST, self.zoom)
+        if self.ticks % self.frame_every == 0:
+            self.bb.set(keys.CAMERA_REQUEST, self.zoom)
+        self.ticks += 1
         self._robot.drive(0.0, self.angular_radps)
         best = self.bb.get(keys.CANDIDATES)
         top = f", best {best[0].score:.2f}" if best else ""

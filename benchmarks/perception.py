@@ -12,7 +12,9 @@ Prints, as one JSON object on its last line:
   goal and corners in several seeded scenes;
 - ``proposal_recall_after_colour``: the same after the colour filter, with the colours of
   images imagined from a description of that fruit;
-- ``false_boxes_removed``: share of proposals not on that fruit which the colour filter removes.
+- ``false_boxes_removed``: share of proposals not on that fruit which the colour filter removes;
+- ``similarity_threshold``: the threshold with the best F1 at telling the described fruit's box
+  from the other kept boxes, with the median scores of both.
 
     .venv/bin/python benchmarks/perception.py [--scenes N] [--voices-only]
 """
@@ -35,9 +37,9 @@ import numpy as np
 # benchmarks/sim_world.py would shadow the sim_world package: drop this folder from the path.
 sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__).parent.resolve()]
 
-from perception.colours import dominant_colours  # noqa: E402
 from perception.command import words_of  # noqa: E402
 from perception.imagination import Imaginer  # noqa: E402
+from perception.matcher import imagined_colours, score_frame  # noqa: E402
 from perception.proposals import Box, filter_by_colour, propose_boxes  # noqa: E402
 from perception.similarity import DeepSimilarity  # noqa: E402
 from perception.speech import Transcriber, read_wav  # noqa: E402
@@ -137,6 +139,18 @@ def rendered_frames(scenes: int) -> list[tuple[np.ndarray, list[tuple[tuple[str,
     return out
 
 
+def _best_threshold(right: np.ndarray, wrong: np.ndarray) -> tuple[float, float]:
+    """The threshold with the best F1 of "this box is the described fruit"."""
+    best = (0.5, 0.0)
+    for t in np.linspace(0.2, 0.95, 76):
+        tp, fp = float((right >= t).sum()), float((wrong >= t).sum())
+        fn = float((right < t).sum())
+        f1 = 2 * tp / max(1.0, 2 * tp + fp + fn)
+        if f1 > best[1]:
+            best = (float(t), f1)
+    return best
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--scenes", type=int, default=4, help="seeded scenes to render")
@@ -144,7 +158,7 @@ def main() -> None:
 
     imaginer = Imaginer()
     rng = np.random.default_rng(0)
-    colours = {key: dominant_colours(imaginer.imagine(text, 1, rng)[0])
+    colours = {key: imagined_colours(imaginer.imagine(text, 4, np.random.default_rng(1)))
                for key, text in DESCRIPTIONS.items()}
     frames = rendered_frames(args.scenes)
 
@@ -165,8 +179,20 @@ def main() -> None:
             false_total += len(false)
             false_removed += sum(b not in kept_boxes for b in false)
 
-    # Similarity: 16 crops of a frame against 4 imagined images.
+    # The similarity threshold, from data: the score of the box on the described fruit
+    # (IoU >= 0.5 with its ground truth) against the scores of every other kept box.
     similarity = DeepSimilarity()
+    right, wrong = [], []
+    for rgb, visible in frames:
+        for key, truth in visible:
+            images = imaginer.imagine(DESCRIPTIONS[key], 4, np.random.default_rng(1))
+            candidates = score_frame(rgb, imagined_colours(images), similarity.features(images),
+                                     similarity)
+            for c in candidates:
+                (right if c.box.iou(truth) >= 0.5 else wrong).append(c.score)
+    threshold, f1 = _best_threshold(np.array(right), np.array(wrong))
+
+    # Similarity speed: 16 crops of a frame against 4 imagined images.
     reference = similarity.features(imaginer.imagine("a fresh orange", 4, rng))
     rgb = frames[0][0]
     crops = [Box(int(x), int(y), 40, 40).crop(rgb)
@@ -216,6 +242,10 @@ def main() -> None:
         "proposal_recall": round(found / targets, 4),
         "proposal_recall_after_colour": round(found_after / targets, 4),
         "false_boxes_removed": round(false_removed / max(1, false_total), 4),
+        "similarity_threshold": round(threshold, 3),
+        "similarity_threshold_f1": round(f1, 3),
+        "similarity_right_median": round(float(np.median(right)), 3) if right else None,
+        "similarity_wrong_median": round(float(np.median(wrong)), 3) if wrong else None,
         "frames": len(frames),
         "fruit_in_view": targets,
     }

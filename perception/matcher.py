@@ -41,7 +41,7 @@ class MatchConfig:
 
     threshold: float = 0.55
     crop_margin: float = 0.15
-    max_crops: int = 16
+    max_crops: int = 8
     proposals: ProposalConfig = field(default_factory=ProposalConfig)
     colours: ColourFilterConfig = field(default_factory=ColourFilterConfig)
 
