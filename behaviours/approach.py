@@ -7,8 +7,9 @@ Phases, one per tick:
    the frame's centre column;
 3. approach: drive straight (steering gently on the tracked box) until the laser straight
    ahead reads the safe distance.
-If the track is lost, the behaviour re-acquires the object by matching the next frames
-around the last box; after ``reacquire_frames`` frames without it, it FAILS, so that the
+If the track is lost close up (the fruit drops out of view under the camera), the laser
+carries the last stretch; otherwise the behaviour re-acquires the object by matching the next
+frames around the last box; after ``reacquire_frames`` frames without it, it FAILS, so that the
 tree can fall back to the search.
 """
 
@@ -37,6 +38,8 @@ class ApproachConfig:
         speed_mps: Forward speed of the approach.
         steer_gain: Turn rate per pixel of offset while driving.
         safe_distance_m: Stop when the laser ahead reads this (from the lidar).
+        blind_m: Once approaching, a lost track within this laser range is not searched
+            for: the robot drives the rest straight on the laser.
         reacquire_frames: Frames to look for a lost object before failing.
         match: Settings of the re-acquisition match.
     """
@@ -47,6 +50,7 @@ class ApproachConfig:
     speed_mps: float = 0.2
     steer_gain: float = 0.003
     safe_distance_m: float = 0.25
+    blind_m: float = 0.6
     reacquire_frames: int = 10
     match: MatchConfig = field(default_factory=MatchConfig)
 
@@ -123,6 +127,18 @@ class AlignAndApproach(_RobotBehaviour):
             self.feedback_message = f"tracking {self.box.as_tuple()}" if self.box else ""
             return Status.RUNNING
         box = self.tracker.update(frame.rgb)
+        ahead = self.bb.get(keys.SCAN).ahead_m()
+        c = self.config
+        if box is None and self.phase == "approach" and ahead <= c.blind_m:
+            # Close up, the fruit drops out of the camera's view under the tray: the laser,
+            # which sees it, carries the last stretch straight on.
+            if ahead <= c.safe_distance_m:
+                self._robot.drive(0.0, 0.0)
+                self.feedback_message = f"stopped {ahead:.2f} m from the object (by laser)"
+                return Status.SUCCESS
+            self._robot.drive(c.speed_mps / 2, 0.0)
+            self.feedback_message = f"last stretch by laser, {ahead:.2f} m"
+            return Status.RUNNING
         if box is None:
             self._robot.drive(0.0, 0.0)
             found = self._reacquire(frame)
@@ -137,7 +153,6 @@ class AlignAndApproach(_RobotBehaviour):
         self.missing = 0
         self.box = box
         offset_px = box.centre[0] - frame.intrinsics.cx_px  # > 0: right of centre
-        c = self.config
         if self.phase == "align":
             if abs(offset_px) <= c.align_px:
                 self.phase = "approach"
@@ -146,7 +161,6 @@ class AlignAndApproach(_RobotBehaviour):
                 self._robot.drive(0.0, w)
                 self.feedback_message = f"aligning, {offset_px:+.0f} px off centre"
                 return Status.RUNNING
-        ahead = self.bb.get(keys.SCAN).ahead_m()
         if ahead <= c.safe_distance_m:
             self._robot.drive(0.0, 0.0)
             self.feedback_message = f"stopped {ahead:.2f} m from the object"

@@ -142,7 +142,7 @@ def rendered_frames(scenes: int) -> list[tuple[np.ndarray, list[tuple[tuple[str,
 def _best_threshold(right: np.ndarray, wrong: np.ndarray) -> tuple[float, float]:
     """The threshold with the best F1 of "this box is the described fruit"."""
     best = (0.5, 0.0)
-    for t in np.linspace(0.2, 0.95, 76):
+    for t in np.linspace(0.0, 0.95, 96):
         tp, fp = float((right >= t).sum()), float((wrong >= t).sum())
         fn = float((right < t).sum())
         f1 = 2 * tp / max(1.0, 2 * tp + fp + fn)
@@ -221,7 +221,7 @@ def main() -> None:
         if len(rows):
             tracker = Tracker()
             tracker.start(rgb, Box(int(cols.min()), int(rows.min()),
-                                   int(cols.ptp() + 1), int(rows.ptp() + 1)))
+                                   int(np.ptp(cols) + 1), int(np.ptp(rows) + 1)))
             for _ in range(30):
                 world.robot.drive(0.0, 0.3)
                 world.step(24)

@@ -1,9 +1,9 @@
 """Dominant colours of an object in a picture (the colour half of the paper's Algorithm 3).
 
 Pixels are clustered with k-means in CIE Lab (perceptually even, so distances mean what
-they look like); clusters that cover most of the picture's border are taken as background
-and left out; the remaining clusters, by share of the object's pixels, are its dominant
-colours. Reference: the paper's Algorithm 3; Lloyd's k-means with k-means++ seeding
+they look like); clusters that cover much of the picture's border, or that are not gathered
+in its centre, are taken as background and left out; the remaining clusters, by share of
+the object's pixels, are its dominant colours. Reference: the paper's Algorithm 3; Lloyd's k-means with k-means++ seeding
 (Arthur and Vassilvitskii 2007).
 """
 
@@ -79,7 +79,8 @@ def kmeans(points: NDArray[np.float32], k: int, rng: np.random.Generator, iterat
 
 
 def dominant_colours(image: NDArray[np.uint8], k: int = 4, rng: np.random.Generator | None = None,
-                     background_share: float = 0.35) -> list[Colour]:
+                     background_share: float = 0.35, central_share: float = 0.45
+                     ) -> list[Colour]:
     """The object's dominant colours, most common first, background clusters left out.
 
     Args:
@@ -88,6 +89,8 @@ def dominant_colours(image: NDArray[np.uint8], k: int = 4, rng: np.random.Genera
         rng: Seeding randomness (default: a fixed seed, so results repeat).
         background_share: A cluster holding more than this share of the border pixels is
             background.
+        central_share: A cluster with less than this share of its pixels in the central
+            quarter of the picture is background too.
 
     Returns:
         The object's colours with their shares (summing to 1); if everything looked like
@@ -102,11 +105,16 @@ def dominant_colours(image: NDArray[np.uint8], k: int = 4, rng: np.random.Genera
     border = np.concatenate([grid_labels[0], grid_labels[-1], grid_labels[:, 0],
                              grid_labels[:, -1]])
     border_share = np.bincount(border, minlength=len(centres)) / len(border)
-    keep = np.flatnonzero(border_share <= background_share)
+    # A cluster is the object's when it is rare on the border and gathered in the centre:
+    # a background split over several clusters by shading has each part under the border
+    # threshold, but spread over the whole picture (about a quarter of it in the centre).
+    centre = np.zeros((h, w), dtype=bool)
+    centre[h // 4 : 3 * h // 4, w // 4 : 3 * w // 4] = True
+    counts = np.bincount(labels, minlength=len(centres))
+    central = np.bincount(grid_labels[centre], minlength=len(centres)) / np.maximum(1, counts)
+    keep = np.flatnonzero((border_share <= background_share) & (central >= central_share))
     mask = np.isin(labels, keep)
     if not mask.any():
-        centre = np.zeros((h, w), dtype=bool)
-        centre[h // 4 : 3 * h // 4, w // 4 : 3 * w // 4] = True
         mask = centre.reshape(-1)
         keep = np.unique(labels[mask])
     rgb = image.reshape(-1, 3).astype(np.float64)

@@ -39,7 +39,7 @@ class MatchConfig:
         colours: Colour filter settings.
     """
 
-    threshold: float = 0.55
+    threshold: float = 0.2
     crop_margin: float = 0.15
     max_crops: int = 8
     proposals: ProposalConfig = field(default_factory=ProposalConfig)

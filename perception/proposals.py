@@ -169,7 +169,7 @@ class ColourFilterConfig:
         min_ratio: Smallest share of matching pixels for a box to be kept.
     """
 
-    hue_tolerance_deg: float = 14.0
+    hue_tolerance_deg: float = 22.0
     chroma_band: tuple[float, float] = (0.45, 1.8)
     grey_chroma: float = 12.0
     grey_tolerance: float = 14.0

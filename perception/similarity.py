@@ -29,9 +29,9 @@ from perception.errors import CheckpointError
 
 IMAGENET_MEAN = (0.485, 0.456, 0.406)
 IMAGENET_STD = (0.229, 0.224, 0.225)
-INPUT_PX = 112
+INPUT_PX = 96
 """Network input side. The crops are small (a fruit covers 20 to 80 pixels of a 320x240
-frame), so 224 only upsamples them further; 112 keeps 16 crops well inside the time budget
+frame), so 224 only upsamples them further; 96 keeps 16 crops inside the time budget
 (see benchmarks/perception.py)."""
 
 

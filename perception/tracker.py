@@ -24,10 +24,13 @@ class TrackerConfig:
     Attributes:
         max_scale_change: Largest factor by which the box area may change in one update.
         min_inside: Smallest share of the box that must lie inside the frame.
+        scale: Frames are resized by this factor before CSRT sees them (its cost grows with
+            the pixels; at 0.5 a 320x240 frame's update costs about a third).
     """
 
     max_scale_change: float = 1.8
     min_inside: float = 0.5
+    scale: float = 0.5
 
 
 class Tracker:
@@ -55,8 +58,10 @@ class Tracker:
                 or box.y + box.h > h:
             raise ValueError(f"box {box.as_tuple()} is empty or leaves the {w}x{h} frame")
         self._tracker = cv2.TrackerCSRT.create()
-        self._tracker.init(cv2.cvtColor(np.ascontiguousarray(rgb), cv2.COLOR_RGB2BGR),
-                           box.as_tuple())
+        k = self.config.scale
+        small = Box(round(box.x * k), round(box.y * k), max(2, round(box.w * k)),
+                    max(2, round(box.h * k)))
+        self._tracker.init(self._prepare(rgb), small.as_tuple())
         self._last = box
         self._started = True
 
@@ -70,15 +75,22 @@ class Tracker:
             raise RuntimeError("Tracker.update before Tracker.start")
         if self._tracker is None:
             return None
-        ok, rect = self._tracker.update(cv2.cvtColor(np.ascontiguousarray(rgb),
-                                                     cv2.COLOR_RGB2BGR))
-        box = Box(*(round(v) for v in rect)) if ok else None
+        ok, rect = self._tracker.update(self._prepare(rgb))
+        k = self.config.scale
+        box = Box(*(round(v / k) for v in rect)) if ok else None
         if box is not None and not self._plausible(box, rgb.shape[1], rgb.shape[0]):
             box = None
         if box is None:
             self._tracker = None
         self._last = box
         return box
+
+    def _prepare(self, rgb: NDArray[np.uint8]) -> NDArray[np.uint8]:
+        bgr = cv2.cvtColor(np.ascontiguousarray(rgb), cv2.COLOR_RGB2BGR)
+        if self.config.scale == 1.0:
+            return np.asarray(bgr, dtype=np.uint8)
+        return np.asarray(cv2.resize(bgr, None, fx=self.config.scale, fy=self.config.scale,
+                                     interpolation=cv2.INTER_AREA), dtype=np.uint8)
 
     def _plausible(self, box: Box, width: int, height: int) -> bool:
         if box.w < 2 or box.h < 2:
