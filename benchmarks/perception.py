@@ -151,6 +151,20 @@ def _best_threshold(right: np.ndarray, wrong: np.ndarray) -> tuple[float, float]
     return best
 
 
+def _precise_threshold(right: np.ndarray, wrong: np.ndarray, precision: float
+                       ) -> tuple[float, float]:
+    """The lowest threshold whose precision reaches ``precision``, and its recall.
+
+    A search scores dozens of frames per turn, so a per-box false positive rate compounds:
+    the mission needs precision more than the per-box F1 optimum gives.
+    """
+    for t in np.linspace(0.0, 0.95, 96):
+        tp, fp = float((right >= t).sum()), float((wrong >= t).sum())
+        if tp and tp / (tp + fp) >= precision:
+            return float(t), tp / len(right)
+    return 1.0, 0.0
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--scenes", type=int, default=4, help="seeded scenes to render")
@@ -191,6 +205,7 @@ def main() -> None:
             for c in candidates:
                 (right if c.box.iou(truth) >= 0.5 else wrong).append(c.score)
     threshold, f1 = _best_threshold(np.array(right), np.array(wrong))
+    strict = _precise_threshold(np.array(right), np.array(wrong), 0.9)
 
     # Similarity speed: 16 crops of a frame against 4 imagined images.
     reference = similarity.features(imaginer.imagine("a fresh orange", 4, rng))
@@ -244,6 +259,8 @@ def main() -> None:
         "false_boxes_removed": round(false_removed / max(1, false_total), 4),
         "similarity_threshold": round(threshold, 3),
         "similarity_threshold_f1": round(f1, 3),
+        "similarity_threshold_precision_0.9": round(strict[0], 3),
+        "similarity_recall_at_precision_0.9": round(strict[1], 3),
         "similarity_right_median": round(float(np.median(right)), 3) if right else None,
         "similarity_wrong_median": round(float(np.median(wrong)), 3) if wrong else None,
         "frames": len(frames),

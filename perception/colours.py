@@ -3,8 +3,8 @@
 Pixels are clustered with k-means in CIE Lab (perceptually even, so distances mean what
 they look like); clusters that cover much of the picture's border, or that are not gathered
 in its centre, are taken as background and left out; the remaining clusters, by share of
-the object's pixels, are its dominant colours. Reference: the paper's Algorithm 3; Lloyd's k-means with k-means++ seeding
-(Arthur and Vassilvitskii 2007).
+the object's pixels, are its dominant colours. Reference: the paper's Algorithm 3; Lloyd's
+k-means with k-means++ seeding (Arthur and Vassilvitskii 2007).
 """
 
 from __future__ import annotations

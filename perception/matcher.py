@@ -30,8 +30,9 @@ class MatchConfig:
     """Settings of the per-frame match.
 
     Attributes:
-        threshold: Smallest similarity for a match (chosen from rendered frames; see
-            benchmarks/perception.py).
+        threshold: Smallest similarity for a match: 0.26 gave the best F1 at telling the
+            described fruit's box from other colour-filtered boxes on 69 rendered frames
+            (benchmarks/perception.py; right boxes score 0.26 median, others 0.22).
         crop_margin: Share of the box side added on each side of a crop (context helps the
             CNN, as the imagined images show the fruit with some background).
         max_crops: Most crops scored per frame (the kept boxes with the best colour ratio).
@@ -39,7 +40,7 @@ class MatchConfig:
         colours: Colour filter settings.
     """
 
-    threshold: float = 0.2
+    threshold: float = 0.26
     crop_margin: float = 0.15
     max_crops: int = 8
     proposals: ProposalConfig = field(default_factory=ProposalConfig)

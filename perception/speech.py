@@ -88,9 +88,8 @@ def command_grammar(rooms: Iterable[str]) -> str:
         f"<where> = ({_alternatives(ROOM_PREPOSITIONS)}) [the] <room>;",
         # Size and shape may come on either side of freshness and colour:
         # "a small rotten apple", "a rotten small apple", "the curved green banana".
-        # "a bright orange": a tone alone before the fruit that is also a colour.
-        "<description> = [<size>] [<fresh>] [<fresh>] [<size>] [<shape>]"
-        " ([<colour>] [<shape>] <object> | <tone> (orange | oranges)) [<with>];",
+        "<description> = [<size>] [<fresh>] [<fresh>] [<size>] [<shape>] [<colour>] [<shape>]"
+        " <object> [<with>];",
         "public <command> = [<polite>] <request> [<article>] <description> <where> [please];",
     ]
     return "\n".join(rules) + "\n"

@@ -1,0 +1,58 @@
+"""Whole missions in the simulator (slow: marked e2e and sim)."""
+
+import json
+
+import pytest
+
+from executive.cli import main
+from executive.runner import FetchOptions, run_fetch
+from sim_world.scenario import load_scenario, scenario_from_dict
+
+pytestmark = [pytest.mark.e2e, pytest.mark.sim]
+
+
+def test_the_default_mission_fetches_the_orange(tmp_path, capsys):
+    out = tmp_path / "run"
+    code = main(["fetch", "get me a fresh ripe orange from the kitchen", "--snapshots", "final",
+                 "--out", str(out)])
+    printed = capsys.readouterr().out.strip().splitlines()
+    summary = json.loads(printed[-1])
+    assert code == 0 and summary["outcome"] == "fetched"
+    assert summary["target_reached"] is True and summary["chosen_object"] == 0
+    assert summary["wall_time_s"] < 60
+    for name in ("events.jsonl", "summary.json", "snapshot.txt", "imagined.png", "map.png",
+                 "camera.gif"):
+        assert (out / name).is_file(), name
+    events = [json.loads(line) for line in (out / "events.jsonl").read_text().splitlines()]
+    assert events[0]["event"] == "start" and events[-1]["event"] == "end"
+    assert any(e.get("behaviour") == "RotateScan" and e.get("status") == "SUCCESS"
+               for e in events)
+    assert "AlignAndApproach" in (out / "snapshot.txt").read_text()
+
+
+@pytest.mark.xfail(strict=True, reason="known limitation: with the orange absent, deep "
+                   "similarity (right boxes 0.26 median, wrong 0.22) accepts a false box; "
+                   "see the perception figures in the README")
+def test_an_absent_object_ends_not_found_after_the_corner_tour(tmp_path):
+    scenario = scenario_from_dict({
+        "name": "no-orange", "seed": 3,
+        "objects": [{"kind": "apple", "variant": "red", "room": "kitchen", "support": "table",
+                     "position": [9.3, 1.8]},
+                    {"kind": "banana", "variant": "yellow", "room": "hall"}],
+        "command": {"text": "get me a fresh ripe orange from the kitchen"},
+        "expect": {"target": "none"},
+    })
+    summary = run_fetch(FetchOptions(scenario, tmp_path / "run", snapshots="none"))
+    assert summary["outcome"] == "not_found", summary["reason"]
+    assert summary["target_reached"] is None and summary["chosen_object"] is None
+    events = (tmp_path / "run" / "events.jsonl").read_text()
+    assert '"behaviour": "Corner 4"' in events  # the whole tour was done
+
+
+def test_the_same_seed_gives_the_same_events(tmp_path):
+    scenario = load_scenario()
+    runs = []
+    for i in range(2):
+        run_fetch(FetchOptions(scenario, tmp_path / f"run{i}", snapshots="none"))
+        runs.append((tmp_path / f"run{i}" / "events.jsonl").read_text())
+    assert runs[0] == runs[1]
