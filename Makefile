@@ -33,8 +33,8 @@ system-packages:
 		$$SUDO apt-get update -q && $$SUDO apt-get install -y -q $$missing; fi
 
 demo: venv
-	$(BIN)/imagine scene --out $(DEMO_OUT)
-	@echo "scene pictures written to $(DEMO_OUT)/"
+	$(BIN)/imagine fetch "get me a fresh ripe orange from the kitchen" --snapshots final --out $(DEMO_OUT)
+	@echo "run folder: $(DEMO_OUT)/"
 
 lint: venv
 	$(BIN)/ruff check executive behaviours perception navigation sim_world tests benchmarks
