@@ -88,8 +88,11 @@ def command_grammar(rooms: Iterable[str]) -> str:
         f"<where> = ({_alternatives(ROOM_PREPOSITIONS)}) [the] <room>;",
         # Size and shape may come on either side of freshness and colour:
         # "a small rotten apple", "a rotten small apple", "the curved green banana".
-        "<description> = [<size>] [<fresh>] [<fresh>] [<size>] [<shape>] [<colour>] [<shape>]"
-        " <object> [<with>];",
+        # "a bright orange": a strong tone alone before the fruit that is also a colour
+        # (with every tone allowed there, "pale" crept in before plain oranges).
+        "<description> = [<size>] [<fresh>] [<fresh>] [<size>] [<shape>]"
+        " ([<colour>] [<shape>] <object> | (bright | deep | vivid) (orange | oranges))"
+        " [<with>];",
         "public <command> = [<polite>] <request> [<article>] <description> <where> [please];",
     ]
     return "\n".join(rules) + "\n"
