@@ -30,9 +30,9 @@ class MatchConfig:
     """Settings of the per-frame match.
 
     Attributes:
-        threshold: Smallest similarity for a match: 0.26 gave the best F1 at telling the
-            described fruit's box from other colour-filtered boxes on 69 rendered frames
-            (benchmarks/perception.py; right boxes score 0.26 median, others 0.22).
+        threshold: Smallest similarity for a match: 0.36 gave the best F1 (0.54) at telling
+            the described fruit's box from other colour-filtered boxes on 69 rendered frames
+            (benchmarks/perception.py; right boxes score 0.37 median, others 0.32).
         crop_margin: Share of the box side added on each side of a crop (context helps the
             CNN, as the imagined images show the fruit with some background).
         max_crops: Most crops scored per frame (the kept boxes with the best colour ratio).
@@ -40,7 +40,7 @@ class MatchConfig:
         colours: Colour filter settings.
     """
 
-    threshold: float = 0.26
+    threshold: float = 0.36
     crop_margin: float = 0.15
     max_crops: int = 8
     proposals: ProposalConfig = field(default_factory=ProposalConfig)

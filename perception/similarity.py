@@ -29,9 +29,9 @@ from perception.errors import CheckpointError
 
 IMAGENET_MEAN = (0.485, 0.456, 0.406)
 IMAGENET_STD = (0.229, 0.224, 0.225)
-INPUT_PX = 96
+INPUT_PX = 80
 """Network input side. The crops are small (a fruit covers 20 to 80 pixels of a 320x240
-frame), so 224 only upsamples them further; 96 keeps 16 crops inside the time budget
+frame), so 224 only upsamples them further; at 80, 16 crops took 32 ms against 44 at 96
 (see benchmarks/perception.py)."""
 
 
@@ -66,7 +66,8 @@ class DeepSimilarity:
         except RuntimeError as e:
             raise CheckpointError(f"{path}: not EfficientNet-Lite0 weights: "
                                   f"{str(e).splitlines()[0]}") from e
-        self.model = model.eval()
+        # channels-last measured faster here (16 crops: 35 ms against 49 ms, one run).
+        self.model = model.eval().to(memory_format=torch.channels_last)
         self.input_px = input_px
         self._mean = torch.tensor(IMAGENET_MEAN).view(1, 3, 1, 1)
         self._std = torch.tensor(IMAGENET_STD).view(1, 3, 1, 1)
@@ -77,7 +78,7 @@ class DeepSimilarity:
                               interpolation=cv2.INTER_AREA if min(im.shape[:2]) > side
                               else cv2.INTER_LINEAR) for im in images]
         x = torch.from_numpy(np.stack(resized)).permute(0, 3, 1, 2).float().div_(255.0)
-        return (x - self._mean) / self._std
+        return ((x - self._mean) / self._std).contiguous(memory_format=torch.channels_last)
 
     def features(self, images: Sequence[NDArray[np.uint8]]) -> NDArray[np.float32]:
         """(N, 1280) unit-length features of (H, W, 3) uint8 RGB images of any size."""
