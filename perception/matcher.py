@@ -30,9 +30,11 @@ class MatchConfig:
     """Settings of the per-frame match.
 
     Attributes:
-        threshold: Smallest similarity for a match: 0.36 gave the best F1 (0.54) at telling
-            the described fruit's box from other colour-filtered boxes on 69 rendered frames
-            (benchmarks/perception.py; right boxes score 0.37 median, others 0.32).
+        threshold: Smallest similarity for a match. On 69 rendered frames
+            (benchmarks/perception.py) right boxes score 0.37 median and other kept boxes
+            0.34; the best per-box F1 is at 0.27 (0.60), but a search scores dozens of
+            frames per turn and stops at the first box over the threshold, so it uses the
+            stricter 0.36 (the F1 optimum before the colour filter was tightened).
         crop_margin: Share of the box side added on each side of a crop (context helps the
             CNN, as the imagined images show the fruit with some background).
         max_crops: Most crops scored per frame (the kept boxes with the best colour ratio).

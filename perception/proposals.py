@@ -173,12 +173,12 @@ class ColourFilterConfig:
     """
 
     hue_tolerance_deg: float = 22.0
-    chroma_band: tuple[float, float] = (0.45, 1.8)
+    chroma_band: tuple[float, float] = (0.65, 1.8)
     grey_chroma: float = 12.0
     grey_tolerance: float = 14.0
     lightness_weight: float = 0.35
     min_share: float = 0.15
-    min_ratio: float = 0.2
+    min_ratio: float = 0.35
 
     def __post_init__(self) -> None:
         if self.hue_tolerance_deg <= 0 or self.grey_tolerance <= 0:

@@ -31,7 +31,7 @@ def test_the_default_mission_fetches_the_orange(tmp_path, capsys):
 
 
 @pytest.mark.xfail(strict=True, reason="known limitation: with the orange absent, deep "
-                   "similarity (right boxes 0.37 median, wrong 0.32) accepts a false box; "
+                   "similarity (right boxes 0.37 median, wrong 0.34) accepts a false box; "
                    "see the perception figures in the README")
 def test_an_absent_object_ends_not_found_after_the_corner_tour(tmp_path):
     scenario = scenario_from_dict({
@@ -56,3 +56,22 @@ def test_the_same_seed_gives_the_same_events(tmp_path):
         run_fetch(FetchOptions(scenario, tmp_path / f"run{i}", snapshots="none"))
         runs.append((tmp_path / f"run{i}" / "events.jsonl").read_text())
     assert runs[0] == runs[1]
+
+
+def test_an_object_behind_the_robot_on_arrival_is_found_by_the_rotation(tmp_path):
+    scenario = scenario_from_dict({
+        "name": "behind", "seed": 5,
+        "objects": [{"kind": "orange", "variant": "fresh", "room": "kitchen",
+                     "position": [6.0, 3.3]}],
+        "command": {"text": "get me a fresh ripe orange from the kitchen"},
+        "expect": {"target": 0},
+    })
+    summary = run_fetch(FetchOptions(scenario, tmp_path / "run", snapshots="none"))
+    assert summary["outcome"] == "fetched" and summary["target_reached"] is True
+    events = [json.loads(line) for line in (tmp_path / "run" / "events.jsonl").open()]
+    arrived = next(e for e in events if e.get("behaviour") == "GoToRoom"
+                   and e.get("status") == "SUCCESS")
+    found = next(e for e in events if e.get("behaviour") == "RotateScan"
+                 and e.get("status") == "SUCCESS")
+    turned_deg = float(found["message"].split("after ")[1].split(" deg")[0])
+    assert turned_deg > 45 and found["t"] > arrived["t"]
