@@ -58,8 +58,10 @@ class Conclude(py_trees.behaviour.Behaviour):
 
     def update(self) -> Status:
         """SUCCESS (the mission is over either way)."""
+        # The deepest failures: a failed node none of whose children failed (a leaf, or a
+        # timeout decorator that cancelled its running child).
         failed = [b for b in self.steps.iterate() if b.status == Status.FAILURE
-                  and not b.children]
+                  and not any(c.status == Status.FAILURE for c in b.children)]
         where = f"{failed[0].name}: {failed[0].feedback_message}" if failed else "unknown step"
         record(self.bb, Outcome.failed(where))
         self.feedback_message = str(self.bb.get(keys.OUTCOME).kind)

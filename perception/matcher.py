@@ -32,7 +32,7 @@ class MatchConfig:
     Attributes:
         threshold: Smallest similarity for a match. On 69 rendered frames
             (benchmarks/perception.py) right boxes score 0.37 median and other kept boxes
-            0.34; the best per-box F1 is at 0.27 (0.60), but a search scores dozens of
+            0.35; the best per-box F1 is at 0.25 (0.64), but a search scores dozens of
             frames per turn and stops at the first box over the threshold, so it uses the
             stricter 0.36 (the F1 optimum before the colour filter was tightened).
         crop_margin: Share of the box side added on each side of a crop (context helps the

@@ -88,6 +88,8 @@ class ProposalConfig:
         max_aspect: Largest ratio of the long side to the short side.
         min_side_px: Shortest side (a crop smaller than this is mostly upsampling noise to
             the similarity network; a fruit 2 m away is still about 10 pixels across).
+        max_side_px: Longest side (the longest fruit, an 18 cm banana, is about 70 pixels
+            long half a metre away; larger boxes are furniture, walls or doorways).
         retrieval: OpenCV contour retrieval mode (``cv2.RETR_LIST``: nested contours too).
         duplicate_iou: Boxes overlapping an earlier one this much are dropped.
     """
@@ -101,6 +103,7 @@ class ProposalConfig:
     max_area_frac: float = 0.35
     max_aspect: float = 5.0
     min_side_px: int = 8
+    max_side_px: int = 90
     retrieval: int = cv2.RETR_LIST
     duplicate_iou: float = 0.85
 
@@ -145,6 +148,8 @@ def propose_boxes(rgb: NDArray[np.uint8], config: ProposalConfig | None = None) 
         if not config.min_area_frac <= share <= config.max_area_frac:
             continue
         if max(bw, bh) > config.max_aspect * min(bw, bh) or min(bw, bh) < config.min_side_px:
+            continue
+        if max(bw, bh) > config.max_side_px:
             continue
         box = Box(int(x), int(y), int(bw), int(bh))
         # A dilated outline has an outer and an inner contour: keep one box of the two.

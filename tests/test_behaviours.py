@@ -218,3 +218,21 @@ def test_the_tree_has_every_phase_and_a_sensible_corner_order():
     assert sorted(tour) == sorted(room.corners_xy_m)
     assert math.dist(tour[0], room.goal_xy_m) == min(math.dist(c, room.goal_xy_m)
                                                      for c in room.corners_xy_m)
+
+
+def test_conclude_names_the_timeout_that_ended_the_mission():
+    from behaviours.report import Conclude
+
+    bb = _blackboard()
+    bb.register_key(keys.OUTCOME, access=Access.READ)
+    steps = py_trees.composites.Sequence("Steps", memory=True, children=[
+        py_trees.behaviours.Success(name="done"),
+        SimTimeout(py_trees.behaviours.Running(name="forever"), 1.0, name="Timeout forever")])
+    mission = py_trees.composites.Selector("Mission", memory=True,
+                                           children=[steps, Conclude(steps)])
+    for t in (0.0, 0.5, 1.0):
+        bb.set(keys.TIME_S, t)
+        mission.tick_once()
+    assert mission.status == Status.SUCCESS
+    outcome = bb.get(keys.OUTCOME)
+    assert outcome.kind == "failed" and outcome.reason.startswith("Timeout forever: timed out")

@@ -31,7 +31,7 @@ def test_the_default_mission_fetches_the_orange(tmp_path, capsys):
 
 
 @pytest.mark.xfail(strict=True, reason="known limitation: with the orange absent, deep "
-                   "similarity (right boxes 0.37 median, wrong 0.34) accepts a false box; "
+                   "similarity (right boxes 0.37 median, wrong 0.35) accepts a false box; "
                    "see the perception figures in the README")
 def test_an_absent_object_ends_not_found_after_the_corner_tour(tmp_path):
     scenario = scenario_from_dict({
