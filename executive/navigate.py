@@ -7,6 +7,7 @@ not needed): odometry and laser in, velocity out. ``step`` advances the world.
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -43,6 +44,13 @@ class NavigationStack:
         self.localiser = Localiser(self.grid, self.rng)
         self.smooth_free = self.costmap.costs <= SMOOTHING_MAX_COST
         self.corners = convex_corner_cells(self.smooth_free)
+
+    def with_new_localiser(self, rng: np.random.Generator) -> NavigationStack:
+        """The same map, cost map and planner with a fresh localiser (for another run)."""
+        stack = copy.copy(self)
+        stack.rng = rng
+        stack.localiser = Localiser(self.grid, rng)
+        return stack
 
     def smoothed_path(self, start_xy: tuple[float, float], goal_xy: tuple[float, float]
                       ) -> np.ndarray | None:

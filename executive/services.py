@@ -8,7 +8,6 @@ holds per-run state (the particle filter), so each run gets a fresh one from the
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
 
 import numpy as np
 
@@ -38,22 +37,14 @@ class Services:
     grid: OccupancyGrid
     layout: HouseLayout
     transcriber: Transcriber | None = None
-    _stack: dict[str, Any] = field(default_factory=dict, repr=False)
+    _stack: NavigationStack | None = field(default=None, repr=False)
 
     def navigation(self, rng: np.random.Generator) -> NavigationStack:
         """A fresh navigation stack (cost map and planner reused, new particle filter)."""
-        cached = self._stack.get("stack")
-        if cached is None:
-            cached = NavigationStack(self.grid, rng)
-            self._stack["stack"] = cached
-            return cached
-        stack = NavigationStack.__new__(NavigationStack)
-        stack.__dict__.update(cached.__dict__)
-        from navigation.localiser import Localiser
-
-        stack.rng = rng
-        stack.localiser = Localiser(self.grid, rng)
-        return stack
+        if self._stack is None:
+            self._stack = NavigationStack(self.grid, rng)
+            return self._stack
+        return self._stack.with_new_localiser(rng)
 
 
 _LOADED: dict[str, Services] = {}
