@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 from py_trees.common import Access, Status
 
 from behaviours import keys
-from behaviours.search import Match
+from behaviours.search import Match, extents_in
 from behaviours.sensors import _RobotBehaviour
 from perception.matcher import MatchConfig, score_frame
 from perception.proposals import Box
@@ -41,6 +41,9 @@ class ApproachConfig:
         blind_m: Once approaching, a lost track within this laser range is not searched
             for: the robot drives the rest straight on the laser.
         reacquire_frames: Frames to look for a lost object before failing.
+        implausible_frames: Frames in a row whose tracked box the laser shows to be of a
+            size the object cannot have (``match.size``) before the track counts as lost
+            (a tracker that slid onto a wall or a doorway).
         match: Settings of the re-acquisition match.
     """
 
@@ -52,6 +55,7 @@ class ApproachConfig:
     safe_distance_m: float = 0.25
     blind_m: float = 0.6
     reacquire_frames: int = 10
+    implausible_frames: int = 3
     match: MatchConfig = field(default_factory=MatchConfig)
 
 
@@ -71,7 +75,7 @@ class AlignAndApproach(_RobotBehaviour):
 
     Blackboard variables:
         /search/match [r], /sensors/camera [r], /sensors/scan [r]
-        /imagination/colours [r], /imagination/features [r], /services/similarity [r]
+        /imagination/reference [r], /services/similarity [r]
         /sensors/camera_request [w]: a plain frame every tick.
     """
 
@@ -79,14 +83,14 @@ class AlignAndApproach(_RobotBehaviour):
                  name: str = "AlignAndApproach") -> None:
         super().__init__(name)
         self.config = config or ApproachConfig()
-        for key in (keys.MATCH, keys.CAMERA, keys.SCAN, keys.COLOURS, keys.FEATURES,
-                    keys.SIMILARITY):
+        for key in (keys.MATCH, keys.CAMERA, keys.SCAN, keys.REFERENCE, keys.SIMILARITY):
             self.bb.register_key(key, access=Access.READ)
         self.bb.register_key(keys.CAMERA_REQUEST, access=Access.WRITE)
         self.tracker = Tracker()
         self.phase = "start"
         self.box: Box | None = None
         self.missing = 0
+        self.implausible = 0
 
     def initialise(self) -> None:
         """Take the match; the tracker starts on the next plain frame."""
@@ -96,11 +100,12 @@ class AlignAndApproach(_RobotBehaviour):
         self.tracker = Tracker()
         self.phase = "start"
         self.missing = 0
+        self.implausible = 0
 
     def _reacquire(self, frame) -> Box | None:  # type: ignore[no-untyped-def]
-        candidates = score_frame(frame.rgb, self.bb.get(keys.COLOURS),
-                                 self.bb.get(keys.FEATURES), self.bb.get(keys.SIMILARITY),
-                                 self.config.match)
+        candidates = score_frame(frame.rgb, self.bb.get(keys.REFERENCE),
+                                 self.bb.get(keys.SIMILARITY), self.config.match,
+                                 extents_in(frame, self.bb.get(keys.SCAN)))
         good = [c for c in candidates if c.score >= self.config.match.threshold]
         if not good:
             return None
@@ -139,6 +144,8 @@ class AlignAndApproach(_RobotBehaviour):
             self._robot.drive(c.speed_mps / 2, 0.0)
             self.feedback_message = f"last stretch by laser, {ahead:.2f} m"
             return Status.RUNNING
+        if box is not None and not self._plausible(box, frame, ahead):
+            box = None
         if box is None:
             self._robot.drive(0.0, 0.0)
             found = self._reacquire(frame)
@@ -169,6 +176,21 @@ class AlignAndApproach(_RobotBehaviour):
         self._robot.drive(c.speed_mps, w)
         self.feedback_message = f"approaching, laser {ahead:.2f} m, {offset_px:+.0f} px"
         return Status.RUNNING
+
+    def _plausible(self, box: Box, frame, ahead_m: float) -> bool:  # type: ignore[no-untyped-def]
+        """False once the tracked box has been of an impossible size for some frames."""
+        extents = extents_in(frame, self.bb.get(keys.SCAN))
+        if extents is None or ahead_m <= self.config.blind_m:
+            self.implausible = 0
+            return True
+        if self.config.match.size.admits(extents(box)):
+            self.implausible = 0
+            return True
+        self.implausible += 1
+        if self.implausible < self.config.implausible_frames:
+            return True
+        self.implausible = 0
+        return False
 
     @staticmethod
     def _clip(box: Box | None, rgb) -> Box:  # type: ignore[no-untyped-def]

@@ -17,7 +17,7 @@ from py_trees.common import Access, Status
 from behaviours import keys
 from behaviours.outcome import Outcome, record
 from perception.command import CommandError, parse_command
-from perception.matcher import imagined_colours
+from perception.matcher import Imagined
 from perception.speech import AudioError
 
 
@@ -94,7 +94,7 @@ class ParseCommand(py_trees.behaviour.Behaviour):
 
 
 class Imagine(py_trees.behaviour.Behaviour):
-    """Imagines the described object; writes the pictures, their colours and features.
+    """Imagines the described object; writes the pictures, their colours and the search reference.
 
     Args:
         count: Pictures to imagine.
@@ -103,7 +103,7 @@ class Imagine(py_trees.behaviour.Behaviour):
         /mission/description [r]
         /services/imagine [r]: perception.imagination.Imaginer.
         /services/similarity [r]: perception.similarity.DeepSimilarity.
-        /imagination/images [w], /imagination/colours [w], /imagination/features [w]
+        /imagination/images [w], /imagination/colours [w], /imagination/reference [w]
     """
 
     def __init__(self, count: int = 4, name: str = "Imagine") -> None:
@@ -113,7 +113,7 @@ class Imagine(py_trees.behaviour.Behaviour):
         self.bb = self.attach_blackboard_client(name=name)
         for key in (keys.DESCRIPTION, keys.IMAGINE, keys.SIMILARITY):
             self.bb.register_key(key, access=Access.READ)
-        for key in (keys.IMAGES, keys.COLOURS, keys.FEATURES):
+        for key in (keys.IMAGES, keys.COLOURS, keys.REFERENCE):
             self.bb.register_key(key, access=Access.WRITE)
 
     def setup(self, **kwargs: Any) -> None:
@@ -125,11 +125,11 @@ class Imagine(py_trees.behaviour.Behaviour):
         """SUCCESS with the pictures."""
         images = self.bb.get(keys.IMAGINE).imagine(self.bb.get(keys.DESCRIPTION), self.count,
                                                    self.rng)
-        colours = imagined_colours(images)
+        reference = Imagined.from_images(images, self.bb.get(keys.SIMILARITY))
         self.bb.set(keys.IMAGES, images)
-        self.bb.set(keys.COLOURS, colours)
-        self.bb.set(keys.FEATURES, self.bb.get(keys.SIMILARITY).features(images))
-        top = colours[0]
+        self.bb.set(keys.COLOURS, reference.colours)
+        self.bb.set(keys.REFERENCE, reference)
+        top = reference.colours[0]
         self.feedback_message = (f"{len(images)} pictures, main colour RGB "
                                  f"{tuple(round(c) for c in top.rgb)}")
         return Status.SUCCESS

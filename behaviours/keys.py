@@ -27,7 +27,7 @@ KIND = "/mission/kind"                # str: apple | orange | banana
 # Imagination.
 IMAGES = "/imagination/images"        # list of (64, 64, 3) uint8
 COLOURS = "/imagination/colours"      # list[Colour]: dominant colours over the images
-FEATURES = "/imagination/features"    # (N, 1280) similarity features of the images
+REFERENCE = "/imagination/reference"  # perception.matcher.Imagined: what boxes are scored against
 
 # Navigation.
 GOAL_DESIRED = "/navigation/goal_desired"    # (x, y): the room's stored coordinate

@@ -10,13 +10,17 @@ so a selector can move on to the magnified turn and then to the corner tour.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 from py_trees.common import Access, Status
 
 from behaviours import keys
 from behaviours.sensors import _RobotBehaviour
+from perception.geometry import Extent, box_extent
 from perception.matcher import Candidate, MatchConfig, best_match, score_frame
+from perception.proposals import Box
+from sim_world.interface import Frame, LaserScan
 
 
 @dataclass(frozen=True)
@@ -38,6 +42,23 @@ class Match:
     height_px: int
 
 
+def extents_in(frame: Frame, scan: LaserScan | None) -> Callable[[Box], Extent | None] | None:
+    """A box's size in the world for boxes of this frame, from the scan of the same tick.
+
+    The lidar and the camera look the same way from the robot's centre line, so a beam's
+    angle is a bearing in the camera's view; the frame's own intrinsics carry its zoom.
+    """
+    if scan is None:
+        return None
+    k = frame.intrinsics
+    angles, ranges = scan.angles_rad, scan.ranges_m
+
+    def extent(box: Box) -> Extent | None:
+        return box_extent(box, k.fx_px, k.fy_px, k.cx_px, angles, ranges)
+
+    return extent
+
+
 class RotateScan(_RobotBehaviour):
     """One full turn in place, matching every frame; stops at the first match.
 
@@ -49,8 +70,8 @@ class RotateScan(_RobotBehaviour):
             third frame still sees an object in the 80 degree view about nine times).
 
     Blackboard variables:
-        /sensors/camera [r], /localisation/pose [r]
-        /imagination/colours [r], /imagination/features [r]
+        /sensors/camera [r], /sensors/scan [r], /localisation/pose [r]
+        /imagination/reference [r]
         /services/similarity [r]
         /sensors/camera_request [w]: a frame at this zoom, every tick.
         /search/candidates [w]: the last frame's scored boxes.
@@ -67,7 +88,7 @@ class RotateScan(_RobotBehaviour):
         self.ticks = 0
         self.angular_radps = angular_radps
         self.config = config or MatchConfig()
-        for key in (keys.CAMERA, keys.POSE, keys.COLOURS, keys.FEATURES, keys.SIMILARITY):
+        for key in (keys.CAMERA, keys.SCAN, keys.POSE, keys.REFERENCE, keys.SIMILARITY):
             self.bb.register_key(key, access=Access.READ)
         for key in (keys.CAMERA_REQUEST, keys.CANDIDATES, keys.MATCH, keys.ROTATIONS):
             self.bb.register_key(key, access=Access.WRITE)
@@ -95,9 +116,9 @@ class RotateScan(_RobotBehaviour):
         frame = self.bb.get(keys.CAMERA)
         if frame is not None:
             self.frames += 1
-            candidates = score_frame(frame.rgb, self.bb.get(keys.COLOURS),
-                                     self.bb.get(keys.FEATURES), self.bb.get(keys.SIMILARITY),
-                                     self.config)
+            candidates = score_frame(frame.rgb, self.bb.get(keys.REFERENCE),
+                                     self.bb.get(keys.SIMILARITY), self.config,
+                                     extents_in(frame, self._scan()))
             self.bb.set(keys.CANDIDATES, candidates)
             match = best_match(candidates, self.config.threshold)
             if match is not None:
@@ -105,8 +126,7 @@ class RotateScan(_RobotBehaviour):
                 self.bb.set(keys.MATCH, Match(match, self.zoom, frame.stamp_s,
                                               frame.intrinsics.width_px,
                                               frame.intrinsics.height_px))
-                self.feedback_message = (f"match {match.score:.2f} at box "
-                                         f"{match.box.as_tuple()} after "
+                self.feedback_message = (f"match {match.describe()} after "
                                          f"{math.degrees(self.turned_rad):.0f} deg")
                 return Status.SUCCESS
         if self.turned_rad >= math.tau:
@@ -122,6 +142,9 @@ class RotateScan(_RobotBehaviour):
         top = f", best {best[0].score:.2f}" if best else ""
         self.feedback_message = f"turned {math.degrees(self.turned_rad):.0f} deg{top}"
         return Status.RUNNING
+
+    def _scan(self) -> LaserScan | None:
+        return self.bb.get(keys.SCAN) if self.bb.exists(keys.SCAN) else None
 
     def terminate(self, new_status: Status) -> None:
         """Stop the wheels however it ended."""

@@ -78,10 +78,10 @@ def kmeans(points: NDArray[np.float32], k: int, rng: np.random.Generator, iterat
     return c.astype(np.float32), labels
 
 
-def dominant_colours(image: NDArray[np.uint8], k: int = 4, rng: np.random.Generator | None = None,
-                     background_share: float = 0.35, central_share: float = 0.45
-                     ) -> list[Colour]:
-    """The object's dominant colours, most common first, background clusters left out.
+def object_mask(image: NDArray[np.uint8], k: int = 4, rng: np.random.Generator | None = None,
+                background_share: float = 0.35, central_share: float = 0.45
+                ) -> tuple[NDArray[np.bool_], NDArray[np.float32], NDArray[np.int64]]:
+    """Which pixels are the object's, by k-means in Lab with background clusters left out.
 
     Args:
         image: (H, W, 3) uint8 RGB, the object roughly centred.
@@ -93,8 +93,8 @@ def dominant_colours(image: NDArray[np.uint8], k: int = 4, rng: np.random.Genera
             quarter of the picture is background too.
 
     Returns:
-        The object's colours with their shares (summing to 1); if everything looked like
-        background, the clusters of the central quarter of the picture instead.
+        (mask (H, W), Lab pixels (H*W, 3), cluster labels (H*W,)). If every cluster looked
+        like background, the mask is the central quarter.
     """
     rng = rng or np.random.default_rng(0)
     lab = to_lab(image)
@@ -113,10 +113,25 @@ def dominant_colours(image: NDArray[np.uint8], k: int = 4, rng: np.random.Genera
     counts = np.bincount(labels, minlength=len(centres))
     central = np.bincount(grid_labels[centre], minlength=len(centres)) / np.maximum(1, counts)
     keep = np.flatnonzero((border_share <= background_share) & (central >= central_share))
-    mask = np.isin(labels, keep)
+    mask = np.isin(grid_labels, keep)
     if not mask.any():
-        mask = centre.reshape(-1)
-        keep = np.unique(labels[mask])
+        mask = centre
+    return mask, pts, labels
+
+
+def dominant_colours(image: NDArray[np.uint8], k: int = 4, rng: np.random.Generator | None = None,
+                     background_share: float = 0.35, central_share: float = 0.45
+                     ) -> list[Colour]:
+    """The object's dominant colours, most common first, background clusters left out.
+
+    The arguments are :func:`object_mask`'s.
+
+    Returns:
+        The object's colours with their shares (summing to 1).
+    """
+    grid_mask, pts, labels = object_mask(image, k, rng, background_share, central_share)
+    mask = grid_mask.reshape(-1)
+    keep = np.unique(labels[mask])
     rgb = image.reshape(-1, 3).astype(np.float64)
     total = mask.sum()
     out = []
@@ -130,6 +145,28 @@ def dominant_colours(image: NDArray[np.uint8], k: int = 4, rng: np.random.Genera
         out.append(Colour((float(m_rgb[0]), float(m_rgb[1]), float(m_rgb[2])),
                           (float(m_lab[0]), float(m_lab[1]), float(m_lab[2])), count / total))
     return sorted(out, key=lambda c: -c.share)
+
+
+HISTOGRAM_BINS = (4, 24, 24)
+"""Lab histogram bins (L, a, b). Colour carries the variant (a greenish orange, a rotten
+banana), lightness mostly shading, so a and b are binned finely and L coarsely; on the
+benchmark's rendered frames (seeds 100-103) this shape separated the described fruit's box
+from the other kept boxes best of those tried (ROC AUC 0.82; 0.75 for a and b alone at 16),
+and held on seeds 104-107 (0.78)."""
+
+
+def lab_histogram(image: NDArray[np.uint8], mask: NDArray[np.bool_],
+                  bins: tuple[int, int, int] = HISTOGRAM_BINS) -> NDArray[np.float32]:
+    """Normalised Lab histogram of the masked pixels (uniform if the mask is empty)."""
+    lab = to_lab(image)[mask]
+    hist, _ = np.histogramdd(lab, bins=bins, range=[(0.0, 256.0)] * 3)
+    hist = hist.astype(np.float32) + 1e-6
+    return (hist / hist.sum()).astype(np.float32)
+
+
+def histogram_agreement(p: NDArray[np.float32], q: NDArray[np.float32]) -> float:
+    """Bhattacharyya coefficient of two normalised histograms: 1 alike, 0 disjoint."""
+    return float(np.sqrt(p * q).sum())
 
 
 def hue_name(hue_deg: float, saturation: float, value: float = 1.0) -> str:

@@ -12,12 +12,18 @@ from sim_world.interface import CameraIntrinsics, Frame, LaserScan, Odometry
 class FakeRobot:
     """Integrates commanded twists exactly; frames and the range ahead are scripted.
 
+    The laser reads 5 m everywhere (walls), the scripted range straight ahead, and the
+    round objects it is given, at their true range and bearing.
+
     Args:
         frames: A function (yaw_rad, zoom) -> (H, W, 3) image, or None for blank frames.
         ahead_m: A function (x_m) -> range straight ahead, or None for 5 m.
+        objects: (x_m, y_m, radius_m) of round things the laser sees.
     """
 
-    def __init__(self, frames=None, ahead_m=None, dt_s: float = 0.1) -> None:
+    def __init__(self, frames=None, ahead_m=None, dt_s: float = 0.1,
+                 objects: tuple[tuple[float, float, float], ...] = ()) -> None:
+        self.objects = objects
         self.x, self.y, self.yaw, self.t = 0.0, 0.0, 0.0, 0.0
         self.v = self.w = 0.0
         self.frames = frames
@@ -42,6 +48,14 @@ class FakeRobot:
 
     def scan(self) -> LaserScan:
         ranges = np.full(181, 5.0, np.float32)
+        angles = np.radians(np.arange(-90, 91, dtype=np.float64))
+        for ox, oy, radius in self.objects:
+            dx, dy = ox - self.x, oy - self.y
+            dist = math.hypot(dx, dy)
+            bearing = math.remainder(math.atan2(dy, dx) - self.yaw, math.tau)
+            half = math.asin(min(1.0, radius / max(dist, radius)))
+            hit = np.abs(np.remainder(angles - bearing + math.pi, math.tau) - math.pi) <= half
+            ranges[hit] = np.minimum(ranges[hit], max(0.02, dist - radius))
         if self.ahead is not None:
             ranges[85:96] = self.ahead(self.x)
         return LaserScan(ranges, -math.pi / 2, math.pi / 2, math.radians(1.0), 0.02, 30.0,

@@ -15,12 +15,15 @@ from behaviours.report import SimTimeout
 from behaviours.search import Match, RotateScan
 from behaviours.sensors import Camera2BB
 from executive.tree import TreeConfig, corner_order, create_root
-from perception.matcher import Candidate, MatchConfig, imagined_colours
+from perception.colours import lab_histogram, object_mask
+from perception.matcher import Candidate, Imagined, MatchConfig, imagined_colours
 from perception.proposals import Box
 from sim_world.house import DEFAULT_HOUSE
 from tests.fakes import FakeRobot
 
 OBJECT_XY = (3.0, 0.0)
+OBJECT_RADIUS_M = 0.1
+OBJECT = (*OBJECT_XY, OBJECT_RADIUS_M)
 FX = 160 / math.tan(math.radians(40))
 
 
@@ -42,7 +45,7 @@ class StubSimilarity:
         return np.array(out, np.float32)
 
 
-def _orange_at(robot):
+def _orange_at(robot, radius_m=OBJECT_RADIUS_M):
     """Frames with an orange disc where the object at OBJECT_XY would appear, if in view."""
     def render(yaw, zoom):
         frame = np.full((240, 320, 3), (120, 120, 125), np.uint8)
@@ -50,7 +53,7 @@ def _orange_at(robot):
         bearing = math.remainder(math.atan2(dy, dx) - yaw, math.tau)
         if abs(bearing) < math.radians(38) / zoom:
             u = int(160 - FX * zoom * math.tan(bearing))
-            radius = int(max(6, min(40, 25 / max(0.3, math.hypot(dx, dy)))) * zoom)
+            radius = int(min(40, FX * radius_m / max(0.3, math.hypot(dx, dy))) * zoom)
             cv2.circle(frame, (u, 150), radius, (235, 130, 20), -1)
         return frame
     return render
@@ -58,13 +61,13 @@ def _orange_at(robot):
 
 def _blackboard():
     bb = py_trees.blackboard.Client(name="test")
-    for key in (keys.POSE, keys.COLOURS, keys.FEATURES, keys.SIMILARITY, keys.SCAN,
+    for key in (keys.POSE, keys.REFERENCE, keys.SIMILARITY, keys.SCAN,
                 keys.CAMERA, keys.MATCH, keys.TIME_S, keys.PATH, keys.PLANNER):
         bb.register_key(key, access=Access.WRITE)
     disc = np.full((64, 64, 3), (200, 200, 205), np.uint8)
     cv2.circle(disc, (32, 32), 20, (235, 130, 20), -1)
-    bb.set(keys.COLOURS, imagined_colours([disc]))
-    bb.set(keys.FEATURES, np.zeros((1, 1280), np.float32))
+    bb.set(keys.REFERENCE, Imagined(imagined_colours([disc]), np.zeros((1, 1280), np.float32),
+                                    lab_histogram(disc, object_mask(disc)[0])[None]))
     bb.set(keys.SIMILARITY, StubSimilarity())
     bb.set(keys.TIME_S, 0.0)
     return bb
@@ -107,7 +110,7 @@ def _rotate_scan(robot, bb):
 
 
 def test_rotate_scan_stops_on_the_tick_a_frame_matches():
-    robot = FakeRobot()
+    robot = FakeRobot(objects=(OBJECT,))
     robot.frames = _orange_at(robot)
     robot.yaw = math.pi  # the object is behind the robot
     bb = _blackboard()
@@ -134,6 +137,19 @@ def test_rotate_scan_fails_after_a_full_turn_without_a_match():
     assert robot.commands[-1] == (0.0, 0.0)
 
 
+def test_rotate_scan_ignores_an_object_coloured_thing_the_laser_shows_too_large():
+    # An orange disc as large as a 60 cm ball would be at 3 m, but nothing is where it
+    # appears: the laser reads the wall 5 m away, at which range the disc is a metre across.
+    robot = FakeRobot()
+    robot.frames = _orange_at(robot, radius_m=0.3)
+    robot.yaw = math.pi
+    bb = _blackboard()
+    scan, camera = _rotate_scan(robot, bb)
+    statuses = [_tick(scan, robot, bb, camera) for _ in range(200)
+                if scan.status not in (Status.SUCCESS, Status.FAILURE)]
+    assert statuses[-1] == Status.FAILURE and Status.SUCCESS not in statuses
+
+
 def test_a_preempted_rotation_is_invalid_and_has_stopped_the_wheels():
     robot = FakeRobot()
     bb = _blackboard()
@@ -147,7 +163,7 @@ def test_a_preempted_rotation_is_invalid_and_has_stopped_the_wheels():
 
 @pytest.mark.parametrize("side", [+1, -1])
 def test_align_turns_towards_the_box_then_stops_at_the_safe_distance(side):
-    robot = FakeRobot(ahead_m=lambda x: OBJECT_XY[0] - x - 0.05)
+    robot = FakeRobot(ahead_m=lambda x: OBJECT_XY[0] - x - 0.05, objects=(OBJECT,))
     robot.frames = _orange_at(robot)
     robot.yaw = side * math.radians(15)  # object to the right (+1) or left (-1)
     bb = _blackboard()

@@ -1,0 +1,96 @@
+"""How big a box is in the world: the camera's pinhole model with the laser's range.
+
+A box's pixels alone say nothing about size: a fruit near by and a patch of wooden floor seen
+through a doorway can fill the same box and carry the same colours. The lidar, mounted low
+and looking the same way as the camera, reads how far the nearest thing in the box's
+bearings is; with the pinhole model that gives the box's width and height in metres. A fruit
+is a hand-sized thing, so a box several decimetres wide is not one, whatever its pixels
+score. Plain numbers in and out: the caller passes the camera's focal length and principal
+point and the scan's beams.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from perception.proposals import Box
+
+
+@dataclass(frozen=True)
+class Extent:
+    """A box's size in the world, as far as the laser tells.
+
+    Attributes:
+        range_m: Shortest laser range within the box's bearings (the nearest thing there).
+        width_m: The box's width at that range.
+        height_m: The box's height at that range.
+    """
+
+    range_m: float
+    width_m: float
+    height_m: float
+
+
+@dataclass(frozen=True)
+class SizePrior:
+    """The sizes a sought object can have.
+
+    Attributes:
+        min_m: Smallest plausible largest side (a fruit is not a speck).
+        max_m: Largest plausible largest side. The fruit of the house are 6 to 22 cm; the
+            box adds its dilation and a table's pedestal sits a few centimetres behind a
+            fruit on the table top, so the bound leaves room.
+        max_range_m: A box whose nearest laser return is farther than this is not checked
+            against ``max_m`` but refused outright: the search looks in one room.
+    """
+
+    min_m: float = 0.03
+    max_m: float = 0.32
+    max_range_m: float = 8.0
+
+    def __post_init__(self) -> None:
+        if not 0.0 < self.min_m < self.max_m:
+            raise ValueError(f"SizePrior needs 0 < min_m < max_m, got {self.min_m}, "
+                             f"{self.max_m}")
+
+    def admits(self, extent: Extent | None) -> bool:
+        """Whether an object of this extent can be the sought one (True if unknown)."""
+        if extent is None:
+            return True
+        if extent.range_m > self.max_range_m:
+            return False
+        side = max(extent.width_m, extent.height_m)
+        return self.min_m <= side <= self.max_m
+
+
+def box_extent(box: Box, fx_px: float, fy_px: float, cx_px: float,
+               angles_rad: NDArray[np.float64], ranges_m: NDArray[np.float32]
+               ) -> Extent | None:
+    """The box's size at the range of the nearest laser return within its bearings.
+
+    Args:
+        box: A box in a frame.
+        fx_px: Horizontal focal length of that frame in pixels (narrower when zoomed).
+        fy_px: Vertical focal length in pixels.
+        cx_px: Principal point column.
+        angles_rad: (N,) laser beam angles, positive to the left, in the camera's heading.
+        ranges_m: (N,) ranges of those beams.
+
+    Returns:
+        The extent, or None when no beam falls within the box's bearings (a box outside
+        the laser's field).
+    """
+    left = math.atan2(cx_px - box.x, fx_px)
+    right = math.atan2(cx_px - (box.x + box.w), fx_px)
+    step = float(np.min(np.abs(np.diff(angles_rad)))) if len(angles_rad) > 1 else 0.0
+    inside = (angles_rad >= right - step / 2) & (angles_rad <= left + step / 2)
+    if not inside.any():
+        return None
+    reach = float(np.min(ranges_m[inside]))
+    bearing = 0.5 * (left + right)
+    depth = reach * math.cos(bearing)  # distance along the optical axis
+    return Extent(reach, box.w * depth / fx_px, box.h * depth / fy_px)
