@@ -13,15 +13,23 @@ Prints, as one JSON object on its last line:
 - ``proposal_recall_after_colour``: the same after the colour filter, with the colours of
   images imagined from a description of that fruit;
 - ``false_boxes_removed``: share of proposals not on that fruit which the colour filter removes;
-- ``similarity_threshold``: the threshold with the best F1 at telling the described fruit's box
-  from the other kept boxes, with the median scores of both.
+- ``size_right_kept`` / ``size_false_removed``: of the boxes kept by the colour filter, the
+  share on the described fruit that the laser's size check keeps, and the share of the others
+  it removes;
+- ``auc_deep`` / ``auc_colour`` / ``auc_score``: ROC AUC of telling the described fruit's box
+  from the other boxes that pass both filters, by the deep similarity (object on a neutral
+  background), by the colour-histogram agreement, and by the match score (their geometric
+  mean); ``precision_at_threshold`` / ``recall_at_threshold`` at MatchConfig's threshold;
+- ``similarity_threshold``: the threshold with the best F1 of the match score, with the median
+  scores of right and other boxes.
 
-    .venv/bin/python benchmarks/perception.py [--scenes N] [--voices-only]
+    .venv/bin/python benchmarks/perception.py [--scenes N] [--first-seed S]
 """
 
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import math
 import shutil
@@ -30,6 +38,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -38,8 +47,9 @@ import numpy as np
 sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__).parent.resolve()]
 
 from perception.command import words_of  # noqa: E402
+from perception.geometry import Extent, SizePrior, box_extent  # noqa: E402
 from perception.imagination import Imaginer  # noqa: E402
-from perception.matcher import imagined_colours, score_frame  # noqa: E402
+from perception.matcher import Imagined, MatchConfig, imagined_colours, score_frame  # noqa: E402
 from perception.proposals import Box, filter_by_colour, propose_boxes  # noqa: E402
 from perception.similarity import DeepSimilarity  # noqa: E402
 from perception.speech import Transcriber, read_wav  # noqa: E402
@@ -113,10 +123,18 @@ def _scene(seed: int) -> dict:
             "lighting": {"randomise": True}}
 
 
-def rendered_frames(scenes: int) -> list[tuple[np.ndarray, list[tuple[tuple[str, str], Box]]]]:
-    """Frames with their visible fruit: (rgb, [((kind, variant), ground-truth box)])."""
+Seen = list[tuple[tuple[str, str], Box]]
+
+
+def rendered_frames(scenes: int, first_seed: int = 100
+                    ) -> list[tuple[np.ndarray, Seen, Callable[[Box], Extent | None]]]:
+    """Frames with their visible fruit and the laser's size of a box in them.
+
+    Returns:
+        (rgb, [((kind, variant), ground-truth box)], extent of a box) per frame.
+    """
     out = []
-    for seed in range(100, 100 + scenes):  # not the seeds the defaults were tuned on (0-3)
+    for seed in range(first_seed, first_seed + scenes):
         scenario = scenario_from_dict(_scene(seed))
         with World(scenario) as world:
             room = DEFAULT_HOUSE.resolve_room(scenario.placed[0].room)
@@ -126,6 +144,8 @@ def rendered_frames(scenes: int) -> list[tuple[np.ndarray, list[tuple[tuple[str,
                     world.set_robot_pose(x, y, float(yaw))
                     world.step(1)
                     rgb, ids = world.ground_truth_frame()
+                    intrinsics = world.robot.camera().intrinsics
+                    scan = world.robot.scan()
                     visible = []
                     for obj in scenario.placed:
                         rows, cols = np.nonzero(ids == obj.index)
@@ -135,8 +155,25 @@ def rendered_frames(scenes: int) -> list[tuple[np.ndarray, list[tuple[tuple[str,
                                       int(rows.max() - rows.min() + 1))
                             visible.append(((obj.kind, obj.variant), box))
                     if visible:
-                        out.append((rgb, visible))
+                        out.append((rgb, visible, functools.partial(
+                            _extent, fx=intrinsics.fx_px, fy=intrinsics.fy_px,
+                            cx=intrinsics.cx_px, angles=scan.angles_rad,
+                            ranges=scan.ranges_m)))
     return out
+
+
+def _extent(box: Box, fx: float, fy: float, cx: float, angles: np.ndarray,
+            ranges: np.ndarray) -> Extent | None:
+    return box_extent(box, fx, fy, cx, angles, ranges)
+
+
+def _auc(right: np.ndarray, wrong: np.ndarray) -> float | None:
+    """ROC AUC: the chance that a right box outscores another one (ties count half)."""
+    if len(right) == 0 or len(wrong) == 0:
+        return None
+    greater = (right[:, None] > wrong[None, :]).mean()
+    ties = (right[:, None] == wrong[None, :]).mean()
+    return float(greater + 0.5 * ties)
 
 
 def _best_threshold(right: np.ndarray, wrong: np.ndarray) -> tuple[float, float]:
@@ -168,18 +205,22 @@ def _precise_threshold(right: np.ndarray, wrong: np.ndarray, precision: float
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--scenes", type=int, default=4, help="seeded scenes to render")
+    parser.add_argument("--first-seed", type=int, default=100,
+                        help="seed of the first scene (the defaults were chosen on 100-103; "
+                             "104 onwards checks them)")
     args = parser.parse_args()
 
     imaginer = Imaginer()
     rng = np.random.default_rng(0)
     colours = {key: imagined_colours(imaginer.imagine(text, 4, np.random.default_rng(1)))
                for key, text in DESCRIPTIONS.items()}
-    frames = rendered_frames(args.scenes)
+    frames = rendered_frames(args.scenes, args.first_seed)
 
     # Recall before and after the colour filter, and false boxes removed.
     found = found_after = targets = false_total = false_removed = 0
     timings = []
-    for rgb, visible in frames:
+    size, size_right, size_right_kept, size_false, size_false_removed = SizePrior(), 0, 0, 0, 0
+    for rgb, visible, extent_of in frames:
         boxes = propose_boxes(rgb)
         for key, truth in visible:
             t0 = time.perf_counter()
@@ -189,23 +230,38 @@ def main() -> None:
             found += any(b.iou(truth) >= 0.5 for b in boxes)
             found_after += any(m.box.iou(truth) >= 0.5 for m in kept)
             kept_boxes = {m.box for m in kept}
+            for m in kept:
+                admitted = size.admits(extent_of(m.box))
+                if m.box.iou(truth) >= 0.5:
+                    size_right, size_right_kept = size_right + 1, size_right_kept + admitted
+                else:
+                    size_false, size_false_removed = size_false + 1, size_false_removed + (
+                        not admitted)
             false = [b for b in boxes if b.iou(truth) < 0.5]
             false_total += len(false)
             false_removed += sum(b not in kept_boxes for b in false)
 
-    # The similarity threshold, from data: the score of the box on the described fruit
-    # (IoU >= 0.5 with its ground truth) against the scores of every other kept box.
+    # The match score, from data: the box on the described fruit (IoU >= 0.5 with its ground
+    # truth) against every other box that passes the colour and size filters.
     similarity = DeepSimilarity()
-    right, wrong = [], []
-    for rgb, visible in frames:
+    references = {key: Imagined.from_images(
+        imaginer.imagine(text, 4, np.random.default_rng(1)), similarity)
+        for key, text in DESCRIPTIONS.items()}
+    right_c, wrong_c = [], []
+    for rgb, visible, extent_of in frames:
         for key, truth in visible:
-            images = imaginer.imagine(DESCRIPTIONS[key], 4, np.random.default_rng(1))
-            candidates = score_frame(rgb, imagined_colours(images), similarity.features(images),
-                                     similarity)
+            candidates = score_frame(rgb, references[key], similarity, extent_of=extent_of)
             for c in candidates:
-                (right if c.box.iou(truth) >= 0.5 else wrong).append(c.score)
-    threshold, f1 = _best_threshold(np.array(right), np.array(wrong))
-    strict = _precise_threshold(np.array(right), np.array(wrong), 0.9)
+                (right_c if c.box.iou(truth) >= 0.5 else wrong_c).append(c)
+
+    def field(cands: list, name: str) -> np.ndarray:
+        return np.array([getattr(c, name) for c in cands])
+
+    right, wrong = field(right_c, "score"), field(wrong_c, "score")
+    threshold, f1 = _best_threshold(right, wrong)
+    strict = _precise_threshold(right, wrong, 0.9)
+    chosen = MatchConfig().threshold
+    tp, fp = int((right >= chosen).sum()), int((wrong >= chosen).sum())
 
     # Similarity speed: 16 crops of a frame against 4 imagined images.
     reference = similarity.features(imaginer.imagine("a fresh orange", 4, rng))
@@ -257,16 +313,29 @@ def main() -> None:
         "proposal_recall": round(found / targets, 4),
         "proposal_recall_after_colour": round(found_after / targets, 4),
         "false_boxes_removed": round(false_removed / max(1, false_total), 4),
+        "size_right_kept": round(size_right_kept / max(1, size_right), 4),
+        "size_false_removed": round(size_false_removed / max(1, size_false), 4),
+        "auc_deep": _rounded(_auc(field(right_c, "similarity"), field(wrong_c, "similarity"))),
+        "auc_colour": _rounded(_auc(field(right_c, "colour_agreement"),
+                                    field(wrong_c, "colour_agreement"))),
+        "auc_score": _rounded(_auc(right, wrong)),
+        "threshold": chosen,
+        "precision_at_threshold": round(tp / max(1, tp + fp), 3),
+        "recall_at_threshold": round(tp / max(1, len(right)), 3),
         "similarity_threshold": round(threshold, 3),
         "similarity_threshold_f1": round(f1, 3),
         "similarity_threshold_precision_0.9": round(strict[0], 3),
         "similarity_recall_at_precision_0.9": round(strict[1], 3),
-        "similarity_right_median": round(float(np.median(right)), 3) if right else None,
-        "similarity_wrong_median": round(float(np.median(wrong)), 3) if wrong else None,
+        "similarity_right_median": round(float(np.median(right)), 3) if len(right) else None,
+        "similarity_wrong_median": round(float(np.median(wrong)), 3) if len(wrong) else None,
         "frames": len(frames),
         "fruit_in_view": targets,
     }
     print(json.dumps(result))
+
+
+def _rounded(x: float | None) -> float | None:
+    return None if x is None else round(x, 3)
 
 
 if __name__ == "__main__":

@@ -30,9 +30,6 @@ def test_the_default_mission_fetches_the_orange(tmp_path, capsys):
     assert "AlignAndApproach" in (out / "snapshot.txt").read_text()
 
 
-@pytest.mark.xfail(strict=True, reason="known limitation: with the orange absent, deep "
-                   "similarity (right boxes 0.37 median, wrong 0.35) accepts a false box; "
-                   "see the perception figures in the README")
 def test_an_absent_object_ends_not_found_after_the_corner_tour(tmp_path):
     scenario = scenario_from_dict({
         "name": "no-orange", "seed": 3,
@@ -75,3 +72,22 @@ def test_an_object_behind_the_robot_on_arrival_is_found_by_the_rotation(tmp_path
                  and e.get("status") == "SUCCESS")
     turned_deg = float(found["message"].split("after ")[1].split(" deg")[0])
     assert turned_deg > 45 and found["t"] > arrived["t"]
+
+
+def test_an_object_seen_only_from_a_corner_is_found_by_the_tour(tmp_path):
+    # Behind the fridge as seen from the kitchen's goal point: both turns there fail.
+    scenario = scenario_from_dict({
+        "name": "behind-the-fridge", "seed": 11,
+        "objects": [{"kind": "orange", "variant": "fresh", "room": "kitchen",
+                     "position": [8.05, 0.25]}],
+        "command": {"text": "get me a fresh ripe orange from the kitchen"},
+        "expect": {"target": 0},
+    })
+    summary = run_fetch(FetchOptions(scenario, tmp_path / "run", snapshots="none"))
+    assert summary["outcome"] == "fetched" and summary["target_reached"] is True
+    events = [json.loads(line) for line in (tmp_path / "run" / "events.jsonl").open()]
+    ends = {(e["behaviour"], e["status"]) for e in events if e.get("event") == "status"}
+    assert ("RotateScan", "FAILURE") in ends and ("RotateScan x2", "FAILURE") in ends
+    found = next(e for e in events if e.get("status") == "SUCCESS"
+                 and e.get("behaviour", "").startswith("RotateScan"))
+    assert found["behaviour"].split()[-1].startswith("c")  # a corner's turn
