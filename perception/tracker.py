@@ -26,11 +26,15 @@ class TrackerConfig:
         min_inside: Smallest share of the box that must lie inside the frame.
         scale: Frames are resized by this factor before CSRT sees them (its cost grows with
             the pixels; at 0.5 a 320x240 frame's update costs about a third).
+        min_side_px: Smallest side of the box CSRT starts on, in its (scaled) pixels: a
+            thinner box is widened about its centre (CSRT fails on a patch a few pixels
+            high, as a far banana's box from a magnified frame becomes at zoom 1).
     """
 
     max_scale_change: float = 1.8
     min_inside: float = 0.5
     scale: float = 0.5
+    min_side_px: int = 8
 
 
 class Tracker:
@@ -59,10 +63,11 @@ class Tracker:
             raise ValueError(f"box {box.as_tuple()} is empty or leaves the {w}x{h} frame")
         self._tracker = cv2.TrackerCSRT.create()
         k = self.config.scale
-        small = Box(round(box.x * k), round(box.y * k), max(2, round(box.w * k)),
-                    max(2, round(box.h * k)))
+        small = _widened(Box(round(box.x * k), round(box.y * k), max(2, round(box.w * k)),
+                             max(2, round(box.h * k))), self.config.min_side_px,
+                         round(w * k), round(h * k))
         self._tracker.init(self._prepare(rgb), small.as_tuple())
-        self._last = box
+        self._last = Box(*(round(v / k) for v in small.as_tuple()))  # what CSRT tracks
         self._started = True
 
     def update(self, rgb: NDArray[np.uint8]) -> Box | None:
@@ -106,3 +111,12 @@ class Tracker:
             if not 1 / limit <= change <= limit:
                 return False
         return True
+
+
+def _widened(box: Box, min_side: int, width: int, height: int) -> Box:
+    """The box grown about its centre to ``min_side`` per side, kept inside the frame."""
+    w, h = min(width, max(box.w, min_side)), min(height, max(box.h, min_side))
+    cx, cy = box.x + box.w / 2, box.y + box.h / 2
+    x = int(min(max(0, round(cx - w / 2)), width - w))
+    y = int(min(max(0, round(cy - h / 2)), height - h))
+    return Box(x, y, w, h)

@@ -84,3 +84,15 @@ def test_the_tracker_refuses_bad_use():
         tracker.update(_scene(100))
     with pytest.raises(ValueError, match="leaves the 320x240 frame"):
         tracker.start(_scene(100), Box(300, 100, 40, 40))
+
+
+def test_the_tracker_starts_on_a_box_a_few_pixels_high():
+    # A far banana's box from a magnified frame, carried to zoom 1: 16 x 4 pixels.
+    frame = np.full((240, 320, 3), (150, 140, 130), np.uint8)
+    cv2.rectangle(frame, (152, 75), (167, 78), (230, 200, 40), -1)
+    tracker = Tracker()
+    tracker.start(frame, Box(152, 75, 16, 4))
+    box = tracker.update(frame)
+    assert box is not None and box.iou(Box(152, 73, 16, 8)) > 0.3
+    # At the frame's edge the widened box stays inside it.
+    tracker.start(frame, Box(0, 0, 4, 2))
