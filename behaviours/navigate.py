@@ -19,6 +19,7 @@ from behaviours import keys
 from behaviours.sensors import _RobotBehaviour
 from navigation.goal_sampling import GoalSamplingError, sample_goal
 from navigation.pure_pursuit import FollowStatus, PurePursuit
+from sim_world.interface import LaserScan
 
 GoalSource = Callable[[Any], tuple[float, float]]
 """Gives a goal (x, y) from the blackboard client (e.g. the commanded room's stored goal)."""
@@ -108,20 +109,32 @@ class PlanPath(py_trees.behaviour.Behaviour):
 class FollowPath(_RobotBehaviour):
     """Pure pursuit along the planned path on the localiser's pose.
 
+    When the way stays blocked, the laser returns close ahead (something the map lacks, such
+    as a fruit on the floor) are marked on the planner's cost map before it fails, so that
+    the retry plans around them.
+
     Args:
         dt_s: Control period (the tick period).
         blocked_limit_s: FAILURE after the way has been blocked this long.
+        mark_within_m: Laser returns nearer than this, within ``mark_half_angle_rad`` of
+            ahead, are marked as obstacles when blocked.
+        mark_half_angle_rad: See ``mark_within_m``.
+        lidar_forward_m: The lidar's offset ahead of the robot's centre.
 
     Blackboard variables:
         /navigation/path [r], /localisation/pose [r], /sensors/scan [r]
-        /services/planner [r]: its follower settings.
+        /services/planner [r]: its follower settings; obstacles are marked on it.
     """
 
     def __init__(self, dt_s: float = 0.1, blocked_limit_s: float = 3.0,
-                 name: str = "FollowPath") -> None:
+                 mark_within_m: float = 0.8, mark_half_angle_rad: float = math.radians(60),
+                 lidar_forward_m: float = 0.17, name: str = "FollowPath") -> None:
         super().__init__(name)
         self.dt_s = dt_s
         self.blocked_limit_s = blocked_limit_s
+        self.mark_within_m = mark_within_m
+        self.mark_half_angle_rad = mark_half_angle_rad
+        self.lidar_forward_m = lidar_forward_m
         for key in (keys.PATH, keys.POSE, keys.SCAN, keys.PLANNER):
             self.bb.register_key(key, access=Access.READ)
         self.follower: PurePursuit | None = None
@@ -151,7 +164,9 @@ class FollowPath(_RobotBehaviour):
             self.blocked_s += self.dt_s
             if self.blocked_s >= self.blocked_limit_s:
                 self._robot.drive(0.0, 0.0)
-                self.feedback_message = f"blocked for {self.blocked_s:.1f} s"
+                marked = self._mark_what_blocks(pose, scan)
+                self.feedback_message = (f"blocked for {self.blocked_s:.1f} s; {marked} cells "
+                                         "marked for the next plan")
                 return Status.FAILURE
         else:
             self.blocked_s = 0.0
@@ -159,6 +174,19 @@ class FollowPath(_RobotBehaviour):
         self.feedback_message = (f"{self.follower.remaining_m:.1f} m to go, v {v:.2f} m/s, "
                                  f"w {math.degrees(w):.0f} deg/s")
         return Status.RUNNING
+
+    def _mark_what_blocks(self, pose: np.ndarray, scan: LaserScan) -> int:
+        """Mark the close laser returns ahead on the planner's cost map; how many cells."""
+        planner = self.bb.get(keys.PLANNER)
+        if not hasattr(planner, "mark_obstacles"):
+            return 0
+        angles, ranges = scan.angles_rad, scan.ranges_m
+        near = (ranges < self.mark_within_m) & (np.abs(angles) <= self.mark_half_angle_rad)
+        x, y, yaw = (float(v) for v in pose[:3])
+        lx, ly = x + self.lidar_forward_m * math.cos(yaw), y + self.lidar_forward_m * math.sin(yaw)
+        points = np.stack([lx + ranges[near] * np.cos(yaw + angles[near]),
+                           ly + ranges[near] * np.sin(yaw + angles[near])], axis=1)
+        return int(planner.mark_obstacles(points))
 
     def terminate(self, new_status: Status) -> None:
         """Stop the wheels however it ended (preempted included)."""

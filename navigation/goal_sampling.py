@@ -13,6 +13,7 @@ import math
 import numpy as np
 from scipy import ndimage
 
+from navigation.astar import snap_to_traversable
 from navigation.costmap import CostMap
 
 DEFAULT_RADIUS_M = 0.5
@@ -29,6 +30,7 @@ def sample_goal(
     radius_m: float = DEFAULT_RADIUS_M,
     reachable_from_xy_m: tuple[float, float] | None = None,
     max_tries: int = 200,
+    snap_radius_m: float = 0.3,
 ) -> tuple[float, float]:
     """Algorithm 1: a random reachable free goal within ``radius_m`` of the stored goal.
 
@@ -37,8 +39,11 @@ def sample_goal(
         costmap: Where the robot may stand.
         rng: Random source.
         radius_m: Bound on the offset (uniform over the disc).
-        reachable_from_xy_m: If given, the goal must be connected to this point.
+        reachable_from_xy_m: If given, the goal must be connected to this point (or to the
+            nearest traversable cell within ``snap_radius_m``, as the planner snaps a start:
+            a robot pressed against an obstacle stands in its inflation).
         max_tries: Draws before giving up.
+        snap_radius_m: See ``reachable_from_xy_m``.
 
     Returns:
         The adjusted goal (x, y).
@@ -51,8 +56,10 @@ def sample_goal(
     if reachable_from_xy_m is not None:
         labels, _ = ndimage.label(free, structure=np.ones((3, 3), dtype=bool))
         r, c = costmap.world_to_cell(*reachable_from_xy_m)
-        if costmap.in_bounds(r, c) and labels[r, c] > 0:
-            component = labels == labels[r, c]
+        snapped = snap_to_traversable(free, (r, c), snap_radius_m / costmap.resolution_m) \
+            if costmap.in_bounds(r, c) else None
+        if snapped is not None and labels[snapped] > 0:
+            component = labels == labels[snapped]
         else:
             raise GoalSamplingError(f"the robot's position {reachable_from_xy_m} is not in free "
                                     "space; cannot judge reachability")
