@@ -38,11 +38,17 @@ from typing import Any
 import numpy as np
 
 from sim_world.fruit import VARIANTS, nominal_footprint_radius_m
-from sim_world.house import DEFAULT_HOUSE, Furniture, HouseLayout
+from sim_world.house import DEFAULT_HOUSE, Furniture, HouseLayout, Room
 
 ROBOT_RADIUS_M = 0.2
 SUPPORTS = ("floor", "table")
 _WALL_MARGIN_M = 0.12  # fruit centre to wall centre line, at least
+_STOP_CLEARANCE_M = (1.0, 0.6, 1.2)
+"""A randomly placed floor fruit keeps this far from the room's stored goal, its corner search
+points and the doorways' centres (m). The robot stops at those points and drives through the
+doorways, and its planner knows only the map: a fruit lying there would block it (the
+navigation has no local avoidance of things the map lacks). A position given in the file is
+taken as given."""
 _TOP_KEYS = ("name", "seed", "robot", "objects", "command", "expect", "lighting")
 _OBJECT_KEYS = ("kind", "variant", "room", "position", "support", "yaw")
 
@@ -344,7 +350,8 @@ def _place(
                 b = room.bounds
                 x = float(rng.uniform(b.x_min_m + 0.3, b.x_max_m - 0.3))
                 y = float(rng.uniform(b.y_min_m + 0.3, b.y_max_m - 0.3))
-            if problem(x, y) is None:
+            if problem(x, y) is None and (spec.support == "table" or _clear_of_stops(
+                    layout, room, x, y)):
                 break
         else:
             r.fail(key, f"found no free spot for it in the {spec.room}; give a position")
@@ -366,6 +373,16 @@ def _place(
         yaw_rad=float(yaw_rad),
         instance_seed=int(scenario.seed * 1000 + index),
     )
+
+
+def _clear_of_stops(layout: HouseLayout, room: Room, x: float, y: float) -> bool:
+    """Whether a random floor position leaves the robot's stops and doorways free."""
+    goal, corner, door = _STOP_CLEARANCE_M
+    if math.dist((x, y), room.goal_xy_m) < goal:
+        return False
+    if any(math.dist((x, y), c) < corner for c in room.corners_xy_m):
+        return False
+    return all(math.dist((x, y), d.opening.centre) >= door for d in layout.doorways)
 
 
 class _Reader:

@@ -186,6 +186,23 @@ class World:
             ids[body == b] = index
         return rgb, ids
 
+    def fruit_boxes(self, zoom: float = 1.0, min_pixels: int = 40
+                    ) -> tuple[NDArray[np.uint8], dict[int, tuple[int, int, int, int]]]:
+        """The camera image and each visible fruit's bounding box (x, y, w, h) by index.
+
+        Ground truth for scoring (the segmentation buffer); a fruit covering fewer than
+        ``min_pixels`` pixels counts as not visible.
+        """
+        rgb, ids = self.ground_truth_frame(zoom)
+        boxes = {}
+        for obj in self.objects:
+            rows, cols = np.nonzero(ids == obj.placed.index)
+            if len(rows) >= min_pixels:
+                boxes[obj.placed.index] = (int(cols.min()), int(rows.min()),
+                                           int(cols.max() - cols.min() + 1),
+                                           int(rows.max() - rows.min() + 1))
+        return rgb, boxes
+
     def render_kwargs(self) -> dict[str, Any]:
         """Lighting arguments for getCameraImage."""
         light = self.lighting

@@ -3,7 +3,7 @@ import textwrap
 import pytest
 
 from executive.cli import main
-from sim_world.scenario import ScenarioError, load_scenario
+from sim_world.scenario import ScenarioError, load_scenario, scenario_from_dict
 
 GOOD = """
 name = "t"
@@ -105,3 +105,23 @@ def test_bad_scenarios_exit_2_on_the_command_line_without_traceback(case, tmp_pa
 def test_missing_scenario_file(tmp_path, capsys):
     assert main(["scene", "--scenario", str(tmp_path / "nope.toml"), "--out", str(tmp_path)]) == 2
     assert "no such file" in capsys.readouterr().err
+
+
+def test_random_floor_fruit_keep_clear_of_the_robot_s_stops_and_the_doorways():
+    import math
+
+    from sim_world.house import DEFAULT_HOUSE
+
+    for seed in range(6):
+        for room in DEFAULT_HOUSE.rooms:
+            scenario = scenario_from_dict({
+                "name": "clear", "seed": seed,
+                "objects": [{"kind": k, "variant": v, "room": room.name} for k, v in
+                            (("apple", "red"), ("orange", "fresh"), ("banana", "yellow"))],
+                "command": {"text": "get me an apple from the hall"}})
+            for obj in scenario.placed:
+                xy = (obj.x_m, obj.y_m)
+                assert math.dist(xy, room.goal_xy_m) >= 1.0
+                assert all(math.dist(xy, c) >= 0.6 for c in room.corners_xy_m)
+                assert all(math.dist(xy, d.opening.centre) >= 1.2
+                           for d in DEFAULT_HOUSE.doorways)
