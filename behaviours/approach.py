@@ -22,7 +22,7 @@ from py_trees.common import Access, Status
 from behaviours import keys
 from behaviours.search import Match, extents_in
 from behaviours.sensors import _RobotBehaviour
-from perception.matcher import MatchConfig, score_frame
+from perception.matcher import MatchConfig, score_frame, threshold_of
 from perception.proposals import Box
 from perception.tracker import Tracker
 
@@ -75,7 +75,7 @@ class AlignAndApproach(_RobotBehaviour):
 
     Blackboard variables:
         /search/match [r], /sensors/camera [r], /sensors/scan [r]
-        /imagination/reference [r], /services/similarity [r]
+        /imagination/reference [r]
         /sensors/camera_request [w]: a plain frame every tick.
     """
 
@@ -83,7 +83,7 @@ class AlignAndApproach(_RobotBehaviour):
                  name: str = "AlignAndApproach") -> None:
         super().__init__(name)
         self.config = config or ApproachConfig()
-        for key in (keys.MATCH, keys.CAMERA, keys.SCAN, keys.REFERENCE, keys.SIMILARITY):
+        for key in (keys.MATCH, keys.CAMERA, keys.SCAN, keys.REFERENCE):
             self.bb.register_key(key, access=Access.READ)
         self.bb.register_key(keys.CAMERA_REQUEST, access=Access.WRITE)
         self.tracker = Tracker()
@@ -103,10 +103,11 @@ class AlignAndApproach(_RobotBehaviour):
         self.implausible = 0
 
     def _reacquire(self, frame) -> Box | None:  # type: ignore[no-untyped-def]
-        candidates = score_frame(frame.rgb, self.bb.get(keys.REFERENCE),
-                                 self.bb.get(keys.SIMILARITY), self.config.match,
+        reference = self.bb.get(keys.REFERENCE)
+        candidates = score_frame(frame.rgb, reference, self.config.match,
                                  extents_in(frame, self.bb.get(keys.SCAN)))
-        good = [c for c in candidates if c.score >= self.config.match.threshold]
+        threshold = threshold_of(reference, self.config.match)
+        good = [c for c in candidates if c.score >= threshold]
         if not good:
             return None
         if self.box is None:

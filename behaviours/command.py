@@ -16,6 +16,7 @@ from py_trees.common import Access, Status
 
 from behaviours import keys
 from behaviours.outcome import Outcome, record
+from perception.closed_set import ClosedSet
 from perception.command import CommandError, parse_command
 from perception.matcher import Imagined
 from perception.speech import AudioError
@@ -132,4 +133,41 @@ class Imagine(py_trees.behaviour.Behaviour):
         top = reference.colours[0]
         self.feedback_message = (f"{len(images)} pictures, main colour RGB "
                                  f"{tuple(round(c) for c in top.rgb)}")
+        return Status.SUCCESS
+
+
+class ClosedSetClass(py_trees.behaviour.Behaviour):
+    """The baseline's stand-in for Imagine: search for the command's object class.
+
+    Nothing is imagined; the reference is the closed-set classifier's class of the command's
+    object word (perception.closed_set). Fails with an outcome when the classifier does not
+    know that kind.
+
+    Blackboard variables:
+        /mission/kind [r]
+        /services/classifier [r]: perception.fruit_classifier.FruitClassifier.
+        /imagination/images [w]: empty, /imagination/reference [w]
+    """
+
+    def __init__(self, name: str = "ClosedSetClass") -> None:
+        super().__init__(name)
+        self.bb = self.attach_blackboard_client(name=name)
+        for key in (keys.KIND, keys.CLASSIFIER):
+            self.bb.register_key(key, access=Access.READ)
+        for key in (keys.IMAGES, keys.REFERENCE, keys.OUTCOME):
+            self.bb.register_key(key, access=Access.WRITE)
+
+    def update(self) -> Status:
+        """SUCCESS with the class as the reference; FAILURE if the kind is unknown."""
+        kind = self.bb.get(keys.KIND)
+        try:
+            reference = ClosedSet(self.bb.get(keys.CLASSIFIER), kind)
+        except ValueError as e:
+            record(self.bb, Outcome("failed", str(e)))
+            self.feedback_message = str(e)
+            return Status.FAILURE
+        self.bb.set(keys.IMAGES, [])
+        self.bb.set(keys.REFERENCE, reference)
+        names = [reference.classifier.classes[i] for i in reference.columns()]
+        self.feedback_message = f"closed set: {kind} = {', '.join(names)}"
         return Status.SUCCESS

@@ -45,6 +45,7 @@ OUTCOME = "/outcome"                  # Outcome | None
 # Services, loaded once per process.
 IMAGINE = "/services/imagine"
 SIMILARITY = "/services/similarity"
+CLASSIFIER = "/services/classifier"  # perception.fruit_classifier.FruitClassifier (closed set)
 PLANNER = "/services/planner"
 LOCALISER = "/services/localiser"
 TRANSCRIBER = "/services/transcriber"

@@ -18,7 +18,7 @@ from py_trees.common import Access, Status
 from behaviours import keys
 from behaviours.sensors import _RobotBehaviour
 from perception.geometry import Extent, box_extent
-from perception.matcher import Candidate, MatchConfig, best_match, score_frame
+from perception.matcher import Candidate, MatchConfig, best_match, score_frame, threshold_of
 from perception.proposals import Box
 from sim_world.interface import Frame, LaserScan
 
@@ -65,14 +65,14 @@ class RotateScan(_RobotBehaviour):
     Args:
         zoom: Camera zoom of the frames (1: plain turn, 2: the magnified turn).
         angular_radps: Turn rate.
-        config: Match settings (threshold, proposal and colour settings).
+        config: Match settings (proposal, colour and size settings; a threshold overriding
+            the reference's).
         frame_every: Ask for a frame every this many ticks (at 0.5 rad/s and 10 Hz, every
             third frame still sees an object in the 80 degree view about nine times).
 
     Blackboard variables:
         /sensors/camera [r], /sensors/scan [r], /localisation/pose [r]
-        /imagination/reference [r]
-        /services/similarity [r]
+        /imagination/reference [r]: what boxes are scored against.
         /sensors/camera_request [w]: a frame at this zoom, every tick.
         /search/candidates [w]: the last frame's scored boxes.
         /search/match [w]: the accepted match.
@@ -88,7 +88,7 @@ class RotateScan(_RobotBehaviour):
         self.ticks = 0
         self.angular_radps = angular_radps
         self.config = config or MatchConfig()
-        for key in (keys.CAMERA, keys.SCAN, keys.POSE, keys.REFERENCE, keys.SIMILARITY):
+        for key in (keys.CAMERA, keys.SCAN, keys.POSE, keys.REFERENCE):
             self.bb.register_key(key, access=Access.READ)
         for key in (keys.CAMERA_REQUEST, keys.CANDIDATES, keys.MATCH, keys.ROTATIONS):
             self.bb.register_key(key, access=Access.WRITE)
@@ -116,11 +116,11 @@ class RotateScan(_RobotBehaviour):
         frame = self.bb.get(keys.CAMERA)
         if frame is not None:
             self.frames += 1
-            candidates = score_frame(frame.rgb, self.bb.get(keys.REFERENCE),
-                                     self.bb.get(keys.SIMILARITY), self.config,
+            reference = self.bb.get(keys.REFERENCE)
+            candidates = score_frame(frame.rgb, reference, self.config,
                                      extents_in(frame, self._scan()))
             self.bb.set(keys.CANDIDATES, candidates)
-            match = best_match(candidates, self.config.threshold)
+            match = best_match(candidates, threshold_of(reference, self.config))
             if match is not None:
                 self._robot.drive(0.0, 0.0)
                 self.bb.set(keys.MATCH, Match(match, self.zoom, frame.stamp_s,

@@ -49,7 +49,7 @@ sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__)
 from perception.command import words_of  # noqa: E402
 from perception.geometry import Extent, SizePrior, box_extent  # noqa: E402
 from perception.imagination import Imaginer  # noqa: E402
-from perception.matcher import Imagined, MatchConfig, imagined_colours, score_frame  # noqa: E402
+from perception.matcher import IMAGINED_THRESHOLD, Imagined, imagined_colours, score_frame  # noqa: E402
 from perception.proposals import Box, filter_by_colour, propose_boxes  # noqa: E402
 from perception.similarity import DeepSimilarity  # noqa: E402
 from perception.speech import Transcriber, read_wav  # noqa: E402
@@ -250,7 +250,7 @@ def main() -> None:
     right_c, wrong_c = [], []
     for rgb, visible, extent_of in frames:
         for key, truth in visible:
-            candidates = score_frame(rgb, references[key], similarity, extent_of=extent_of)
+            candidates = score_frame(rgb, references[key], extent_of=extent_of)
             for c in candidates:
                 (right_c if c.box.iou(truth) >= 0.5 else wrong_c).append(c)
 
@@ -260,7 +260,7 @@ def main() -> None:
     right, wrong = field(right_c, "score"), field(wrong_c, "score")
     threshold, f1 = _best_threshold(right, wrong)
     strict = _precise_threshold(right, wrong, 0.9)
-    chosen = MatchConfig().threshold
+    chosen = IMAGINED_THRESHOLD
     tp, fp = int((right >= chosen).sum()), int((wrong >= chosen).sum())
 
     # Similarity speed: 16 crops of a frame against 4 imagined images.

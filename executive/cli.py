@@ -10,8 +10,9 @@ import argparse
 import dataclasses
 import sys
 import traceback
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 EXIT_OK, EXIT_NOT_FOUND, EXIT_BAD_INPUT, EXIT_FAILED = 0, 1, 2, 3
 
@@ -205,6 +206,7 @@ def _cmd_fetch(args: argparse.Namespace) -> int:
     import json
 
     from executive.runner import FetchOptions, run_fetch
+    from executive.tree import TreeConfig
     from sim_world.scenario import load_scenario
 
     scenario = load_scenario(args.scenario)
@@ -221,7 +223,8 @@ def _cmd_fetch(args: argparse.Namespace) -> int:
         raise UsageError("imagine fetch: give a COMMAND, --audio WAV, or a scenario with one")
     out = Path(args.out) if args.out else Path("runs") / f"fetch-{scenario.name}-{scenario.seed}"
     summary = run_fetch(FetchOptions(scenario, out, snapshots=args.snapshots,
-                                     unicode=args.unicode, gui=args.gui))
+                                     unicode=args.unicode, gui=args.gui,
+                                     tree=TreeConfig(detector=args.detector)))
     print(f"run folder: {out}")
     print(json.dumps(summary))
     return {"fetched": EXIT_OK, "not_found": EXIT_NOT_FOUND}.get(summary["outcome"],
@@ -244,11 +247,36 @@ def _cmd_tree(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def _not_built(name: str) -> Callable[[argparse.Namespace], int]:
-    def run(args: argparse.Namespace) -> int:
-        raise UsageError(f"imagine {name}: not built yet; see the project's open issues")
+def _cmd_evaluate(args: argparse.Namespace) -> int:
+    from executive.evaluate import DETECTORS, EvaluateOptions, EvaluationError, evaluate, plan_of
 
-    return run
+    if args.workers is not None and args.workers < 1:
+        raise UsageError(f"imagine evaluate: --workers {args.workers}: need 1 or more")
+    detectors = DETECTORS if args.detector == "both" else (args.detector,)
+    options = EvaluateOptions(tuple(args.suites), Path(args.out), seeds=args.seeds,
+                              workers=args.workers, detectors=detectors, backend=args.backend,
+                              address=args.address, timeout_s=args.timeout_s,
+                              threshold=args.threshold)
+    try:
+        runs = plan_of(options)
+    except EvaluationError as e:
+        raise UsageError(f"imagine evaluate: {e}") from e
+    bar, label = _progress_bar("evaluating")
+    try:
+        with bar:
+            task = bar.add_task(label, total=None, status="starting workers")
+
+            def progress(done: int, total: int, row: dict[str, Any]) -> None:
+                bar.update(task, completed=done, total=total,
+                           status=f"{row['scenario']} s{row['seed']} {row['detector']}: "
+                                  f"{row['outcome']}")
+
+            rows = evaluate(options, progress, runs)
+    except EvaluationError as e:
+        raise UsageError(f"imagine evaluate: {e}") from e
+    out = Path(args.out)
+    print(f"{len(rows)} runs; results: {out / 'results.csv'}; report: {out / 'report.md'}")
+    return EXIT_OK
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -269,6 +297,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", help="run folder")
     p.add_argument("--unicode", action="store_true", help="unicode tree snapshots")
     p.add_argument("--gui", action="store_true", help="open the pybullet GUI")
+    p.add_argument("--detector", choices=("imagination", "closed-set"), default="imagination",
+                   help="closed-set: the evaluation's baseline (a classifier of the training "
+                        "classes, nothing imagined)")
     p.set_defaults(run=_cmd_fetch)
 
     p = sub.add_parser("scene", help="top-down picture, camera frame and lidar plot")
@@ -340,11 +371,22 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(run=_cmd_tree)
 
     p = sub.add_parser("evaluate", help="run scenario suites and write a report")
-    p.add_argument("suites", nargs="+", metavar="SUITE_OR_FILES")
-    p.add_argument("--seeds", type=int, default=1)
-    p.add_argument("--workers", type=int)
-    p.add_argument("--out", required=True)
-    p.set_defaults(run=_not_built("evaluate"))
+    p.add_argument("suites", nargs="+", metavar="SUITE_OR_FILES",
+                   help="shipped suites (standard, disambiguation, absent), folders of "
+                        "scenario files, or files")
+    p.add_argument("--seeds", type=int, default=1, help="seeds per scenario (the file's "
+                   "and the ones after it)")
+    p.add_argument("--workers", type=int, help="worker processes (default: the cores)")
+    p.add_argument("--detector", choices=("imagination", "closed-set", "both"),
+                   default="both", help="which robot runs (default: both, side by side)")
+    p.add_argument("--backend", choices=("process", "ray"), default="process")
+    p.add_argument("--address", help="a Ray cluster's address (default: a local one)")
+    p.add_argument("--timeout-s", type=float, default=600.0,
+                   help="wall-clock limit of one run")
+    p.add_argument("--threshold", type=float, help="the imagination robot's match threshold "
+                   "(default: its own, 0.40)")
+    p.add_argument("--out", required=True, help="folder for results.csv, report.md, runs/")
+    p.set_defaults(run=_cmd_evaluate)
     return parser
 
 

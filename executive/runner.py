@@ -27,6 +27,7 @@ from behaviours import keys
 from executive.run_folder import RunRecorder
 from executive.services import Services, load_services
 from executive.tree import TreeConfig, create_root
+from perception.matcher import threshold_of
 from sim_world.scenario import Scenario
 from sim_world.world import World
 
@@ -139,16 +140,16 @@ def run_fetch(options: FetchOptions, services: Services | None = None,
     scenario = options.scenario
     config = options.tree
     services = services or load_services(scenario.layout, audio=scenario.command_audio
-                                         is not None)
+                                         is not None, classifier=config.detector == "closed-set")
     py_trees.blackboard.Blackboard.clear()
     rng = np.random.default_rng([scenario.seed, 301])
     root = create_root(scenario.layout, config)
     tree = py_trees.trees.BehaviourTree(root)
     bb = py_trees.blackboard.Client(name="runner")
     for key in (keys.UTTERANCE, keys.TEXT, keys.IMAGINE, keys.SIMILARITY, keys.PLANNER,
-                keys.LOCALISER, keys.TRANSCRIBER):
+                keys.LOCALISER, keys.TRANSCRIBER, keys.CLASSIFIER):
         bb.register_key(key, access=py_trees.common.Access.WRITE)
-    for key in (*_WATCHED, keys.POSE, keys.CAMERA, keys.CANDIDATES):
+    for key in (*_WATCHED, keys.POSE, keys.CAMERA, keys.CANDIDATES, keys.REFERENCE):
         bb.register_key(key, access=py_trees.common.Access.READ)
     recorder = RunRecorder(options.out_dir, scenario, gif_every=options.gif_every)
     with World(scenario, _world_config(options.gui)) as world:
@@ -162,6 +163,7 @@ def run_fetch(options: FetchOptions, services: Services | None = None,
         bb.set(keys.PLANNER, stack)
         bb.set(keys.LOCALISER, stack.localiser)
         bb.set(keys.TRANSCRIBER, services.transcriber)
+        bb.set(keys.CLASSIFIER, services.classifier)
         tree.setup(robot=world.robot, rng=rng)
         steps_per_tick = round(world.config.physics_hz / config.control_hz)
         seen: dict[str, int] = {}
@@ -187,7 +189,10 @@ def run_fetch(options: FetchOptions, services: Services | None = None,
                 phases.update(now)
                 frame = bb.get(keys.CAMERA)
                 if frame is not None:
-                    recorder.frame(frame.rgb, bb.get(keys.CANDIDATES), config.match.threshold)
+                    reference = _get(bb, keys.REFERENCE)
+                    threshold = (config.match.threshold if reference is None
+                                 else threshold_of(reference, config.match))
+                    recorder.frame(frame.rgb, bb.get(keys.CANDIDATES), threshold or 1.0)
                 recorder.pose(bb.get(keys.POSE), world.robot_pose())
                 if options.snapshots == "every" or (options.snapshots == "change" and changed):
                     echo(f"--- tick {ticks}, t={now:.1f} s" + (
@@ -223,6 +228,7 @@ def run_fetch(options: FetchOptions, services: Services | None = None,
             "objects": distances,
             "scenario": scenario.name,
             "seed": scenario.seed,
+            "detector": config.detector,
         }
         recorder.finish(summary, final, _get(bb, keys.IMAGES) or [], world, stack,
                         _get(bb, keys.PATH))

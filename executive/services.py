@@ -8,13 +8,15 @@ holds per-run state (the particle filter), so each run gets a fresh one from the
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
 from executive.mapping import cached_house_map
 from executive.navigate import NavigationStack
 from navigation.occupancy_grid import OccupancyGrid
-from perception.imagination import Imaginer
+from perception.fruit_classifier import FruitClassifier
+from perception.imagination import Imaginer, shipped_checkpoint
 from perception.similarity import DeepSimilarity
 from perception.speech import Transcriber
 from sim_world.house import HouseLayout
@@ -29,6 +31,7 @@ class Services:
         similarity: The deep-similarity model.
         grid: The house map.
         transcriber: Speech to text (loaded on first need).
+        classifier: The closed-set baseline's classifier (loaded on first need).
         layout: The house the map and grammar belong to.
     """
 
@@ -37,6 +40,7 @@ class Services:
     grid: OccupancyGrid
     layout: HouseLayout
     transcriber: Transcriber | None = None
+    classifier: FruitClassifier | None = None
     _stack: NavigationStack | None = field(default=None, repr=False)
 
     def navigation(self, rng: np.random.Generator) -> NavigationStack:
@@ -50,8 +54,17 @@ class Services:
 _LOADED: dict[str, Services] = {}
 
 
-def load_services(layout: HouseLayout, audio: bool = False) -> Services:
-    """The process's services for a house (loaded on first call)."""
+def shipped_classifier() -> Path:
+    """The packaged fruit classifier (trained by the project on its own renders)."""
+    return shipped_checkpoint().with_name("fruit_classifier.safetensors")
+
+
+def load_services(layout: HouseLayout, audio: bool = False, classifier: bool = False
+                  ) -> Services:
+    """The process's services for a house, loaded on first call.
+
+    The speech model and the closed-set classifier load when first asked for.
+    """
     services = _LOADED.get(layout.name)
     if services is None:
         from sim_world.scenario import load_scenario
@@ -61,4 +74,6 @@ def load_services(layout: HouseLayout, audio: bool = False) -> Services:
         _LOADED[layout.name] = services
     if audio and services.transcriber is None:
         services.transcriber = Transcriber(layout.room_aliases)
+    if classifier and services.classifier is None:
+        services.classifier = FruitClassifier.load(shipped_classifier())
     return services

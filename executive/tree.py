@@ -30,7 +30,7 @@ from py_trees.common import ParallelPolicy, Status
 
 from behaviours import keys
 from behaviours.approach import AlignAndApproach, ApproachConfig
-from behaviours.command import Imagine, ParseCommand, Transcribe
+from behaviours.command import ClosedSetClass, Imagine, ParseCommand, Transcribe
 from behaviours.navigate import FollowPath, GoalSource, PlanPath, SampleGoal
 from behaviours.outcome import Outcome
 from behaviours.report import Conclude, Declare, Report, SimTimeout
@@ -39,6 +39,8 @@ from behaviours.sensors import Camera2BB, Localise, Odometry2BB, Scan2BB
 from perception.magnify import MAGNIFY_ZOOM
 from perception.matcher import MatchConfig
 from sim_world.house import HouseLayout, Room
+
+DETECTORS = ("imagination", "closed-set")
 
 
 @dataclass(frozen=True)
@@ -57,6 +59,8 @@ class TreeConfig:
         approach_limit_s: Limit of the approach.
         match: Per-frame match settings (threshold and all).
         approach: Algorithm 5's settings.
+        detector: ``imagination`` (the robot that imagines) or ``closed-set`` (the
+            evaluation's baseline: a classifier of the training classes, nothing imagined).
     """
 
     control_hz: float = 10.0
@@ -70,6 +74,11 @@ class TreeConfig:
     approach_limit_s: float = 60.0
     match: MatchConfig = field(default_factory=MatchConfig)
     approach: ApproachConfig = field(default_factory=ApproachConfig)
+    detector: str = "imagination"
+
+    def __post_init__(self) -> None:
+        if self.detector not in DETECTORS:
+            raise ValueError(f"detector {self.detector!r}: allowed {', '.join(DETECTORS)}")
 
     @property
     def rotate_limit_s(self) -> float:
@@ -97,9 +106,11 @@ def sensors_branch() -> py_trees.behaviour.Behaviour:
 
 
 def understand(layout: HouseLayout, config: TreeConfig) -> py_trees.behaviour.Behaviour:
-    """Transcribe (if audio), parse, imagine."""
+    """Transcribe (if audio), parse, imagine (or, for the closed-set baseline, pick the class)."""
+    reference = (Imagine(config.imagined) if config.detector == "imagination"
+                 else ClosedSetClass())
     return py_trees.composites.Sequence("Understand", memory=True, children=[
-        Transcribe(), ParseCommand(layout.room_aliases), Imagine(config.imagined)])
+        Transcribe(), ParseCommand(layout.room_aliases), reference])
 
 
 def go_to(name: str, desired: GoalSource, config: TreeConfig, radius_m: float

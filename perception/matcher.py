@@ -22,6 +22,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from typing import Protocol
 
 import numpy as np
 from numpy.typing import NDArray
@@ -37,6 +38,7 @@ from perception.geometry import Extent, SizePrior
 from perception.proposals import (
     Box,
     ColourFilterConfig,
+    ColourMatch,
     ProposalConfig,
     filter_by_colour,
     propose_boxes,
@@ -49,23 +51,23 @@ class MatchConfig:
     """Settings of the per-frame match.
 
     Attributes:
-        threshold: Smallest score for a match. A search scores dozens of frames per turn
-            and stops at the first box over the threshold, so precision per box matters
-            more than recall: on the benchmark's frames (seeds 100-103, then 104-107 to
-            check) 0.40 keeps 0.86 (0.81) of the boxes it accepts right and accepts 0.43
-            of the right boxes, each of which the turn sees in several frames.
+        threshold: Smallest score for a match; None: the reference's own (an imagined
+            object's is :data:`IMAGINED_THRESHOLD`, where its choice is explained).
         crop_margin: Share of the box side added on each side of a crop (context helps the
             CNN, as the imagined images show the fruit with some background).
         max_crops: Most crops scored per frame (the kept boxes with the best colour ratio).
+        max_crops_unfiltered: Most crops scored per frame for a reference with no colours
+            (the closed-set detector sees every proposal of a plausible size).
         proposals: Proposal settings.
         colours: Colour filter settings.
         size: The sizes the object can have; boxes the laser shows to be too large or too
             small are dropped before they are scored (when the caller gives their extents).
     """
 
-    threshold: float = 0.40
+    threshold: float | None = None
     crop_margin: float = 0.15
     max_crops: int = 8
+    max_crops_unfiltered: int = 32
     proposals: ProposalConfig = field(default_factory=ProposalConfig)
     colours: ColourFilterConfig = field(default_factory=ColourFilterConfig)
     size: SizePrior = field(default_factory=SizePrior)
@@ -100,23 +102,69 @@ class Candidate:
         return text
 
 
+IMAGINED_THRESHOLD = 0.30
+"""An imagined object's match threshold. On the benchmark's frames (seeds 100-103) the best
+per-box F1 is at 0.19 (precision 0.6) and 0.40 keeps precision near 0.87 but accepts under
+half the right boxes; the right fruit seen from a room's goal point in the shipped suites
+scores 0.33 to 0.40, other boxes there mostly under 0.25, so the search uses 0.30 (precision
+and recall per box at it: ``benchmarks/perception.py``, in the README): a turn sees a fruit in
+several frames, and a false box must pass in one."""
+
+
+@dataclass(frozen=True)
+class Scores:
+    """A crop's scores against a reference.
+
+    Attributes:
+        score: The match score, compared with the threshold.
+        similarity: Deep similarity (imagined objects), or the class probability.
+        colour_agreement: Colour-histogram agreement (imagined objects), else 0.
+    """
+
+    score: float
+    similarity: float
+    colour_agreement: float = 0.0
+
+
+class Reference(Protocol):
+    """What a search scores boxes against: an imagined object, or a closed-set class."""
+
+    @property
+    def colours(self) -> Sequence[Colour] | None:
+        """The colour filter's colours; None: no colour filter."""
+        ...
+
+    @property
+    def threshold(self) -> float:
+        """Smallest score of a match."""
+        ...
+
+    def score(self, crops: Sequence[NDArray[np.uint8]]) -> list[Scores]:
+        """Scores of each crop."""
+        ...
+
+
 @dataclass(frozen=True)
 class Imagined:
-    """What the search compares boxes with, computed once per command.
+    """The imagined object as the search compares boxes with it, computed once per command.
 
     Attributes:
         colours: Dominant colours over the imagined images (:func:`imagined_colours`).
         features: (N, 1280) deep features of the imagined objects on a neutral background.
         histograms: (N, ...) Lab histograms of the imagined objects' pixels.
+        similarity: The deep-similarity model that made the features.
+        threshold: Smallest score of a match.
     """
 
     colours: list[Colour]
     features: NDArray[np.float32]
     histograms: NDArray[np.float32]
+    similarity: DeepSimilarity = field(repr=False, compare=False)
+    threshold: float = IMAGINED_THRESHOLD
 
     @classmethod
-    def from_images(cls, images: Sequence[NDArray[np.uint8]], similarity: DeepSimilarity
-                    ) -> Imagined:
+    def from_images(cls, images: Sequence[NDArray[np.uint8]], similarity: DeepSimilarity,
+                    threshold: float = IMAGINED_THRESHOLD) -> Imagined:
         """The reference of these imagined images.
 
         Raises:
@@ -129,7 +177,20 @@ class Imagined:
                                         zip(images, masks, strict=True)])
         histograms = np.stack([lab_histogram(im, m) for im, m in
                                zip(images, masks, strict=True)])
-        return cls(imagined_colours(images), features, histograms)
+        return cls(imagined_colours(images), features, histograms, similarity, threshold)
+
+    def score(self, crops: Sequence[NDArray[np.uint8]]) -> list[Scores]:
+        """Geometric mean of the deep similarity and the colour agreement of each crop."""
+        masks = [object_mask(crop)[0] for crop in crops]
+        deep = self.similarity.similarity_to_features(
+            self.features, [on_neutral(c, m) for c, m in zip(crops, masks, strict=True)])
+        out = []
+        for crop, mask, sim in zip(crops, masks, deep, strict=True):
+            hist = lab_histogram(crop, mask)
+            agreement = float(np.mean([histogram_agreement(hist, r) for r in self.histograms]))
+            out.append(Scores(float(np.sqrt(max(0.0, float(sim)) * agreement)), float(sim),
+                              agreement))
+        return out
 
 
 def imagined_colours(images: Sequence[NDArray[np.uint8]], merge_distance: float = 12.0
@@ -172,15 +233,15 @@ def _padded(box: Box, margin: float, width: int, height: int) -> Box:
     return Box(x0, y0, x1 - x0, y1 - y0)
 
 
-def score_frame(rgb: NDArray[np.uint8], reference: Imagined, similarity: DeepSimilarity,
+def score_frame(rgb: NDArray[np.uint8], reference: Reference,
                 config: MatchConfig | None = None,
                 extent_of: Callable[[Box], Extent | None] | None = None) -> list[Candidate]:
     """The frame's colour-filtered, plausibly sized boxes scored against the imagined images.
 
     Args:
         rgb: (H, W, 3) uint8 frame.
-        reference: The imagined object (:meth:`Imagined.from_images`).
-        similarity: The deep-similarity model.
+        reference: What to score boxes against: the imagined object
+            (:meth:`Imagined.from_images`) or a closed-set class.
         config: Settings.
         extent_of: A box's size in the world (see perception.geometry.box_extent); boxes
             ``config.size`` does not admit are dropped. Without it no box is dropped by size.
@@ -190,24 +251,26 @@ def score_frame(rgb: NDArray[np.uint8], reference: Imagined, similarity: DeepSim
     """
     config = config or MatchConfig()
     boxes = propose_boxes(rgb, config.proposals)
-    kept = filter_by_colour(rgb, boxes, reference.colours, config.colours)
+    colours = reference.colours
+    if colours is None:
+        kept, limit = [ColourMatch(b, 0.0) for b in boxes], config.max_crops_unfiltered
+    else:
+        kept, limit = filter_by_colour(rgb, boxes, colours, config.colours), config.max_crops
     extents = [None if extent_of is None else extent_of(m.box) for m in kept]
     sized = [(m, e) for m, e in zip(kept, extents, strict=True)
-             if config.size.admits(e)][:config.max_crops]
+             if config.size.admits(e)][:limit]
     if not sized:
         return []
     h, w = rgb.shape[:2]
     crops = [_padded(m.box, config.crop_margin, w, h).crop(rgb) for m, _ in sized]
-    masks = [object_mask(crop)[0] for crop in crops]
-    deep = similarity.similarity_to_features(
-        reference.features, [on_neutral(c, m) for c, m in zip(crops, masks, strict=True)])
-    out = []
-    for (match, extent), crop, mask, sim in zip(sized, crops, masks, deep, strict=True):
-        hist = lab_histogram(crop, mask)
-        agreement = float(np.mean([histogram_agreement(hist, r) for r in reference.histograms]))
-        score = float(np.sqrt(max(0.0, float(sim)) * agreement))
-        out.append(Candidate(match.box, match.ratio, score, float(sim), agreement, extent))
+    out = [Candidate(match.box, match.ratio, s.score, s.similarity, s.colour_agreement, extent)
+           for (match, extent), s in zip(sized, reference.score(crops), strict=True)]
     return sorted(out, key=lambda c: -c.score)
+
+
+def threshold_of(reference: Reference, config: MatchConfig) -> float:
+    """The match threshold: the settings' override, else the reference's own."""
+    return reference.threshold if config.threshold is None else config.threshold
 
 
 def best_match(candidates: Sequence[Candidate], threshold: float) -> Candidate | None:

@@ -96,14 +96,22 @@ class DeepSimilarity:
         x = torch.from_numpy(np.stack(resized)).permute(0, 3, 1, 2).float().div_(255.0)
         return ((x - self._mean) / self._std).contiguous(memory_format=torch.channels_last)
 
-    def features(self, images: Sequence[NDArray[np.uint8]]) -> NDArray[np.float32]:
-        """(N, 1280) unit-length features of (H, W, 3) uint8 RGB images of any size."""
+    def features(self, images: Sequence[NDArray[np.uint8]], unit: bool = True
+                 ) -> NDArray[np.float32]:
+        """(N, 1280) pooled features of (H, W, 3) uint8 RGB images of any size.
+
+        Args:
+            images: The images.
+            unit: Scaled to unit length (for cosines); False keeps their size (for
+                distribution distances such as the Frechet distance).
+        """
         if len(images) == 0:
             return np.zeros((0, 1280), np.float32)
         with torch.inference_mode():
             maps = self.model.extract_features(self._batch(images))
             pooled = maps.mean(dim=(2, 3))
-            pooled = torch.nn.functional.normalize(pooled, dim=1)
+            if unit:
+                pooled = torch.nn.functional.normalize(pooled, dim=1)
         return pooled.numpy().astype(np.float32)
 
     def similarity(self, imagined: Sequence[NDArray[np.uint8]],

@@ -67,7 +67,8 @@ def _blackboard():
     disc = np.full((64, 64, 3), (200, 200, 205), np.uint8)
     cv2.circle(disc, (32, 32), 20, (235, 130, 20), -1)
     bb.set(keys.REFERENCE, Imagined(imagined_colours([disc]), np.zeros((1, 1280), np.float32),
-                                    lab_histogram(disc, object_mask(disc)[0])[None]))
+                                    lab_histogram(disc, object_mask(disc)[0])[None],
+                                    StubSimilarity()))
     bb.set(keys.SIMILARITY, StubSimilarity())
     bb.set(keys.TIME_S, 0.0)
     return bb
@@ -252,3 +253,51 @@ def test_conclude_names_the_timeout_that_ended_the_mission():
     assert mission.status == Status.SUCCESS
     outcome = bb.get(keys.OUTCOME)
     assert outcome.kind == "failed" and outcome.reason.startswith("Timeout forever: timed out")
+
+
+def test_follow_path_blocked_marks_what_blocks_it_for_the_next_plan():
+    # Something the map lacks sits 0.15 m ahead of the lidar: the follower's safety stop
+    # holds the robot, and after the blocked limit the returns are marked on the planner.
+    robot = FakeRobot(ahead_m=lambda x: 0.15)
+    bb = _blackboard()
+
+    class Stack:
+        from navigation.pure_pursuit import FollowerConfig
+        follower = FollowerConfig()
+        def __init__(self):
+            self.marked = []
+
+        def mark_obstacles(self, points):
+            self.marked.append(points)
+            return len(points)
+
+    stack = Stack()
+    bb.set(keys.PLANNER, stack)
+    bb.set(keys.PATH, np.array([[0.0, 0.0], [3.0, 0.0]]))
+    follow = FollowPath(blocked_limit_s=1.0)
+    follow.setup(robot=robot)
+    statuses = [_tick(follow, robot, bb) for _ in range(30)
+                if follow.status != Status.FAILURE]
+    assert statuses[-1] == Status.FAILURE and "marked for the next plan" in follow.feedback_message
+    points = stack.marked[-1]
+    assert len(points) >= 5  # the beams ahead that read 0.15 m
+    np.testing.assert_allclose(points.mean(axis=0), [0.17 + 0.15, 0.0], atol=0.03)
+
+
+def test_marked_obstacles_reroute_the_plan_and_are_forgotten_by_the_next_run():
+    from executive.navigate import NavigationStack
+    from navigation.occupancy_grid import OccupancyGrid
+
+    data = np.zeros((40, 80), np.int8)  # a 4 m x 2 m room at 5 cm
+    data[0, :] = data[-1, :] = data[:, 0] = data[:, -1] = 100
+    stack = NavigationStack(OccupancyGrid(data, 0.05, (0.0, 0.0)), np.random.default_rng(0))
+    straight = stack.smoothed_path((0.5, 1.0), (3.5, 1.0))
+    assert straight is not None and np.abs(straight[:, 1] - 1.0).max() < 0.05
+    blob = np.array([(2.025 + dx, 1.025 + dy) for dx in (-0.05, 0, 0.05)
+                     for dy in (-0.05, 0, 0.05)])  # nine cell centres
+    assert stack.mark_obstacles(blob) == 9 and stack.mark_obstacles(blob) == 0
+    around = stack.smoothed_path((0.5, 1.0), (3.5, 1.0))
+    assert around is not None and np.abs(around[:, 1] - 1.0).max() > 0.25
+    fresh = stack.with_new_localiser(np.random.default_rng(1))
+    again = fresh.smoothed_path((0.5, 1.0), (3.5, 1.0))
+    assert again is not None and np.abs(again[:, 1] - 1.0).max() < 0.05

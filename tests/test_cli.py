@@ -23,9 +23,14 @@ def test_usage_errors_are_one_line_and_exit_2(capsys):
     assert "--out" in capsys.readouterr().err
 
 
-def test_sub_commands_not_built_yet_say_so(capsys):
-    assert main(["evaluate", "standard", "--out", "x"]) == 2
-    assert "not built yet" in capsys.readouterr().err
+def test_evaluate_refuses_bad_input_in_one_line(capsys, tmp_path):
+    assert main(["evaluate", "no-such-suite", "--out", str(tmp_path / "e")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "shipped suites: absent, disambiguation, standard" in err
+    assert main(["evaluate", "absent", "--workers", "0", "--out", str(tmp_path / "e")]) == 2
+    assert "--workers 0" in capsys.readouterr().err
+    assert main(["evaluate", "absent", "--seeds", "0", "--out", str(tmp_path / "e")]) == 2
+    assert "--seeds 0: need 1 or more" in capsys.readouterr().err
 
 
 def test_parse_prints_room_and_description_as_json(capsys):

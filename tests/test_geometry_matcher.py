@@ -94,8 +94,8 @@ def test_the_described_colour_outscores_a_fruit_of_a_near_colour(similarity):
     reference = Imagined.from_images([_disc((235, 130, 20)), _disc((225, 120, 30), radius=17)],
                                      similarity)
     config = MatchConfig(threshold=0.0)
-    orange = score_frame(_frame((232, 128, 24)), reference, similarity, config)
-    red = score_frame(_frame((215, 70, 35)), reference, similarity, config)
+    orange = score_frame(_frame((232, 128, 24)), reference, config)
+    red = score_frame(_frame((215, 70, 35)), reference, config)
     assert orange and orange[0].box.iou(Box(146, 136, 29, 29)) > 0.5
     assert orange[0].score > 0.6
     assert not red or red[0].score < orange[0].score - 0.2
@@ -112,8 +112,8 @@ def test_a_box_the_laser_shows_too_large_is_not_scored(similarity):
     def extents(scan):
         return lambda box: box_extent(box, FX, FX, 160.0, ANGLES, scan)
 
-    assert score_frame(frame, reference, similarity, extent_of=extents(ranges)) == []
-    kept = score_frame(frame, reference, similarity, extent_of=extents(near))
+    assert score_frame(frame, reference, extent_of=extents(ranges)) == []
+    kept = score_frame(frame, reference, extent_of=extents(near))
     assert kept and kept[0].extent is not None and kept[0].extent.range_m == pytest.approx(0.6)
     with pytest.raises(ValueError, match="no imagined image"):
         Imagined.from_images([], similarity)

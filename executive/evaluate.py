@@ -1,0 +1,419 @@
+"""`imagine evaluate`: scenario suites run in parallel, one row per run, and a report.
+
+Every (scenario, seed, detector) is one run: the fetch mission in its own run folder, then a
+detection probe for the ROC curve (at the room's stored goal the robot's camera looks in
+twelve directions and every scored box is labelled, from the segmentation buffer, as the
+commanded fruit or not; ground truth is used for this scoring only). Runs go to worker
+processes (each loads the models once), or to Ray with ``--backend ray``. A run that raises,
+crashes its process or passes the time limit is recorded as such and the others go on.
+``results.csv`` and ``probe.jsonl`` grow a line per finished run, flushed at once, so an
+interrupted evaluation keeps what it finished.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import multiprocessing
+import os
+import time
+import traceback
+from collections.abc import Callable, Iterator, Sequence
+from dataclasses import asdict, dataclass
+from multiprocessing.connection import Connection, wait
+from pathlib import Path
+from typing import Any
+
+DETECTORS = ("imagination", "closed-set")
+SUITES_DIR = Path(__file__).resolve().parents[1] / "sim_world" / "scenarios" / "suites"
+PHASE_COLUMNS = ("GoToRoom", "Search", "Timeout AlignAndApproach")
+COLUMNS = ("suite", "scenario", "seed", "detector", "status", "outcome", "reason",
+           "target_reached", "chosen_object", "chosen_variant", "expected_target",
+           "expected_variant", "match_score", "wall_time_s", "sim_time_s",
+           *(f"{p.split()[-1]}_sim_s" for p in PHASE_COLUMNS), "run_dir")
+PROBE_HEADINGS = 12
+Job = Callable[["RunSpec"], tuple[dict[str, Any], dict[str, Any]]]
+
+
+class EvaluationError(ValueError):
+    """Bad evaluation input (an unknown suite, a missing file)."""
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """One run of an evaluation.
+
+    Attributes:
+        suite: The suite it belongs to.
+        path: Its scenario file.
+        seed: The seed it runs under.
+        detector: ``imagination`` or ``closed-set``.
+        out_dir: Its run folder.
+        threshold: The imagination robot's match threshold (None: its default).
+    """
+
+    suite: str
+    path: Path
+    seed: int
+    detector: str
+    out_dir: Path
+    threshold: float | None = None
+
+
+def shipped_suites() -> list[str]:
+    """Names of the suites that ship with the package."""
+    return sorted(p.name for p in SUITES_DIR.iterdir() if p.is_dir())
+
+
+def resolve(items: Sequence[str]) -> list[tuple[str, Path]]:
+    """(suite, scenario file) for each argument: a shipped suite's name, a folder, a file.
+
+    Raises:
+        EvaluationError: For anything that is none of those.
+    """
+    out: list[tuple[str, Path]] = []
+    for item in items:
+        path = Path(item)
+        if item in shipped_suites() and not path.exists():
+            path = SUITES_DIR / item
+        if path.is_dir():
+            files = sorted(path.glob("*.toml"))
+            if not files:
+                raise EvaluationError(f"{path}: no scenario files (*.toml) in it")
+            out += [(path.name, f) for f in files]
+        elif path.is_file() and path.suffix == ".toml":
+            out.append((path.parent.name, path))
+        else:
+            raise EvaluationError(f"{item}: not a suite, folder or scenario file; shipped "
+                                  f"suites: {', '.join(shipped_suites())}")
+    return out
+
+
+def plan(items: Sequence[str], seeds: int, detectors: Sequence[str], out_dir: Path,
+         threshold: float | None = None) -> list[RunSpec]:
+    """Every run of the evaluation, scenario files checked first (a bad one fails early).
+
+    Each scenario runs under its file's seed and the ``seeds - 1`` seeds after it.
+    """
+    from sim_world.scenario import load_scenario
+
+    if seeds < 1:
+        raise EvaluationError(f"--seeds {seeds}: need 1 or more")
+    for d in detectors:
+        if d not in DETECTORS:
+            raise EvaluationError(f"detector {d!r}: allowed {', '.join(DETECTORS)}")
+    runs = []
+    for suite, path in resolve(items):
+        scenario = load_scenario(path)
+        for k in range(seeds):
+            seed = scenario.seed + k
+            for detector in detectors:
+                name = f"{suite}/{path.stem}-s{seed}-{detector}"
+                runs.append(RunSpec(suite, path, seed, detector, out_dir / "runs" / name,
+                                    threshold if detector == "imagination" else None))
+    return runs
+
+
+def run_one(spec: RunSpec) -> tuple[dict[str, Any], dict[str, Any]]:
+    """The mission and the detection probe of one run: (results row, probe record)."""
+    from executive.runner import FetchOptions, run_fetch
+    from executive.tree import TreeConfig
+    from perception.matcher import MatchConfig
+    from sim_world.scenario import load_scenario
+
+    scenario = load_scenario(spec.path).with_seed(spec.seed)
+    tree = TreeConfig(detector=spec.detector, match=MatchConfig(threshold=spec.threshold))
+    summary = run_fetch(FetchOptions(scenario, spec.out_dir, snapshots="none", tree=tree),
+                        echo=lambda _: None)
+    placed = scenario.placed
+
+    def variant(index: int | None) -> str | None:
+        return None if index is None else f"{placed[index].variant} {placed[index].kind}"
+
+    phases = summary.get("phases", {})
+    row = {
+        "suite": spec.suite, "scenario": spec.path.stem, "seed": spec.seed,
+        "detector": spec.detector, "status": "ok", "outcome": summary["outcome"],
+        "reason": summary["reason"], "target_reached": summary["target_reached"],
+        "chosen_object": summary["chosen_object"],
+        "chosen_variant": variant(summary["chosen_object"]),
+        "expected_target": summary["expected_target"],
+        "expected_variant": variant(summary["expected_target"]),
+        "match_score": summary["match_score"], "wall_time_s": summary["wall_time_s"],
+        "sim_time_s": summary["sim_time_s"],
+        **{f"{p.split()[-1]}_sim_s": phases.get(p, {}).get("sim_s") for p in PHASE_COLUMNS},
+        "run_dir": str(spec.out_dir),
+    }
+    probe = {"suite": spec.suite, "scenario": spec.path.stem, "seed": spec.seed,
+             "detector": spec.detector, "boxes": detection_probe(scenario, spec.detector)}
+    return row, probe
+
+
+def detection_probe(scenario: Any, detector: str) -> list[tuple[float, bool]]:
+    """(score, is the commanded fruit) of every scored box seen from the room's goal.
+
+    The robot stands at the stored goal and looks in :data:`PROBE_HEADINGS` directions; the
+    boxes are scored as the search scores them (the same reference, the same filters), and
+    a box is the commanded fruit when it overlaps its ground-truth box with IoU 0.5 or more.
+    """
+    import numpy as np
+
+    from behaviours.search import extents_in
+    from executive.services import load_services
+    from perception.closed_set import ClosedSet
+    from perception.command import parse_command
+    from perception.matcher import Imagined, Reference, score_frame
+    from perception.proposals import Box
+    from sim_world.world import World
+
+    services = load_services(scenario.layout, classifier=detector == "closed-set")
+    command = parse_command(scenario.command_text or "", scenario.layout.room_aliases)
+    reference: Reference
+    if detector == "closed-set":
+        assert services.classifier is not None
+        reference = ClosedSet(services.classifier, command.kind)
+    else:
+        images = services.imaginer.imagine(command.description, 4,
+                                           np.random.default_rng([scenario.seed, 302]))
+        reference = Imagined.from_images(images, services.similarity)
+    room = scenario.layout.resolve_room(command.room)
+    assert room is not None  # parse_command only returns the layout's rooms
+    expected = scenario.expect_target
+    target = expected if expected is not None and expected >= 0 else None
+    out = []
+    with World(scenario) as world:
+        x, y = room.goal_xy_m
+        for k in range(PROBE_HEADINGS):
+            world.set_robot_pose(x, y, k * math.tau / PROBE_HEADINGS)
+            world.step(1)
+            rgb, boxes = world.fruit_boxes()
+            frame = world.robot.camera()
+            truth = Box(*boxes[target]) if target is not None and target in boxes else None
+            for c in score_frame(rgb, reference, extent_of=extents_in(frame, world.robot.scan())):
+                out.append((round(c.score, 4), truth is not None and c.box.iou(truth) >= 0.5))
+    return out
+
+
+def _failed_row(spec: RunSpec, status: str, reason: str) -> dict[str, Any]:
+    row: dict[str, Any] = dict.fromkeys(COLUMNS)
+    row.update(suite=spec.suite, scenario=spec.path.stem, seed=spec.seed,
+               detector=spec.detector, status=status, outcome="failed", reason=reason,
+               run_dir=str(spec.out_dir))
+    return row
+
+
+def _worker(conn: Connection, job: Job) -> None:
+    """A worker process: runs specs it is sent until it is sent None."""
+    while True:
+        spec = conn.recv()
+        if spec is None:
+            return
+        try:
+            conn.send(("done", job(spec)))
+        except Exception as e:  # a run's error is recorded, the worker goes on
+            last = traceback.format_exc().strip().splitlines()[-1]
+            conn.send(("error", f"{type(e).__name__}: {e}"[:300] or last))
+
+
+@dataclass
+class _Slot:
+    process: multiprocessing.process.BaseProcess
+    conn: Connection
+    spec: RunSpec | None = None
+    started: float = 0.0
+
+
+def run_processes(runs: Sequence[RunSpec], workers: int, timeout_s: float, job: Job = run_one
+                  ) -> Iterator[tuple[dict[str, Any], dict[str, Any] | None]]:
+    """Run in worker processes; yields (row, probe or None) as runs finish.
+
+    A worker whose run raises reports it; one that dies (a crash) or runs past ``timeout_s``
+    is recorded, replaced, and the others go on.
+
+    Args:
+        runs: The runs.
+        workers: Worker processes.
+        timeout_s: Wall-clock limit of one run.
+        job: What a worker does with a run (a module-level function: it is sent to the
+            workers by name).
+    """
+    ctx = multiprocessing.get_context("spawn")  # no fork after torch and pybullet threads
+
+    def start() -> _Slot:
+        parent, child = ctx.Pipe()
+        process = ctx.Process(target=_worker, args=(child, job), daemon=True)
+        process.start()
+        child.close()
+        return _Slot(process, parent)
+
+    pending = list(runs)[::-1]
+    slots = [start() for _ in range(max(1, min(workers, len(runs))))]
+    try:
+        while pending or any(s.spec for s in slots):
+            for slot in slots:
+                if slot.spec is None and pending:
+                    slot.spec, slot.started = pending.pop(), time.monotonic()
+                    slot.conn.send(slot.spec)
+            busy = [s for s in slots if s.spec is not None]
+            ready = wait([s.conn for s in busy], timeout=1.0)
+            for i, slot in enumerate(slots):
+                spec = slot.spec
+                if spec is None:
+                    continue
+                if slot.conn in ready:
+                    try:
+                        kind, payload = slot.conn.recv()
+                    except (EOFError, OSError):
+                        slot.process.join(timeout=5)
+                        kind, payload = "crashed", ("the worker process died (exit code "
+                                                    f"{slot.process.exitcode})")
+                    if kind == "done":
+                        slot.spec = None
+                        yield payload[0], payload[1]
+                        continue
+                    if kind == "error":
+                        slot.spec = None
+                        yield _failed_row(spec, "error", payload), None
+                        continue
+                    status, reason = kind, payload
+                elif not slot.process.is_alive():
+                    status = "crashed"
+                    reason = f"the worker process died (exit code {slot.process.exitcode})"
+                elif time.monotonic() - slot.started > timeout_s:
+                    status, reason = "timeout", f"no result after {timeout_s:.0f} s wall"
+                else:
+                    continue
+                slot.process.kill()
+                slot.process.join()
+                slots[i] = start()
+                yield _failed_row(spec, status, reason), None
+    finally:
+        for slot in slots:
+            try:
+                slot.conn.send(None)
+            except (BrokenPipeError, OSError):
+                pass
+            slot.process.join(timeout=5)
+            if slot.process.is_alive():
+                slot.process.kill()
+
+
+def run_ray(runs: Sequence[RunSpec], address: str | None, timeout_s: float, job: Job = run_one
+            ) -> Iterator[tuple[dict[str, Any], dict[str, Any] | None]]:
+    """Run on Ray (a local cluster, or the one at ``address``); yields as runs finish.
+
+    Each run is a Ray task (one CPU); a task that raises, whose worker dies, or that passes
+    ``timeout_s`` is recorded as such. Every node needs this package installed.
+    """
+    try:
+        import ray
+    except ImportError as e:
+        raise EvaluationError("--backend ray needs Ray: pip install 'robot-can-imagine[ray]'"
+                              ) from e
+    ray.init(address=address, ignore_reinit_error=True, log_to_driver=False,
+             include_dashboard=False)
+    remote = ray.remote(max_retries=0)(job)
+    futures = {remote.remote(spec): (spec, time.monotonic()) for spec in runs}
+    try:
+        while futures:
+            done, _ = ray.wait(list(futures), num_returns=1, timeout=1.0)
+            for ref in done:
+                spec, _ = futures.pop(ref)
+                try:
+                    row, probe = ray.get(ref)
+                except ray.exceptions.WorkerCrashedError:
+                    yield _failed_row(spec, "crashed", "the Ray worker died"), None
+                except ray.exceptions.RayTaskError as e:
+                    cause = e.cause if hasattr(e, "cause") else e
+                    yield _failed_row(spec, "error", f"{type(cause).__name__}: {cause}"[:300]
+                                      ), None
+                else:
+                    yield row, probe
+            now = time.monotonic()
+            for ref, (spec, started) in list(futures.items()):
+                if now - started > timeout_s:
+                    ray.cancel(ref, force=True)
+                    futures.pop(ref)
+                    yield _failed_row(spec, "timeout", f"no result after {timeout_s:.0f} s "
+                                      "wall"), None
+    finally:
+        if address is None:
+            ray.shutdown()
+
+
+@dataclass(frozen=True)
+class EvaluateOptions:
+    """An evaluation.
+
+    Attributes:
+        items: Suites, folders or scenario files.
+        out_dir: Where results, report and run folders go.
+        seeds: Seeds per scenario.
+        workers: Worker processes (default: the number of cores).
+        detectors: Which detectors run.
+        backend: ``process`` or ``ray``.
+        address: A Ray cluster's address (None: start a local one).
+        timeout_s: Wall-clock limit of one run.
+        threshold: The imagination robot's match threshold (None: its default).
+    """
+
+    items: tuple[str, ...]
+    out_dir: Path
+    seeds: int = 1
+    workers: int | None = None
+    detectors: tuple[str, ...] = DETECTORS
+    backend: str = "process"
+    address: str | None = None
+    timeout_s: float = 600.0
+    threshold: float | None = None
+
+
+def plan_of(options: EvaluateOptions) -> list[RunSpec]:
+    """The runs of an evaluation (checks its input; see :func:`plan`)."""
+    return plan(options.items, options.seeds, options.detectors, options.out_dir,
+                options.threshold)
+
+
+def evaluate(options: EvaluateOptions,
+             progress: Callable[[int, int, dict[str, Any]], None] | None = None,
+             runs: Sequence[RunSpec] | None = None) -> list[dict[str, Any]]:
+    """Run the evaluation, write results.csv, probe.jsonl and the report; returns the rows.
+
+    Args:
+        options: The evaluation.
+        progress: Called with (finished, total, row) as runs finish.
+        runs: Its runs, if planned already (:func:`plan_of`).
+    """
+    from executive.report import write_report
+
+    runs = list(runs) if runs is not None else plan_of(options)
+    options.out_dir.mkdir(parents=True, exist_ok=True)
+    (options.out_dir / "plan.json").write_text(json.dumps(
+        [{**asdict(r), "path": str(r.path), "out_dir": str(r.out_dir)} for r in runs],
+        indent=1) + "\n")
+    workers = options.workers or os.cpu_count() or 1
+    if options.backend == "process":
+        stream = run_processes(runs, workers, options.timeout_s)
+    elif options.backend == "ray":
+        stream = run_ray(runs, options.address, options.timeout_s)
+    else:
+        raise EvaluationError(f"--backend {options.backend}: allowed process, ray")
+    rows: list[dict[str, Any]] = []
+    with (options.out_dir / "results.csv").open("w", newline="") as results, \
+            (options.out_dir / "probe.jsonl").open("w") as probes:
+        writer = csv.DictWriter(results, fieldnames=COLUMNS, extrasaction="ignore")
+        writer.writeheader()
+        results.flush()
+        for row, probe in stream:
+            rows.append(row)
+            writer.writerow(row)
+            results.flush()
+            if probe is not None:
+                probes.write(json.dumps(probe) + "\n")
+                probes.flush()
+            if progress is not None:
+                progress(len(rows), len(runs), row)
+    write_report(options.out_dir)
+    return rows
+

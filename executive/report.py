@@ -1,0 +1,246 @@
+"""The evaluation report: success per suite, the paper's Tables 3 and 5, ROC, time per phase.
+
+Reads ``results.csv`` and ``probe.jsonl`` of an evaluation folder and writes ``report.md``
+with PNG plots beside it. Definitions, after the paper's Table 3 (per run, at the chosen
+threshold):
+
+- TP: the object is present and the robot stopped at it;
+- TN: the object is absent and the robot reported ``not_found``;
+- FP: the robot stopped at something that was not the commanded object (present or absent),
+  or reported ``fetched`` with nothing in front of it;
+- FN: the object is present and the robot did not stop at it (``not_found``, or a failure);
+- an absent case that ends ``failed`` is counted apart (it detected nothing but did not
+  finish the search).
+
+Precision TP/(TP+FP), recall TP/(TP+FN), F1, and accuracy (TP+TN)/(TP+TN+FP+FN), which is
+what the paper's table calls AUC. The ROC curve is over the match threshold, from the
+detection probe of each run (every box scored from the room's goal, labelled by ground truth).
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+from collections import Counter
+from pathlib import Path
+from typing import Any
+
+
+def _truthy(value: str | None) -> bool | None:
+    if value in (None, ""):
+        return None
+    return value == "True"
+
+
+def load_rows(folder: Path) -> list[dict[str, Any]]:
+    """The rows of ``results.csv``, typed."""
+    rows = []
+    with (folder / "results.csv").open(newline="") as f:
+        for row in csv.DictReader(f):
+            typed: dict[str, Any] = dict(row)
+            typed["target_reached"] = _truthy(row["target_reached"])
+            typed["expected_target"] = (None if row["expected_target"] in ("", "None")
+                                        else int(row["expected_target"]))
+            typed["chosen_object"] = (None if row["chosen_object"] in ("", "None")
+                                      else int(row["chosen_object"]))
+            for key in ("wall_time_s", "sim_time_s", "match_score", "GoToRoom_sim_s",
+                        "Search_sim_s", "AlignAndApproach_sim_s"):
+                typed[key] = float(row[key]) if row.get(key) not in (None, "", "None") else None
+            rows.append(typed)
+    return rows
+
+
+def success(row: dict[str, Any]) -> bool:
+    """The run did what its suite asks: fetched the right object, or reported it absent."""
+    if row["expected_target"] is None:
+        return bool(row["outcome"] == "not_found")
+    return bool(row["outcome"] == "fetched" and row["target_reached"])
+
+
+def confusion(row: dict[str, Any]) -> str:
+    """The run's cell of the paper's Table 3: TP, TN, FP, FN, or ``failed`` (absent)."""
+    present = row["expected_target"] is not None
+    claimed = row["outcome"] == "fetched" or row["chosen_object"] is not None
+    if present:
+        if row["target_reached"]:
+            return "TP"
+        return "FP" if claimed else "FN"
+    if claimed:
+        return "FP"
+    return "TN" if row["outcome"] == "not_found" else "failed"
+
+
+def metrics(rows: list[dict[str, Any]]) -> dict[str, float | int]:
+    """Counts and the Table 3 figures of some runs."""
+    c = Counter(confusion(r) for r in rows)
+    tp, tn, fp, fn = c["TP"], c["TN"], c["FP"], c["FN"]
+    precision = tp / (tp + fp) if tp + fp else 0.0
+    recall = tp / (tp + fn) if tp + fn else 0.0
+    f1 = 2 * precision * recall / (precision + recall) if precision + recall else 0.0
+    counted = tp + tn + fp + fn
+    return {"TP": tp, "TN": tn, "FP": fp, "FN": fn, "failed": c["failed"],
+            "precision": precision, "recall": recall, "f1": f1,
+            "accuracy": (tp + tn) / counted if counted else 0.0}
+
+
+def roc(probes: list[dict[str, Any]]) -> tuple[list[float], list[float], list[float], float]:
+    """(thresholds, false positive rates, true positive rates, area) over the probes' boxes."""
+    boxes = [(float(s), bool(y)) for p in probes for s, y in p["boxes"]]
+    positives = sum(y for _, y in boxes)
+    negatives = len(boxes) - positives
+    if not positives or not negatives:
+        return [], [], [], float("nan")
+    thresholds = sorted({s for s, _ in boxes} | {0.0, 1.0}, reverse=True)
+    fpr, tpr = [], []
+    for t in thresholds:
+        tpr.append(sum(y for s, y in boxes if s >= t) / positives)
+        fpr.append(sum(not y for s, y in boxes if s >= t) / negatives)
+    area = sum((fpr[i] - fpr[i - 1]) * (tpr[i] + tpr[i - 1]) / 2 for i in range(1, len(fpr)))
+    return thresholds, fpr, tpr, area
+
+
+def _plots(folder: Path, rows: list[dict[str, Any]], probes: list[dict[str, Any]],
+           detectors: list[str], suites: list[str]) -> list[str]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    written = []
+    fig, ax = plt.subplots(figsize=(6, 3.2))
+    width = 0.8 / max(1, len(detectors))
+    for k, d in enumerate(detectors):
+        rates = []
+        for s in suites:
+            sel = [r for r in rows if r["detector"] == d and r["suite"] == s]
+            rates.append(100 * sum(map(success, sel)) / len(sel) if sel else 0)
+        ax.bar([i + k * width for i in range(len(suites))], rates, width, label=d)
+    ax.set_xticks([i + width * (len(detectors) - 1) / 2 for i in range(len(suites))], suites)
+    ax.set_ylabel("success %")
+    ax.set_ylim(0, 100)
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(folder / "success.png", dpi=100)
+    plt.close(fig)
+    written.append("success.png")
+
+    fig, ax = plt.subplots(figsize=(4, 4))
+    for d in detectors:
+        _, fpr, tpr, area = roc([p for p in probes if p["detector"] == d])
+        if fpr:
+            ax.plot(fpr, tpr, label=f"{d} (area {area:.2f})")
+    ax.plot([0, 1], [0, 1], ":", color="grey")
+    ax.set_xlabel("false positive rate")
+    ax.set_ylabel("true positive rate")
+    ax.legend(loc="lower right")
+    fig.tight_layout()
+    fig.savefig(folder / "roc.png", dpi=100)
+    plt.close(fig)
+    written.append("roc.png")
+
+    fig, ax = plt.subplots(figsize=(6, 3.2))
+    phases = ("GoToRoom_sim_s", "Search_sim_s", "AlignAndApproach_sim_s")
+    for k, d in enumerate(detectors):
+        means = []
+        for p in phases:
+            values = [r[p] for r in rows if r["detector"] == d and r[p] is not None]
+            means.append(sum(values) / len(values) if values else 0)
+        ax.bar([i + k * width for i in range(len(phases))], means, width, label=d)
+    ax.set_xticks([i + width * (len(detectors) - 1) / 2 for i in range(len(phases))],
+                  [p.removesuffix("_sim_s") for p in phases])
+    ax.set_ylabel("mean simulated s")
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(folder / "phases.png", dpi=100)
+    plt.close(fig)
+    written.append("phases.png")
+    return written
+
+
+def write_report(folder: Path) -> Path:
+    """Write ``report.md`` (and its plots) for an evaluation folder; returns its path."""
+    rows = load_rows(folder)
+    probe_path = folder / "probe.jsonl"
+    probes = ([json.loads(line) for line in probe_path.open()] if probe_path.is_file()
+              else [])
+    detectors = sorted({r["detector"] for r in rows}, key=lambda d: d != "imagination")
+    suites = sorted({r["suite"] for r in rows})
+    scenarios = {r["scenario"] for r in rows}
+    seeds = len({(r["scenario"], r["seed"]) for r in rows}) / max(1, len(scenarios))
+    lines = ["# Evaluation report", "",
+             f"{len(rows)} runs: {len(scenarios)} scenarios of {', '.join(suites)}, "
+             f"{seeds:g} seeds each; detectors: {', '.join(detectors)}.",
+             "", "## Success per suite", "",
+             "Standard and disambiguation: fetched and stopped at the commanded fruit; absent: "
+             "`not_found`.", "",
+             "| suite | " + " | ".join(detectors) + " |",
+             "| --- |" + " --- |" * len(detectors)]
+    for s in suites:
+        cells = []
+        for d in detectors:
+            sel = [r for r in rows if r["detector"] == d and r["suite"] == s]
+            ok = sum(map(success, sel))
+            cells.append(f"{ok}/{len(sel)} ({100 * ok / len(sel):.0f} %)" if sel else "-")
+        lines.append(f"| {s} | " + " | ".join(cells) + " |")
+    lines += ["", "![success](success.png)", "",
+              "## Detection (the paper's Table 3)", "",
+              "Per run at the chosen threshold; definitions at the top of "
+              "`executive/report.py` (accuracy is what the paper's table calls AUC).", "",
+              "| detector | TP | TN | FP | FN | absent, failed | precision | recall | F1 | "
+              "accuracy | ROC area (probe) |",
+              "| --- |" + " --- |" * 10]
+    for d in detectors:
+        m = metrics([r for r in rows if r["detector"] == d])
+        area = roc([p for p in probes if p["detector"] == d])[3]
+        lines.append(f"| {d} | {m['TP']} | {m['TN']} | {m['FP']} | {m['FN']} | {m['failed']} | "
+                     f"{m['precision']:.3f} | {m['recall']:.3f} | {m['f1']:.3f} | "
+                     f"{m['accuracy']:.3f} | {area:.3f} |")
+    lines += ["", "The paper (ResNet50-V2, threshold 0.4): precision 0.857, recall 0.843, "
+              "F1 0.850, accuracy 0.749.", "",
+              "ROC over the match threshold from the detection probe (every box scored from "
+              "the room's goal in twelve directions, labelled by ground truth):", "",
+              "![roc](roc.png)", ""]
+    dis = [r for r in rows if r["suite"] == "disambiguation"]
+    if dis:
+        lines += ["## Which object each moves towards (the paper's Table 5)", "",
+                  "| command's target | " + " | ".join(detectors) + " |",
+                  "| --- |" + " --- |" * len(detectors)]
+        for scenario in sorted({r["scenario"] for r in dis}):
+            sel = [r for r in dis if r["scenario"] == scenario]
+            cells = []
+            for d in detectors:
+                went = Counter(r["chosen_variant"] or "nothing" for r in sel
+                               if r["detector"] == d)
+                cells.append(", ".join(f"{v} x{n}" for v, n in went.most_common()) or "-")
+            lines.append(f"| {sel[0]['expected_variant']} ({scenario}) | " + " | ".join(cells)
+                         + " |")
+        lines.append("")
+    lines += ["## Time per phase", "", "Mean simulated seconds (wall seconds for the whole run).",
+              "", "| detector | GoToRoom | Search | AlignAndApproach | run, simulated | "
+              "run, wall |", "| --- |" + " --- |" * 5]
+    for d in detectors:
+        sel = [r for r in rows if r["detector"] == d]
+
+        def mean(key: str, sel: list[dict[str, Any]] = sel) -> str:
+            values = [r[key] for r in sel if r[key] is not None]
+            return f"{sum(values) / len(values):.1f}" if values else "-"
+
+        lines.append(f"| {d} | {mean('GoToRoom_sim_s')} | {mean('Search_sim_s')} | "
+                     f"{mean('AlignAndApproach_sim_s')} | {mean('sim_time_s')} | "
+                     f"{mean('wall_time_s')} |")
+    lines += ["", "![phases](phases.png)", "", "## Runs that did not succeed", ""]
+    failures = [r for r in rows if not success(r)]
+    if not failures:
+        lines.append("None.")
+    else:
+        lines += ["| suite | scenario | seed | detector | outcome | stopped at | reason | "
+                  "run folder (camera.gif) |", "| --- |" + " --- |" * 7]
+        for r in failures:
+            lines.append(f"| {r['suite']} | {r['scenario']} | {r['seed']} | {r['detector']} | "
+                         f"{r['outcome']} ({r['status']}) | {r['chosen_variant'] or '-'} | "
+                         f"{r['reason']} | {r['run_dir']} |")
+    if rows:
+        _plots(folder, rows, probes, detectors, suites)
+    path = folder / "report.md"
+    path.write_text("\n".join(lines) + "\n")
+    return path

@@ -1,0 +1,153 @@
+"""The evaluator: suites, the worker pool's failure handling, the report's figures."""
+
+import csv
+import json
+from pathlib import Path
+
+import pytest
+
+from executive.evaluate import (
+    COLUMNS,
+    EvaluationError,
+    RunSpec,
+    plan,
+    resolve,
+    run_processes,
+    shipped_suites,
+)
+from executive.report import confusion, metrics, roc, success, write_report
+from tests.evaluation_jobs import behave
+
+
+def test_the_shipped_suites_resolve_and_plan():
+    assert shipped_suites() == ["absent", "disambiguation", "standard"]
+    files = resolve(["standard", "absent"])
+    assert {s for s, _ in files} == {"standard", "absent"} and len(files) == 8
+    runs = plan(["disambiguation"], seeds=2, detectors=("imagination", "closed-set"),
+                out_dir=Path("out"), threshold=0.3)
+    assert len(runs) == 4 * 2 * 2
+    assert {r.threshold for r in runs if r.detector == "imagination"} == {0.3}
+    assert {r.threshold for r in runs if r.detector == "closed-set"} == {None}
+    seeds = sorted({r.seed for r in runs if r.path.stem == "greenish-orange"})
+    assert seeds[1] == seeds[0] + 1
+
+
+def test_bad_evaluation_input_is_refused(tmp_path):
+    with pytest.raises(EvaluationError, match="not a suite, folder or scenario file"):
+        resolve(["no-such-suite"])
+    with pytest.raises(EvaluationError, match="no scenario files"):
+        resolve([str(tmp_path)])
+    with pytest.raises(EvaluationError, match="--seeds 0"):
+        plan(["absent"], 0, ("imagination",), tmp_path)
+    with pytest.raises(EvaluationError, match="detector 'yolo'"):
+        plan(["absent"], 1, ("yolo",), tmp_path)
+
+
+def _spec(tmp_path, what):
+    return RunSpec("suite", Path(f"{what}.toml"), 1, "imagination", tmp_path / what)
+
+
+def test_a_run_that_raises_crashes_or_hangs_is_recorded_and_the_others_go_on(tmp_path):
+    runs = [_spec(tmp_path, w) for w in ("ok", "raise", "crash", "hang", "ok")]
+    out = list(run_processes(runs, workers=2, timeout_s=8.0, job=behave))
+    status = sorted((row["scenario"], row["status"]) for row, _ in out)
+    assert status == [("crash", "crashed"), ("hang", "timeout"), ("ok", "ok"), ("ok", "ok"),
+                      ("raise", "error")]
+    reasons = {row["scenario"]: row["reason"] for row, _ in out}
+    assert "scripted failure" in reasons["raise"] and "exit code 3" in reasons["crash"]
+    assert all(probe is None for row, probe in out if row["status"] != "ok")
+
+
+def _row(suite, expected, outcome, reached, chosen, detector="imagination", **extra):
+    row = dict.fromkeys(COLUMNS, "")
+    row.update(suite=suite, scenario=f"{suite}-x", seed=1, detector=detector, status="ok",
+               outcome=outcome, reason="r", target_reached=reached, chosen_object=chosen,
+               expected_target=expected, wall_time_s=10.0, sim_time_s=100.0,
+               GoToRoom_sim_s=14.0, Search_sim_s=60.0, AlignAndApproach_sim_s=8.0, **extra)
+    return row
+
+
+def test_the_paper_s_table_3_cells():
+    rows = [_row("standard", 0, "fetched", True, 0),        # TP
+            _row("standard", 0, "fetched", False, 1),       # FP: the wrong fruit
+            _row("standard", 0, "fetched", False, None),    # FP: stopped at nothing
+            _row("standard", 0, "not_found", False, None),  # FN
+            _row("standard", 0, "failed", False, None),     # FN
+            _row("absent", None, "not_found", None, None),  # TN
+            _row("absent", None, "fetched", None, 1),       # FP
+            _row("absent", None, "failed", None, None)]     # counted apart
+    assert [confusion(r) for r in rows] == ["TP", "FP", "FP", "FN", "FN", "TN", "FP", "failed"]
+    assert [success(r) for r in rows] == [True, False, False, False, False, True, False,
+                                          False]
+    m = metrics(rows)
+    assert (m["TP"], m["TN"], m["FP"], m["FN"], m["failed"]) == (1, 1, 3, 2, 1)
+    assert m["precision"] == pytest.approx(1 / 4) and m["recall"] == pytest.approx(1 / 3)
+    assert m["accuracy"] == pytest.approx(2 / 7)
+
+
+def test_the_roc_curve():
+    perfect = [{"boxes": [[0.9, True], [0.8, True], [0.2, False], [0.1, False]]}]
+    assert roc(perfect)[3] == pytest.approx(1.0)
+    inverted = [{"boxes": [[0.1, True], [0.9, False]]}]
+    assert roc(inverted)[3] == pytest.approx(0.0)
+    assert roc([{"boxes": [[0.5, True]]}])[1] == []  # no negatives: no curve
+
+
+def test_the_report_is_written_from_the_results(tmp_path):
+    rows = [_row("standard", 0, "fetched", True, 0, chosen_variant="fresh orange",
+                 expected_variant="fresh orange"),
+            _row("disambiguation", 0, "fetched", False, 1, chosen_variant="fresh orange",
+                 expected_variant="greenish orange"),
+            _row("disambiguation", 0, "fetched", True, 0, detector="closed-set",
+                 chosen_variant="greenish orange", expected_variant="greenish orange")]
+    with (tmp_path / "results.csv").open("w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=COLUMNS)
+        writer.writeheader()
+        writer.writerows(rows)
+    (tmp_path / "probe.jsonl").write_text(json.dumps(
+        {"detector": "imagination", "boxes": [[0.6, True], [0.2, False]]}) + "\n")
+    text = write_report(tmp_path).read_text()
+    assert "| standard | 1/1 (100 %) | - |" in text
+    assert "| disambiguation | 0/1 (0 %) | 1/1 (100 %) |" in text
+    assert "greenish orange (disambiguation-x) | fresh orange x1 | greenish orange x1 |" in text
+    for name in ("success.png", "roc.png", "phases.png"):
+        assert (tmp_path / name).stat().st_size > 1000
+
+
+def test_the_ray_backend_records_results_and_errors_on_a_local_cluster(tmp_path):
+    pytest.importorskip("ray")
+    from executive.evaluate import run_ray
+
+    runs = [_spec(tmp_path, w) for w in ("ok", "raise")]
+    out = sorted((row["scenario"], row["status"], row["reason"])
+                 for row, _ in run_ray(runs, None, timeout_s=120.0, job=behave))
+    assert out[0] == ("ok", "ok", "ok")
+    assert out[1][:2] == ("raise", "error") and "scripted failure" in out[1][2]
+
+
+@pytest.mark.e2e
+@pytest.mark.sim
+@pytest.mark.parametrize("backend", ["process", "ray"])
+def test_a_small_suite_is_evaluated_end_to_end(tmp_path, backend):
+    if backend == "ray":
+        pytest.importorskip("ray")
+    from executive.cli import main
+    from executive.evaluate import SUITES_DIR
+
+    suite = tmp_path / "small"
+    suite.mkdir()
+    (suite / "kitchen-orange.toml").write_text(
+        (SUITES_DIR / "standard" / "kitchen-orange.toml").read_text())
+    out = tmp_path / "eval"
+    detectors = ["--detector", "both"] if backend == "process" else ["--detector", "closed-set"]
+    code = main(["evaluate", str(suite), "--workers", "2", "--backend", backend, *detectors,
+                 "--out", str(out)])
+    assert code == 0
+    with (out / "results.csv").open() as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) == (2 if backend == "process" else 1)
+    assert {r["status"] for r in rows} == {"ok"}
+    assert all(Path(r["run_dir"], "summary.json").is_file() for r in rows)
+    probes = [json.loads(line) for line in (out / "probe.jsonl").open()]
+    assert len(probes) == len(rows) and all(p["boxes"] for p in probes)
+    assert "## Detection (the paper's Table 3)" in (out / "report.md").read_text()
