@@ -33,8 +33,13 @@ from sim_world.dataset import TRAINING_CLASSES, attributes_for, heldout_captions
 
 
 def inception_style_score(p: np.ndarray, splits: int = 5) -> tuple[float, float]:
-    """Mean and spread of exp(E KL(p(y|x) || p(y))) over splits of the rows of ``p``."""
+    """Mean and spread of exp(E KL(p(y|x) || p(y))) over random splits of the rows of ``p``.
+
+    The rows are shuffled first (with a fixed seed): the images come grouped by class, and a
+    split of one class has a one-class marginal.
+    """
     scores = []
+    p = p[np.random.default_rng(0).permutation(len(p))]
     for part in np.array_split(p, splits):
         marginal = part.mean(axis=0, keepdims=True)
         kl = (part * (np.log(part + 1e-12) - np.log(marginal + 1e-12))).sum(axis=1)

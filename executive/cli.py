@@ -109,7 +109,8 @@ def _cmd_train(args: argparse.Namespace) -> int:
                              bf16=not args.fp32, sample_every=args.sample_every,
                              checkpoint_every=args.sample_every, aux_weight=args.aux_weight,
                              augment_translation=0.125 if args.diffaugment else 0.0,
-                             augment_cutout=0.25 if args.diffaugment else 0.0)
+                             augment_cutout=0.25 if args.diffaugment else 0.0,
+                             keep_exports=args.keep_exports)
     except ValueError as e:
         raise UsageError(f"imagine train: {e}") from e
     if args.aux_weight < 0:
@@ -349,6 +350,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--fp32", action="store_true", help="no bf16 autocast")
     p.add_argument("--aux-weight", type=float, default=1.0, help="weight of the TI-GAN "
                    "discriminator's auxiliary class losses (TAC-GAN; 0 turns them off)")
+    p.add_argument("--keep-exports", action="store_true", help="keep every interval's "
+                   "exported generator beside the samples (to choose one afterwards)")
     p.add_argument("--diffaugment", action="store_true", help="DiffAugment what the "
                    "discriminator sees: shifts of up to 1/8 and a 1/4 cut-out (no colour "
                    "changes)")

@@ -134,6 +134,9 @@ class TrainConfig:
             paper's 0.125 is untested here, and the shipped checkpoint was trained without).
         augment_cutout: DiffAugment cut-out square, as a share of the side (0: off;
             the paper uses 0.5).
+        keep_exports: Also keep each interval's exported generator beside the samples
+            (``generator_stepNNNNNN.safetensors``), to choose among them afterwards; the
+            ``out`` file is always the last.
     """
 
     spec: GanSpec = field(default_factory=GanSpec)
@@ -154,6 +157,7 @@ class TrainConfig:
     aux_weight: float = 1.0
     augment_translation: float = 0.0
     augment_cutout: float = 0.0
+    keep_exports: bool = False
 
     def aux_classes(self, data: CaptionedImages) -> int:
         """Size of the discriminator's class head for this data (0: no head)."""
@@ -514,4 +518,7 @@ def train(data: CaptionedImages, out: Path, config: TrainConfig,
             grid = sample_grid(frozen, grid_texts, 8, config.seed)
             Image.fromarray(grid).save(samples_dir / f"step{step:06d}.png")
             export_generator(out, frozen, info_dict(step))
+            if config.keep_exports:
+                export_generator(samples_dir / f"generator_step{step:06d}.safetensors", frozen,
+                                 info_dict(step))
     return info_dict(config.steps)

@@ -1,5 +1,6 @@
 """Training end to end on a tiny captioned folder: export, sidecar, samples, resume."""
 
+import dataclasses
 import json
 
 import numpy as np
@@ -42,7 +43,8 @@ def _config(steps):
 def test_training_exports_a_loadable_generator_with_its_story(tiny_data, tmp_path):
     out = tmp_path / "g.safetensors"
     seen = []
-    info = train(tiny_data, out, _config(2), report=lambda s, n, losses: seen.append(losses))
+    config = dataclasses.replace(_config(2), keep_exports=True)
+    info = train(tiny_data, out, config, report=lambda s, n, losses: seen.append(losses))
     assert len(seen) == 2 and "g_class" in seen[-1]  # the auxiliary class loss is trained
     assert info["steps"] == 2 and info["aux_weight"] == 1.0
     sidecar = json.loads(out.with_suffix(".json").read_text())
@@ -50,6 +52,8 @@ def test_training_exports_a_loadable_generator_with_its_story(tiny_data, tmp_pat
     generator, loaded_info = load_generator(out, expect=GanSpec("tigan", width=0.0625))
     assert loaded_info["steps"] == 2 and not generator.training
     assert (tmp_path / "g_samples" / "step000002.png").is_file()
+    kept, _ = load_generator(tmp_path / "g_samples" / "generator_step000002.safetensors")
+    assert not kept.training
     state = tmp_path / "g.state.safetensors"
     assert read_checkpoint_info(state)["steps"] == 2
 
