@@ -257,7 +257,15 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     options = EvaluateOptions(tuple(args.suites), Path(args.out), seeds=args.seeds,
                               workers=args.workers, detectors=detectors, backend=args.backend,
                               address=args.address, timeout_s=args.timeout_s,
-                              threshold=args.threshold)
+                              threshold=args.threshold,
+                              gancls=Path(args.gan_scores) if args.gan_scores else None,
+                              data_dir=Path(args.data))
+    if options.gancls is not None and not options.gancls.is_file():
+        raise UsageError(f"imagine evaluate: --gan-scores {options.gancls}: no such generator; "
+                         "train one with `imagine train --model gancls`")
+    if options.gancls is not None and not (options.data_dir / "captions.jsonl").is_file():
+        raise UsageError(f"imagine evaluate: --data {options.data_dir}: no captions.jsonl; "
+                         "render one with `imagine dataset`")
     try:
         runs = plan_of(options)
     except EvaluationError as e:
@@ -387,7 +395,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--timeout-s", type=float, default=600.0,
                    help="wall-clock limit of one run")
     p.add_argument("--threshold", type=float, help="the imagination robot's match threshold "
-                   "(default: its own, 0.40)")
+                   "(default: its own, 0.30)")
+    p.add_argument("--gan-scores", metavar="GANCLS", help="also score the shipped TI-GAN "
+                   "against this GAN-CLS generator (the paper's Table 2)")
+    p.add_argument("--data", default="runs/dataset", help="captioned renders for the GAN "
+                   "scores' real images (default: runs/dataset)")
     p.add_argument("--out", required=True, help="folder for results.csv, report.md, runs/")
     p.set_defaults(run=_cmd_evaluate)
     return parser

@@ -356,6 +356,9 @@ class EvaluateOptions:
         address: A Ray cluster's address (None: start a local one).
         timeout_s: Wall-clock limit of one run.
         threshold: The imagination robot's match threshold (None: its default).
+        gancls: A GAN-CLS generator to score against the shipped TI-GAN (the paper's
+            Table 2), or None to skip the GAN scores.
+        data_dir: The captioned renders the GAN scores' real images come from.
     """
 
     items: tuple[str, ...]
@@ -367,6 +370,8 @@ class EvaluateOptions:
     address: str | None = None
     timeout_s: float = 600.0
     threshold: float | None = None
+    gancls: Path | None = None
+    data_dir: Path = Path("runs/dataset")
 
 
 def plan_of(options: EvaluateOptions) -> list[RunSpec]:
@@ -414,6 +419,21 @@ def evaluate(options: EvaluateOptions,
                 probes.flush()
             if progress is not None:
                 progress(len(rows), len(runs), row)
+    if options.gancls is not None:
+        write_gan_scores(options.out_dir, options.gancls, options.data_dir)
     write_report(options.out_dir)
     return rows
+
+
+def write_gan_scores(out_dir: Path, gancls: Path, data_dir: Path) -> Path:
+    """The paper's Table 2 with our backbones, to ``gan_scores.json`` (the report reads it)."""
+    from executive.services import shipped_classifier
+    from perception.gan_scores import gan_scores
+    from sim_world.dataset import heldout_caption_set
+
+    scores = gan_scores({"TI-GAN (shipped)": None, "GAN-CLS": gancls}, heldout_caption_set(),
+                        data_dir, shipped_classifier())
+    path = out_dir / "gan_scores.json"
+    path.write_text(json.dumps(scores, indent=2) + "\n")
+    return path
 

@@ -228,7 +228,22 @@ def write_report(folder: Path) -> Path:
         lines.append(f"| {d} | {mean('GoToRoom_sim_s')} | {mean('Search_sim_s')} | "
                      f"{mean('AlignAndApproach_sim_s')} | {mean('sim_time_s')} | "
                      f"{mean('wall_time_s')} |")
-    lines += ["", "![phases](phases.png)", "", "## Runs that did not succeed", ""]
+    lines += ["", "![phases](phases.png)", ""]
+    gan_path = folder / "gan_scores.json"
+    if gan_path.is_file():
+        gan = json.loads(gan_path.read_text())
+        lines += ["## GAN scores (the paper's Table 2, with our backbones)", "",
+                  f"**{gan.get('note', 'not comparable with the paper')}.**", "",
+                  "| | Inception-style score | Frechet distance | steps | pictures |",
+                  "| --- | --- | --- | --- | --- |"]
+        for name, row in gan.items():
+            if isinstance(row, dict):
+                lines.append(f"| {name} | {row['inception_style_score']:.2f} +- "
+                             f"{row['spread']:.2f} | {row['frechet_distance']:.0f} | "
+                             f"{row.get('steps') or '-'} | {row['images']} |")
+        lines += ["", "The real row is the held-out renders themselves (their distance: to "
+                  "as many training renders, the bias floor of so few samples).", ""]
+    lines += ["## Runs that did not succeed", ""]
     failures = [r for r in rows if not success(r)]
     if not failures:
         lines.append("None.")

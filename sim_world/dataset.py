@@ -130,6 +130,16 @@ def heldout_captions(a: Attributes) -> list[str]:
     ]
 
 
+def heldout_caption_set(draws: int = 3) -> list[str]:
+    """Held-out phrasings of every training class, ``draws`` attribute draws each (seeded)."""
+    out = []
+    for kind, variant in TRAINING_CLASSES.values():
+        for draw in range(draws):
+            attrs = attributes_for(kind, variant, 1.0, np.random.default_rng([7, draw]))
+            out += heldout_captions(attrs)
+    return out
+
+
 @dataclass(frozen=True)
 class DatasetConfig:
     """How to render the set.

@@ -31,6 +31,9 @@ def test_evaluate_refuses_bad_input_in_one_line(capsys, tmp_path):
     assert "--workers 0" in capsys.readouterr().err
     assert main(["evaluate", "absent", "--seeds", "0", "--out", str(tmp_path / "e")]) == 2
     assert "--seeds 0: need 1 or more" in capsys.readouterr().err
+    assert main(["evaluate", "absent", "--gan-scores", str(tmp_path / "none.safetensors"),
+                 "--out", str(tmp_path / "e")]) == 2
+    assert "no such generator" in capsys.readouterr().err
 
 
 def test_parse_prints_room_and_description_as_json(capsys):

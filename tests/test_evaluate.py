@@ -106,7 +106,15 @@ def test_the_report_is_written_from_the_results(tmp_path):
         writer.writerows(rows)
     (tmp_path / "probe.jsonl").write_text(json.dumps(
         {"detector": "imagination", "boxes": [[0.6, True], [0.2, False]]}) + "\n")
+    (tmp_path / "gan_scores.json").write_text(json.dumps({
+        "real": {"inception_style_score": 7.2, "spread": 0.1, "frechet_distance": 1900.0,
+                 "images": 480},
+        "GAN-CLS": {"inception_style_score": 3.9, "spread": 0.2, "frechet_distance": 2500.0,
+                    "images": 576, "steps": 2250},
+        "note": "not comparable with the paper's Inception-v3 scores"}))
     text = write_report(tmp_path).read_text()
+    assert "| GAN-CLS | 3.90 +- 0.20 | 2500 | 2250 | 576 |" in text
+    assert "not comparable with the paper's Inception-v3 scores" in text
     assert "| standard | 1/1 (100 %) | - |" in text
     assert "| disambiguation | 0/1 (0 %) | 1/1 (100 %) |" in text
     assert "greenish orange (disambiguation-x) | fresh orange x1 | greenish orange x1 |" in text
