@@ -152,14 +152,18 @@ class ConditioningAugmentation(nn.Module):
         super().__init__()
         self.fc = nn.Linear(text_dim, 2 * ca_dim)
 
-    def forward(self, text: torch.Tensor, sample: bool = True
+    def forward(self, text: torch.Tensor, sample: bool = True, scale: float = 1.0
                 ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-        """(code, mu, logvar); the code is mu itself when not sampling."""
+        """(code, mu, logvar); the code is mu itself when not sampling.
+
+        ``scale`` multiplies the sampled deviation (1: StackGAN's draw; smaller keeps the
+        code nearer the caption's mean, a truncation of the text's noise).
+        """
         mu, logvar = self.fc(text).chunk(2, dim=1)
-        if not sample:
+        if not sample or scale == 0.0:
             return mu, mu, logvar
         eps = torch.randn_like(mu)
-        return mu + eps * torch.exp(0.5 * logvar), mu, logvar
+        return mu + scale * eps * torch.exp(0.5 * logvar), mu, logvar
 
 
 def kl_loss(mu: torch.Tensor, logvar: torch.Tensor) -> torch.Tensor:
@@ -193,10 +197,10 @@ class TIGenerator(nn.Module):
         self.up = nn.Sequential(*ups)
         self.out = nn.Sequential(nn.Conv2d(c_in, 3, 3, 1, 1), nn.Tanh())
 
-    def forward(self, noise: torch.Tensor, text: torch.Tensor, sample_ca: bool = True
-                ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    def forward(self, noise: torch.Tensor, text: torch.Tensor, sample_ca: bool = True,
+                ca_scale: float = 1.0) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """Images (B, 3, 64, 64) in [-1, 1], and the CA mean and log-variance."""
-        code, mu, logvar = self.ca(text, sample_ca)
+        code, mu, logvar = self.ca(text, sample_ca, ca_scale)
         b = noise.shape[0]
         c128 = self.spec.channels(128)
         x = torch.cat([self.noise_fc(noise).view(b, c128, 8, 8),
@@ -261,8 +265,8 @@ class ClsGenerator(nn.Module):
         layers += [nn.ConvTranspose2d(c_in, 3, 4, 2, 1), nn.Tanh()]
         self.net = nn.Sequential(*layers)
 
-    def forward(self, noise: torch.Tensor, text: torch.Tensor, sample_ca: bool = True
-                ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    def forward(self, noise: torch.Tensor, text: torch.Tensor, sample_ca: bool = True,
+                ca_scale: float = 1.0) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """Images (B, 3, 64, 64); no conditioning augmentation (mu, logvar are zeros)."""
         b = noise.shape[0]
         x = self.fc(torch.cat([noise, self.compress(text)], dim=1))

@@ -40,18 +40,35 @@ def check_description(text: str) -> str:
     return " ".join(text.split())
 
 
+CA_SCALE = 0.5
+"""How far the text code strays from the caption's mean when imagining (1: StackGAN's draw).
+
+Measured with the shipped TI-GAN and classifier on 576 pictures of held-out phrasings (one
+noise sequence): the share given the caption's class was 0.696 at 1.0, 0.717 at 0.7, 0.703
+at 0.5 and 0.693 at 0.3; fresh bananas 0.62, 0.78, 0.85, 0.86, rotten apples 0.31, 0.22, 0.10,
+0.06; benchmarks/imagination.py at 0.5: 0.682 (0.668 at 1.0), kind 0.946 (0.925). In the
+evaluation's standard and disambiguation suites (3 seeds, imagination) 0.5 fetched 8 and 4 of
+12 where 1.0 fetched 7 and 3, and the absent suite stayed at 12 of 12. Bananas gain most:
+the mean code is a cleaner crescent than most draws around it."""
+
+
 class Imaginer:
     """Draws pictures of descriptions with a trained generator.
 
     Args:
         checkpoint: A generator checkpoint (default: the shipped TI-GAN).
         expect: If given, the checkpoint must be this architecture and width.
+        ca_scale: See :data:`CA_SCALE`.
 
     Raises:
         CheckpointError: If the checkpoint is missing, corrupt or of the wrong kind.
     """
 
-    def __init__(self, checkpoint: Path | None = None, expect: GanSpec | None = None) -> None:
+    def __init__(self, checkpoint: Path | None = None, expect: GanSpec | None = None,
+                 ca_scale: float = CA_SCALE) -> None:
+        if not 0.0 <= ca_scale <= 2.0:
+            raise ValueError(f"ca_scale {ca_scale}: allowed 0..2")
+        self.ca_scale = ca_scale
         path = checkpoint or shipped_checkpoint()
         self.generator, self.info = load_generator(path, expect)
         self.checkpoint = path
@@ -85,7 +102,8 @@ class Imaginer:
         seed = int(rng.integers(0, 2**31 - 1))
         with torch.inference_mode():
             torch.manual_seed(seed)  # the conditioning-augmentation draw
-            images, _, _ = self.generator(noise, embedding, sample_ca=True)
+            images, _, _ = self.generator(noise, embedding, sample_ca=True,
+                                          ca_scale=self.ca_scale)
         pixels = ((images.float().clamp(-1, 1) + 1) * 127.5).round().byte()
         return [p.permute(1, 2, 0).numpy().copy() for p in pixels]
 

@@ -9,7 +9,7 @@ from perception.colours import dominant_colours, hue_name
 from perception.errors import CheckpointError
 from perception.gan_models import GanSpec, build
 from perception.gan_training import export_generator
-from perception.imagination import DescriptionError, Imaginer, grid, shipped_checkpoint
+from perception.imagination import CA_SCALE, DescriptionError, Imaginer, grid, shipped_checkpoint
 
 
 @pytest.fixture(scope="module")
@@ -35,6 +35,24 @@ def test_imagine_returns_seeded_uint8_pictures(tiny_checkpoint):
         imaginer.imagine("   ", 1, np.random.default_rng(0))
     with pytest.raises(ValueError, match=r"n must be 1\.\.64"):
         imaginer.imagine("an apple", 0, np.random.default_rng(0))
+
+
+def test_the_text_code_s_spread_is_scaled(tiny_checkpoint):
+    import torch
+
+    from perception.gan_models import ConditioningAugmentation
+
+    ca = ConditioningAugmentation(8, 4)
+    text = torch.randn(2, 8)
+    torch.manual_seed(0)
+    full, mu, _ = ca(text, True, 1.0)
+    torch.manual_seed(0)
+    half, _, _ = ca(text, True, 0.5)
+    torch.testing.assert_close(half - mu, 0.5 * (full - mu))
+    assert torch.equal(ca(text, True, 0.0)[0], mu)
+    assert Imaginer(tiny_checkpoint).ca_scale == CA_SCALE
+    with pytest.raises(ValueError, match="ca_scale 3"):
+        Imaginer(tiny_checkpoint, ca_scale=3)
 
 
 def test_a_checkpoint_of_another_width_is_refused(tiny_checkpoint):
