@@ -143,17 +143,11 @@ def rendered_frames(scenes: int, first_seed: int = 100
                 for yaw in np.linspace(0, 2 * math.pi, 8, endpoint=False):
                     world.set_robot_pose(x, y, float(yaw))
                     world.step(1)
-                    rgb, ids = world.ground_truth_frame()
+                    rgb, boxes = world.fruit_boxes()
                     intrinsics = world.robot.camera().intrinsics
                     scan = world.robot.scan()
-                    visible = []
-                    for obj in scenario.placed:
-                        rows, cols = np.nonzero(ids == obj.index)
-                        if len(rows) >= 40:
-                            box = Box(int(cols.min()), int(rows.min()),
-                                      int(cols.max() - cols.min() + 1),
-                                      int(rows.max() - rows.min() + 1))
-                            visible.append(((obj.kind, obj.variant), box))
+                    visible = [((obj.kind, obj.variant), Box(*boxes[obj.index]))
+                               for obj in scenario.placed if obj.index in boxes]
                     if visible:
                         out.append((rgb, visible, functools.partial(
                             _extent, fx=intrinsics.fx_px, fy=intrinsics.fy_px,
@@ -287,12 +281,10 @@ def main() -> None:
         yaw0 = math.atan2(oy - gy, ox - gx)
         world.set_robot_pose(gx, gy, yaw0 - 0.2)
         world.step(1)
-        rgb, ids = world.ground_truth_frame()
-        rows, cols = np.nonzero(ids == obj.index)
-        if len(rows):
+        rgb, boxes = world.fruit_boxes(min_pixels=1)
+        if obj.index in boxes:
             tracker = Tracker()
-            tracker.start(rgb, Box(int(cols.min()), int(rows.min()),
-                                   int(np.ptp(cols) + 1), int(np.ptp(rows) + 1)))
+            tracker.start(rgb, Box(*boxes[obj.index]))
             for _ in range(30):
                 world.robot.drive(0.0, 0.3)
                 world.step(24)

@@ -190,9 +190,9 @@ def run_fetch(options: FetchOptions, services: Services | None = None,
                 frame = bb.get(keys.CAMERA)
                 if frame is not None:
                     reference = _get(bb, keys.REFERENCE)
-                    threshold = (config.match.threshold if reference is None
-                                 else threshold_of(reference, config.match))
-                    recorder.frame(frame.rgb, bb.get(keys.CANDIDATES), threshold or 1.0)
+                    threshold = 1.0 if reference is None else threshold_of(reference,
+                                                                           config.match)
+                    recorder.frame(frame.rgb, bb.get(keys.CANDIDATES), threshold)
                 recorder.pose(bb.get(keys.POSE), world.robot_pose())
                 if options.snapshots == "every" or (options.snapshots == "change" and changed):
                     echo(f"--- tick {ticks}, t={now:.1f} s" + (
