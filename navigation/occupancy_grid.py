@@ -12,6 +12,8 @@ Reference: ROS map_server documentation (YAML keys ``image``, ``resolution``, ``
 from __future__ import annotations
 
 import math
+import os
+import secrets
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -205,6 +207,11 @@ def _read_image(path: Path) -> NDArray[np.uint8]:
 
 
 def _atomic_write(path: Path, data: bytes) -> None:
-    tmp = path.with_name(path.name + ".tmp")
+    """Write through a temporary file of this process's own, then rename over ``path``.
+
+    Evaluation workers may write the same cached map at once: a shared temporary name let one
+    rename the other's half-written file away.
+    """
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp")
     tmp.write_bytes(data)
     tmp.replace(path)

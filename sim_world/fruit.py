@@ -23,6 +23,7 @@ import colorsys
 import hashlib
 import math
 import os
+import secrets
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -131,7 +132,7 @@ def fruit_asset(
         texture = _paint(kind, variant, np.random.default_rng([instance_seed, 17, *key.encode()]))
         folder.mkdir(parents=True, exist_ok=True)
         _atomic_write_text(mesh_path, _obj_text(vertices, uvs, faces))
-        tmp = texture_path.with_suffix(".tmp.png")
+        tmp = _private_tmp(texture_path, ".png")
         Image.fromarray(texture).save(tmp)
         tmp.replace(texture_path)
     body = texture[int(TEXTURE_PX * STEM_BAND) :]
@@ -308,8 +309,17 @@ def _obj_text(
     return "\n".join(lines) + "\n"
 
 
+def _private_tmp(path: Path, suffix: str = ".tmp") -> Path:
+    """A temporary name beside ``path`` that no other process uses.
+
+    Evaluation workers may generate the same fruit at once: a shared temporary name let one
+    rename the other's half-written file away.
+    """
+    return path.with_name(f".{path.name}.{os.getpid()}.{secrets.token_hex(4)}{suffix}")
+
+
 def _atomic_write_text(path: Path, text: str) -> None:
-    tmp = path.with_suffix(path.suffix + ".tmp")
+    tmp = _private_tmp(path)
     tmp.write_text(text)
     tmp.replace(path)
 

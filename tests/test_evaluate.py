@@ -154,7 +154,7 @@ def test_a_small_suite_is_evaluated_end_to_end(tmp_path, backend):
     with (out / "results.csv").open() as f:
         rows = list(csv.DictReader(f))
     assert len(rows) == (2 if backend == "process" else 1)
-    assert {r["status"] for r in rows} == {"ok"}
+    assert {r["status"] for r in rows} == {"ok"}, [r["reason"] for r in rows]
     assert all(Path(r["run_dir"], "summary.json").is_file() for r in rows)
     probes = [json.loads(line) for line in (out / "probe.jsonl").open()]
     assert len(probes) == len(rows) and all(p["boxes"] for p in probes)

@@ -58,3 +58,19 @@ def test_unknown_variant_names_the_allowed_ones():
         fruit_asset("orange", "blue", 1)
     with pytest.raises(ValueError, match="allowed: apple, orange, banana"):
         fruit_asset("pear", "green", 1)
+
+
+def _make_fruit(cache_dir):
+    from sim_world.fruit import fruit_asset
+
+    return [fruit_asset("orange", "fresh", 7000 + s, cache_dir).mean_rgb for s in range(12)]
+
+
+def test_processes_generating_the_same_fruit_at_once_all_succeed(tmp_path):
+    # Evaluation workers run the same scenario with both detectors at the same moment.
+    import multiprocessing
+
+    with multiprocessing.get_context("spawn").Pool(4) as pool:
+        results = pool.map(_make_fruit, [tmp_path] * 4)
+    assert all(r == results[0] for r in results)
+    assert not list(tmp_path.rglob("*.tmp")) and not list(tmp_path.rglob(".*"))
