@@ -118,7 +118,7 @@ class RotateScan(_RobotBehaviour):
             self.frames += 1
             reference = self.bb.get(keys.REFERENCE)
             candidates = score_frame(frame.rgb, reference, self.config,
-                                     extents_in(frame, self._scan()))
+                                     extents_in(frame, self.bb.get(keys.SCAN)))
             self.bb.set(keys.CANDIDATES, candidates)
             match = best_match(candidates, threshold_of(reference, self.config))
             if match is not None:
@@ -142,9 +142,6 @@ class RotateScan(_RobotBehaviour):
         top = f", best {best[0].score:.2f}" if best else ""
         self.feedback_message = f"turned {math.degrees(self.turned_rad):.0f} deg{top}"
         return Status.RUNNING
-
-    def _scan(self) -> LaserScan | None:
-        return self.bb.get(keys.SCAN) if self.bb.exists(keys.SCAN) else None
 
     def terminate(self, new_status: Status) -> None:
         """Stop the wheels however it ended."""

@@ -14,7 +14,6 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
-import cv2
 import numpy as np
 from numpy.typing import NDArray
 
@@ -60,9 +59,5 @@ class ClosedSet:
         """Each crop's probability of the kind."""
         if not crops:
             return []
-        side = 64  # the classifier's input
-        batch = np.stack([cv2.resize(np.ascontiguousarray(c), (side, side),
-                                     interpolation=cv2.INTER_AREA if min(c.shape[:2]) > side
-                                     else cv2.INTER_LINEAR) for c in crops]).astype(np.uint8)
-        p = self.classifier.probabilities(batch)[:, self.columns()].sum(axis=1)
+        p = self.classifier.probabilities(list(crops))[:, self.columns()].sum(axis=1)
         return [Scores(float(v), float(v)) for v in p]

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import cv2
 import numpy as np
 import torch
 import torch.nn.functional as F
@@ -47,6 +48,13 @@ class SmallCNN(nn.Module):
 
 
 def _to_tensor(images: NDArray[np.uint8] | list[NDArray[np.uint8]]) -> torch.Tensor:
+    """A batch in [-1, 1]; a list may hold images of any sizes (each is resized to 64 x 64)."""
+    if isinstance(images, list):
+        side = 64
+        images = [im if im.shape[:2] == (side, side) else np.asarray(cv2.resize(
+            np.ascontiguousarray(im), (side, side),
+            interpolation=cv2.INTER_AREA if min(im.shape[:2]) > side else cv2.INTER_LINEAR),
+            dtype=np.uint8) for im in images]
     arr = np.stack(list(images)) if isinstance(images, list) else np.asarray(images)
     if arr.ndim == 3:
         arr = arr[None]
@@ -63,7 +71,11 @@ class FruitClassifier:
 
     def probabilities(self, images: NDArray[np.uint8] | list[NDArray[np.uint8]]
                       ) -> NDArray[np.float32]:
-        """(N, classes) softmax over (N, 64, 64, 3) uint8 images (resized if needed)."""
+        """(N, classes) softmax over uint8 RGB images (resized to 64 x 64 if needed).
+
+        Args:
+            images: An (N, H, W, 3) array, or a list of (H, W, 3) images of any sizes.
+        """
         x = _to_tensor(images)
         if x.shape[-2:] != (64, 64):
             x = F.interpolate(x, size=(64, 64), mode="bilinear", antialias=True,

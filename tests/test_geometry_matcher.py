@@ -117,3 +117,23 @@ def test_a_box_the_laser_shows_too_large_is_not_scored(similarity):
     assert kept and kept[0].extent is not None and kept[0].extent.range_m == pytest.approx(0.6)
     with pytest.raises(ValueError, match="no imagined image"):
         Imagined.from_images([], similarity)
+
+
+def test_the_closed_set_reference_scores_crops_of_any_size_by_the_kind_s_classes():
+    import torch
+
+    from perception.closed_set import ClosedSet
+    from perception.fruit_classifier import FruitClassifier, SmallCNN
+
+    torch.manual_seed(0)
+    classifier = FruitClassifier(SmallCNN(3).eval(), ["fresh orange", "rotten orange",
+                                                      "green apple"], {})
+    reference = ClosedSet(classifier, "orange")
+    assert reference.colours is None and reference.columns() == [0, 1]
+    crops = [np.full((30, 44, 3), 200, np.uint8), np.zeros((64, 64, 3), np.uint8),
+             np.full((90, 70, 3), 90, np.uint8)]
+    scores = reference.score(crops)
+    p = classifier.probabilities(crops)
+    assert [s.score for s in scores] == pytest.approx(list(p[:, 0] + p[:, 1]))
+    with pytest.raises(ValueError, match="knows no 'banana'; it knows apple, orange"):
+        ClosedSet(classifier, "banana")
