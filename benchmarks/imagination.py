@@ -31,9 +31,10 @@ sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__)
 
 from perception.colours import dominant_colours, hue_name  # noqa: E402
 from perception.fruit_classifier import FruitClassifier, split  # noqa: E402
+from perception.gan_scores import class_accuracy  # noqa: E402
 from perception.gan_training import load_captioned_images  # noqa: E402
 from perception.imagination import Imaginer, shipped_checkpoint  # noqa: E402
-from sim_world.dataset import TRAINING_CLASSES, attributes_for, heldout_captions  # noqa: E402
+from sim_world.dataset import captions_by_class, heldout_captions  # noqa: E402
 
 COLOUR_CHECKS = {
     "a green apple": "green",
@@ -84,22 +85,8 @@ def main() -> None:
     predicted = classifier.predict(list(real))
     real_acc = float(np.mean([p == data.classes[i] for p, i in zip(predicted, test_idx,
                                                                     strict=True)]))
-    hits, kind_hits, total = 0, 0, 0
-    per_class = {}
-    for name, (kind, variant) in TRAINING_CLASSES.items():
-        good = 0
-        count = 0
-        for draw in range(3):
-            attrs = attributes_for(kind, variant, 1.0, np.random.default_rng([7, draw]))
-            for caption in heldout_captions(attrs):
-                images = imaginer.imagine(caption, 8, rng)
-                labels = classifier.predict(images)
-                good += sum(label == name for label in labels)
-                kind_hits += sum(TRAINING_CLASSES[label][0] == kind for label in labels)
-                count += len(labels)
-        per_class[name] = round(good / count, 3)
-        hits += good
-        total += count
+    quality = class_accuracy(imaginer, classifier, captions_by_class(heldout_captions), 8,
+                             seed=1)
     hues = {text: dict(zip(("hue_deg", "word"), _hue(imaginer.imagine(text, 8, rng)),
                            strict=True)) for text in COLOUR_CHECKS}
     info = imaginer.info
@@ -107,9 +94,9 @@ def main() -> None:
         "imagine_1_ms": round(statistics.median(t1), 2),
         "imagine_8_ms": round(statistics.median(t8), 2),
         "classifier_real_accuracy": round(real_acc, 4),
-        "imagined_class_accuracy": round(hits / total, 4),
-        "imagined_kind_accuracy": round(kind_hits / total, 4),
-        "imagined_class_accuracy_per_class": per_class,
+        "imagined_class_accuracy": quality["accuracy"],
+        "imagined_kind_accuracy": quality["kind_accuracy"],
+        "imagined_class_accuracy_per_class": quality["per_class"],
         "hues": hues,
         "colour_checks_passed": all(hues[t]["word"] == want for t, want in COLOUR_CHECKS.items()
                                     if want is not None),

@@ -110,11 +110,13 @@ def _cmd_train(args: argparse.Namespace) -> int:
                              checkpoint_every=args.sample_every, aux_weight=args.aux_weight,
                              augment_translation=0.125 if args.diffaugment else 0.0,
                              augment_cutout=0.25 if args.diffaugment else 0.0,
-                             keep_exports=args.keep_exports)
+                             keep_exports=args.keep_exports, ema_decay=args.ema_decay)
     except ValueError as e:
         raise UsageError(f"imagine train: {e}") from e
     if args.aux_weight < 0:
         raise UsageError("imagine train: --aux-weight must be >= 0")
+    if not 0 <= args.ema_decay < 1:
+        raise UsageError("imagine train: --ema-decay must be in [0, 1) (0: no average)")
     if args.steps < 1 or args.batch < 2:
         raise UsageError("imagine train: --steps must be >= 1 and --batch >= 2")
     data = load_captioned_images(Path(args.data))
@@ -358,6 +360,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--fp32", action="store_true", help="no bf16 autocast")
     p.add_argument("--aux-weight", type=float, default=1.0, help="weight of the TI-GAN "
                    "discriminator's auxiliary class losses (TAC-GAN; 0 turns them off)")
+    p.add_argument("--ema-decay", type=float, default=0.999, help="the exported generator "
+                   "is this moving average of the trained weights (0: the weights)")
     p.add_argument("--keep-exports", action="store_true", help="keep every interval's "
                    "exported generator beside the samples (to choose one afterwards)")
     p.add_argument("--diffaugment", action="store_true", help="DiffAugment what the "

@@ -2,6 +2,8 @@
 
 - Inception-style score: exp(E_x KL(p(y|x) || p(y))) with p(y|x) from the project's fruit
   classifier (8 classes, so at most 8), mean and spread over random splits;
+- class accuracy: the share of imagined pictures the fruit classifier puts in their
+  caption's class (the imagination issue's quality figure, and how kept exports are chosen);
 - Frechet distance between Gaussians fitted to EfficientNet-Lite0 pooled features (1280-d,
   ImageNet weights) of imagined and of held-out real images.
 Both generators imagine from the same captions, phrased as training never phrased them. The
@@ -41,6 +43,37 @@ def inception_style_score(p: NDArray[np.float32], splits: int = 5) -> tuple[floa
         kl = (part * (np.log(part + 1e-12) - np.log(marginal + 1e-12))).sum(axis=1)
         scores.append(float(np.exp(kl.mean())))
     return float(np.mean(scores)), float(np.std(scores))
+
+
+def class_accuracy(imaginer: Imaginer, classifier: FruitClassifier,
+                   captions: dict[str, list[str]], per_caption: int = 8, seed: int = 0
+                   ) -> dict[str, Any]:
+    """How often the classifier gives imagined pictures their caption's class.
+
+    Args:
+        imaginer: The generator under test.
+        classifier: The fruit classifier (its classes name the captions' classes).
+        captions: Class name to captions of it (``sim_world.dataset.captions_by_class``).
+        per_caption: Pictures per caption.
+        seed: Seeds the imagining.
+
+    Returns:
+        ``accuracy``, ``kind_accuracy`` (only the last word, apple / banana / orange, must
+        match) and ``per_class``.
+    """
+    rng = np.random.default_rng(seed)
+    hits = kind_hits = total = 0
+    per_class = {}
+    for name, texts in captions.items():
+        labels = [label for text in texts
+                  for label in classifier.predict(imaginer.imagine(text, per_caption, rng))]
+        good = sum(label == name for label in labels)
+        kind_hits += sum(label.split()[-1] == name.split()[-1] for label in labels)
+        per_class[name] = round(good / len(labels), 3)
+        hits += good
+        total += len(labels)
+    return {"accuracy": round(hits / total, 4), "kind_accuracy": round(kind_hits / total, 4),
+            "per_class": per_class}
 
 
 def frechet_distance(a: NDArray[np.float32], b: NDArray[np.float32]) -> float:

@@ -6,6 +6,10 @@ image with its caption -> 0 (the last two halved). The generator wants its image
 for their caption, also for interpolations of two captions' embeddings (GAN-INT, beta 0.5),
 plus the conditioning-augmentation KL term. Adam, lr 2e-4, beta1 0.5, batch 64.
 
+The exported generator is an exponential moving average of the trained one's weights
+(``ema_decay``; Karras et al. 2018, Yazici et al. 2019): the sampled pictures stop jumping
+with each step's gradient, at no cost to training.
+
 With ``aux_weight`` (TI-GAN only) the discriminator also learns the class of real images
 (under both their own and a mismatched caption, so that the head reads the picture, not the
 words), and the generator is asked for pictures of its caption's class (TAC-GAN).
@@ -134,6 +138,10 @@ class TrainConfig:
             paper's 0.125 is untested here, and the shipped checkpoint was trained without).
         augment_cutout: DiffAugment cut-out square, as a share of the side (0: off;
             the paper uses 0.5).
+        ema_decay: Decay of the exported generator's moving average of weights (0: export
+            the trained weights themselves). Early steps average over a shorter window,
+            ``min(ema_decay, (1 + step) / (10 + step))``, so that the first exports are not
+            the random initialisation.
         keep_exports: Also keep each interval's exported generator beside the samples
             (``generator_stepNNNNNN.safetensors``), to choose among them afterwards; the
             ``out`` file is always the last.
@@ -158,6 +166,7 @@ class TrainConfig:
     augment_translation: float = 0.0
     augment_cutout: float = 0.0
     keep_exports: bool = False
+    ema_decay: float = 0.999
 
     def aux_classes(self, data: CaptionedImages) -> int:
         """Size of the discriminator's class head for this data (0: no head)."""
@@ -219,11 +228,28 @@ def _load_optimiser(optimiser: torch.optim.Optimizer, prefix: str, tensors: dict
     optimiser.load_state_dict({"state": state, "param_groups": meta["param_groups"]})
 
 
+def update_average(average: torch.nn.Module, model: torch.nn.Module, decay: float) -> None:
+    """``average <- decay * average + (1 - decay) * model``, parameters and float buffers."""
+    with torch.no_grad():
+        for a, m in zip(average.parameters(), model.parameters(), strict=True):
+            a.lerp_(m, 1.0 - decay)
+        for buf, src in zip(average.buffers(), model.buffers(), strict=True):
+            if buf.is_floating_point():
+                buf.lerp_(src, 1.0 - decay)
+            else:
+                buf.copy_(src)
+
+
 def save_training_state(path: Path, generator: torch.nn.Module, discriminator: torch.nn.Module,
                         opt_g: torch.optim.Optimizer, opt_d: torch.optim.Optimizer,
-                        info: dict[str, Any]) -> None:
-    """Both networks and optimisers, for resuming (written to a temp file, then renamed)."""
+                        info: dict[str, Any], average: torch.nn.Module | None = None) -> None:
+    """Both networks, optimisers and the generator's average, for resuming.
+
+    Written to a temporary file, then renamed, so that a crash never leaves half a state.
+    """
     tensors = {f"generator.{k}": v.contiguous() for k, v in generator.state_dict().items()}
+    if average is not None:
+        tensors |= {f"average.{k}": v.contiguous() for k, v in average.state_dict().items()}
     tensors |= {f"discriminator.{k}": v.contiguous()
                 for k, v in discriminator.state_dict().items()}
     tg, mg = _state_tensors("opt_g", opt_g)
@@ -288,9 +314,11 @@ def load_generator(path: Path, expect: GanSpec | None = None) -> tuple[torch.nn.
         tensors = load_file(str(path))
     except (SafetensorError, OSError) as e:
         raise CheckpointError(f"{path}: cannot read its tensors ({e})") from e
-    if any(k.startswith("generator.") for k in tensors):
-        tensors = {k[len("generator."):]: v for k, v in tensors.items()
-                   if k.startswith("generator.")}
+    # A training state: its moving average is what an export of it would hold.
+    for prefix in ("average.", "generator."):
+        if any(k.startswith(prefix) for k in tensors):
+            tensors = {k[len(prefix):]: v for k, v in tensors.items() if k.startswith(prefix)}
+            break
     try:
         generator.load_state_dict(tensors, strict=True)
     except RuntimeError as e:
@@ -393,6 +421,7 @@ def train(data: CaptionedImages, out: Path, config: TrainConfig,
     opt_d = torch.optim.Adam(discriminator.parameters(), config.lr_d or config.lr,
                              betas=(config.beta1, 0.999))
     start_step, elapsed = 0, 0.0
+    saved_average: dict[str, torch.Tensor] = {}
     state_path = out.with_name(out.stem + ".state.safetensors")
     if resume is not None:
         info = read_checkpoint_info(resume)
@@ -406,6 +435,7 @@ def train(data: CaptionedImages, out: Path, config: TrainConfig,
                                        if k.startswith("discriminator.")})
         _load_optimiser(opt_g, "opt_g", tensors, info["opt_g"])
         _load_optimiser(opt_d, "opt_d", tensors, info["opt_d"])
+        saved_average = {k[8:]: v for k, v in tensors.items() if k.startswith("average.")}
         start_step, elapsed = int(info["steps"]), float(info.get("train_seconds", 0.0))
         rng = np.random.default_rng([config.seed, start_step])
         torch.manual_seed(config.seed + start_step)
@@ -413,6 +443,10 @@ def train(data: CaptionedImages, out: Path, config: TrainConfig,
         generator = generator.to(memory_format=torch.channels_last)  # type: ignore[call-overload]
         discriminator = discriminator.to(  # type: ignore[call-overload]
             memory_format=torch.channels_last)
+    # The exported generator: a moving average of the trained weights (or the weights).
+    average = copy.deepcopy(generator) if config.ema_decay > 0 else None
+    if average is not None and resume is not None and saved_average:
+        average.load_state_dict(saved_average)
     embeddings, counts = _embed_all(data)
     class_index = {name: i for i, name in enumerate(data.class_names)}
     labels = np.array([class_index[c] for c in data.classes])
@@ -439,7 +473,8 @@ def train(data: CaptionedImages, out: Path, config: TrainConfig,
                 "lr": config.lr, "lr_d": config.lr_d or config.lr, "beta1": config.beta1,
                 "aux_weight": config.aux_weight if aux_classes else 0.0,
                 "augment_translation": config.augment_translation,
-                "augment_cutout": config.augment_cutout, "losses": losses}
+                "augment_cutout": config.augment_cutout, "ema_decay": config.ema_decay,
+                "losses": losses}
 
     t_last = time.perf_counter()
     for step in range(start_step + 1, config.steps + 1):
@@ -497,6 +532,8 @@ def train(data: CaptionedImages, out: Path, config: TrainConfig,
         opt_g.zero_grad(set_to_none=True)
         g_total.backward()
         opt_g.step()
+        if average is not None:
+            update_average(average, generator, min(config.ema_decay, (1 + step) / (10 + step)))
         now = time.perf_counter()
         elapsed += now - t_last
         t_last = now
@@ -509,11 +546,11 @@ def train(data: CaptionedImages, out: Path, config: TrainConfig,
             report(step, config.steps, losses)
         if step % config.checkpoint_every == 0 or step == config.steps:
             save_training_state(state_path, generator, discriminator, opt_g, opt_d,
-                                info_dict(step))
+                                info_dict(step), average)
         if step % config.sample_every == 0 or step == config.steps:
             # Sample and export from a copy with standing BatchNorm statistics; training
             # goes on with the running ones.
-            frozen = copy.deepcopy(generator)
+            frozen = copy.deepcopy(average if average is not None else generator)
             recalibrate_batchnorm(frozen, embeddings.flatten(0, 1), seed=config.seed)
             grid = sample_grid(frozen, grid_texts, 8, config.seed)
             Image.fromarray(grid).save(samples_dir / f"step{step:06d}.png")

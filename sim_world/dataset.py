@@ -130,14 +130,28 @@ def heldout_captions(a: Attributes) -> list[str]:
     ]
 
 
+def captions_by_class(phrase: Callable[[Attributes], list[str]] | None = None, draws: int = 3,
+                      seed: int = 7) -> dict[str, list[str]]:
+    """Captions of every training class: ``draws`` seeded attribute draws, each phrased.
+
+    Args:
+        phrase: How to phrase the attributes (default: :func:`heldout_captions`, the test;
+            :func:`captions_for` with another ``seed`` gives a validation set in the
+            training phrasings, for choosing among checkpoints without the test).
+        draws: Attribute draws per class.
+        seed: Seeds the draws (7 is the test's).
+    """
+    phrase = phrase or heldout_captions
+    out: dict[str, list[str]] = {}
+    for name, (kind, variant) in TRAINING_CLASSES.items():
+        out[name] = [caption for draw in range(draws) for caption in phrase(
+            attributes_for(kind, variant, 1.0, np.random.default_rng([seed, draw])))]
+    return out
+
+
 def heldout_caption_set(draws: int = 3) -> list[str]:
     """Held-out phrasings of every training class, ``draws`` attribute draws each (seeded)."""
-    out = []
-    for kind, variant in TRAINING_CLASSES.values():
-        for draw in range(draws):
-            attrs = attributes_for(kind, variant, 1.0, np.random.default_rng([7, draw]))
-            out += heldout_captions(attrs)
-    return out
+    return [c for captions in captions_by_class(draws=draws).values() for c in captions]
 
 
 @dataclass(frozen=True)

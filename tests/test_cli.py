@@ -21,6 +21,8 @@ def test_usage_errors_are_one_line_and_exit_2(capsys):
     assert err.count("\n") == 1 and "invalid choice" in err
     assert main(["scene"]) == 2
     assert "--out" in capsys.readouterr().err
+    assert main(["train", "--ema-decay", "1", "--out", "g.safetensors"]) == 2
+    assert "--ema-decay must be in [0, 1)" in capsys.readouterr().err
 
 
 def test_evaluate_refuses_bad_input_in_one_line(capsys, tmp_path):

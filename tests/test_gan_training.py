@@ -5,6 +5,7 @@ import json
 
 import numpy as np
 import pytest
+import torch
 from PIL import Image
 
 from perception.errors import CheckpointError, DatasetError
@@ -15,6 +16,7 @@ from perception.gan_training import (
     load_generator,
     read_checkpoint_info,
     train,
+    update_average,
 )
 
 
@@ -71,14 +73,46 @@ def test_training_resumes_where_it_stopped(tiny_data, tmp_path):
               resume=tmp_path / "g.state.safetensors")
 
 
+def test_the_moving_average_moves_each_weight_a_share_towards_the_model():
+    average, model = torch.nn.Linear(3, 2), torch.nn.Linear(3, 2)
+    with torch.no_grad():
+        average.weight.fill_(1.0)
+        model.weight.fill_(3.0)
+    update_average(average, model, 0.75)
+    assert torch.allclose(average.weight, torch.full((2, 3), 1.5))
+    update_average(average, model, 0.0)
+    assert torch.equal(average.weight, model.weight)
+
+
+def test_the_export_is_the_average_and_a_resume_carries_it_on(tiny_data, tmp_path):
+    from safetensors.torch import load_file
+
+    out = tmp_path / "g.safetensors"
+    train(tiny_data, out, _config(2))
+    state = load_file(str(tmp_path / "g.state.safetensors"))
+    exported = load_file(str(out))
+    key = next(k for k in exported if k.endswith("weight"))
+    assert torch.equal(exported[key], state[f"average.{key}"])
+    assert not torch.equal(exported[key], state[f"generator.{key}"])
+    train(tiny_data, out, _config(3), resume=tmp_path / "g.state.safetensors")
+    resumed = load_file(str(tmp_path / "g.state.safetensors"))
+    # Step 3 moves the average 1 - 4/13 of the way from step 2's average to the weights.
+    share = 1 - 4 / 13
+    want = state[f"average.{key}"] + share * (resumed[f"generator.{key}"]
+                                              - state[f"average.{key}"])
+    assert torch.allclose(resumed[f"average.{key}"], want, atol=1e-6)
+    plain = dataclasses.replace(_config(2), ema_decay=0.0)
+    train(tiny_data, tmp_path / "p.safetensors", plain)
+    assert not any(k.startswith("average.")
+                   for k in load_file(str(tmp_path / "p.state.safetensors")))
+
+
 def test_a_folder_without_captions_says_how_to_make_one(tmp_path):
     with pytest.raises(DatasetError, match="imagine dataset --out"):
         load_captioned_images(tmp_path)
 
 
 def test_diff_augment_shifts_and_cuts_but_keeps_colours_and_gradients():
-    import torch
-
     from perception.gan_training import diff_augment
 
     torch.manual_seed(0)
