@@ -353,8 +353,8 @@ def build_parser() -> argparse.ArgumentParser:
                    "captions.jsonl (default: runs/dataset)")
     p.add_argument("--model", choices=("tigan", "gancls"), default="tigan")
     p.add_argument("--width", type=float, default=0.25, help="channel multiplier")
-    p.add_argument("--steps", type=int, default=2500,
-                   help="optimiser steps (2500 take about 40 min on a 2-core CPU)")
+    p.add_argument("--steps", type=int, default=3000,
+                   help="optimiser steps (3000 took 42 min on a 2-core CPU)")
     p.add_argument("--batch", type=int, default=32)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--fp32", action="store_true", help="no bf16 autocast")

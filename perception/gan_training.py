@@ -8,7 +8,7 @@ plus the conditioning-augmentation KL term. Adam, lr 2e-4, beta1 0.5, batch 64.
 
 The exported generator is an exponential moving average of the trained one's weights
 (``ema_decay``; Karras et al. 2018, Yazici et al. 2019): the sampled pictures stop jumping
-with each step's gradient, at no cost to training.
+with each step's gradient, for one weighted sum of the weights per step.
 
 With ``aux_weight`` (TI-GAN only) the discriminator also learns the class of real images
 (under both their own and a mismatched caption, so that the head reads the picture, not the
@@ -148,7 +148,7 @@ class TrainConfig:
     """
 
     spec: GanSpec = field(default_factory=GanSpec)
-    steps: int = 2500
+    steps: int = 3000
     batch: int = 32
     lr: float = 2e-4
     lr_d: float | None = None

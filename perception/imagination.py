@@ -43,8 +43,11 @@ def check_description(text: str) -> str:
 CA_SCALE = 0.5
 """How far the text code strays from the caption's mean when imagining (1: StackGAN's draw).
 
-Measured with the shipped TI-GAN and classifier on 576 pictures of held-out phrasings (one
-noise sequence): the share given the caption's class was 0.696 at 1.0, 0.717 at 0.7, 0.703
+With the shipped checkpoint (3000 steps, moving average) 0.5 against 1.0: validation
+(benchmarks/select_generator.py's captions) 0.854 against 0.810, kind 0.992 against 0.950;
+held-out phrasings 0.694 at both, kind 0.984 against 0.939. It was chosen with the previous
+checkpoint: on 576 pictures of held-out phrasings (one noise sequence) the share given the
+caption's class was 0.696 at 1.0, 0.717 at 0.7, 0.703
 at 0.5 and 0.693 at 0.3; fresh bananas 0.62, 0.78, 0.85, 0.86, rotten apples 0.31, 0.22, 0.10,
 0.06; benchmarks/imagination.py at 0.5: 0.682 (0.668 at 1.0), kind 0.946 (0.925). In the
 evaluation's standard and disambiguation suites (3 seeds, imagination) 0.5 fetched 8 and 4 of

@@ -108,7 +108,13 @@ def attributes_for(kind: str, variant: str, size_ratio: float, rng: np.random.Ge
 
 
 def captions_for(a: Attributes) -> list[str]:
-    """Training captions about colour, texture, shape and size (the dataset's phrasings)."""
+    """Training captions about colour, texture, shape and size (the dataset's phrasings).
+
+    Long and short, adjectives first and the noun first: a mission hands the GAN what the
+    person said about the object ("yellow banana", "fresh ripe orange"), and a generator
+    trained on five long templates alone imagined such short descriptions worse (class
+    accuracy 0.74 against 0.85 on its training phrasings).
+    """
     colour_first = a.colour if " with " not in a.colour else a.colour.split(" with ")[0]
     tinge = a.colour[len(colour_first):] if " with " in a.colour else ""
     fresh = a.freshness
@@ -118,6 +124,9 @@ def captions_for(a: Attributes) -> list[str]:
         f"{_article(a.size)} {a.size} {fresh} {a.kind} that is {a.colour}",
         f"{_article(a.shape)} {a.shape} {colour_first} {a.kind}{tinge}",
         f"{_article(fresh)} {fresh} {a.kind}, {a.colour}, with {a.texture}",
+        f"{fresh} {a.kind}",
+        f"{colour_first} {a.kind}{tinge}",
+        f"{_article(a.kind)} {a.kind}, {a.colour} and {a.shape}, with {a.texture}",
     ]
 
 

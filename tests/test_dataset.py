@@ -29,7 +29,7 @@ def test_captions_talk_about_colour_texture_shape_and_size():
     rng = np.random.default_rng(0)
     a = attributes_for("banana", "yellow", 1.1, rng)
     caps = captions_for(a)
-    assert len(caps) == 5 and all("banana" in c for c in caps)
+    assert len(caps) == 8 and all("banana" in c for c in caps)
     text = " ".join(caps)
     assert a.colour in text and a.texture in text and a.shape in text and "large" in text
     rotten = captions_for(attributes_for("orange", "rotten", 1.0, rng))

@@ -50,7 +50,7 @@ def test_class_accuracy_counts_classes_and_kinds_per_picture():
 
 def test_the_validation_captions_are_training_phrasings_of_other_draws():
     validation = captions_by_class(captions_for, draws=2, seed=11)
-    assert len(validation) == 8 and all(len(c) == 2 * 5 for c in validation.values())
+    assert len(validation) == 8 and all(len(c) == 2 * 8 for c in validation.values())
     test = set(heldout_caption_set())
     assert not test & {c for cs in validation.values() for c in cs}
     assert captions_by_class(captions_for, draws=2, seed=11) == validation  # seeded
