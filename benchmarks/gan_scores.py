@@ -18,8 +18,8 @@ from pathlib import Path
 # benchmarks/sim_world.py would shadow the sim_world package: drop this folder from the path.
 sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__).parent.resolve()]
 
+from executive.services import shipped_classifier  # noqa: E402
 from perception.gan_scores import gan_scores  # noqa: E402
-from perception.imagination import shipped_checkpoint  # noqa: E402
 from sim_world.dataset import heldout_caption_set  # noqa: E402
 
 
@@ -31,7 +31,7 @@ def main() -> None:
     args = parser.parse_args()
     result = gan_scores({"tigan": Path(args.tigan) if args.tigan else None,
                          "gancls": Path(args.gancls)}, heldout_caption_set(), Path(args.data),
-                        shipped_checkpoint().with_name("fruit_classifier.safetensors"))
+                        shipped_classifier())
     print(json.dumps(result))
 
 

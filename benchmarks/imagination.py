@@ -29,11 +29,12 @@ import numpy as np
 # benchmarks/sim_world.py would shadow the sim_world package: drop this folder from the path.
 sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__).parent.resolve()]
 
+from executive.services import shipped_classifier  # noqa: E402
 from perception.colours import dominant_colours, hue_name  # noqa: E402
 from perception.fruit_classifier import FruitClassifier, split  # noqa: E402
 from perception.gan_scores import class_accuracy  # noqa: E402
 from perception.gan_training import load_captioned_images  # noqa: E402
-from perception.imagination import Imaginer, shipped_checkpoint  # noqa: E402
+from perception.imagination import Imaginer  # noqa: E402
 from sim_world.dataset import captions_by_class, heldout_captions  # noqa: E402
 
 COLOUR_CHECKS = {
@@ -76,8 +77,7 @@ def main() -> None:
         t0 = time.perf_counter()
         imaginer.imagine("a fresh red round apple", 8, rng)
         t8.append((time.perf_counter() - t0) * 1e3)
-    classifier_path = Path(args.classifier) if args.classifier else (
-        shipped_checkpoint().with_name("fruit_classifier.safetensors"))
+    classifier_path = Path(args.classifier) if args.classifier else shipped_classifier()
     classifier = FruitClassifier.load(classifier_path)
     data = load_captioned_images(Path(args.data))
     _, test_idx = split(data, 0.2, int(classifier.info.get("seed", 0)))

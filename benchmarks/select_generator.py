@@ -20,9 +20,10 @@ from pathlib import Path
 # benchmarks/sim_world.py would shadow the sim_world package: drop this folder from the path.
 sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__).parent.resolve()]
 
+from executive.services import shipped_classifier  # noqa: E402
 from perception.fruit_classifier import FruitClassifier  # noqa: E402
 from perception.gan_scores import class_accuracy  # noqa: E402
-from perception.imagination import Imaginer, shipped_checkpoint  # noqa: E402
+from perception.imagination import Imaginer  # noqa: E402
 from sim_world.dataset import captions_by_class, captions_for  # noqa: E402
 
 
@@ -37,8 +38,7 @@ def main() -> None:
     if not exports:
         sys.exit(f"{args.samples}: no generator_step*.safetensors (train with --keep-exports)")
     classifier = FruitClassifier.load(Path(args.classifier) if args.classifier else
-                                      shipped_checkpoint().with_name(
-                                          "fruit_classifier.safetensors"))
+                                      shipped_classifier())
     captions = captions_by_class(captions_for, draws=2, seed=11)
     rows = {}
     for path in exports:
