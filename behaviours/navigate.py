@@ -18,6 +18,7 @@ from py_trees.common import Access, Status
 from behaviours import keys
 from behaviours.sensors import _RobotBehaviour
 from navigation.goal_sampling import GoalSamplingError, sample_goal
+from navigation.particle_filter import SensorModel
 from navigation.pure_pursuit import FollowStatus, PurePursuit
 from sim_world.interface import LaserScan
 
@@ -119,7 +120,8 @@ class FollowPath(_RobotBehaviour):
         mark_within_m: Laser returns nearer than this, within ``mark_half_angle_rad`` of
             ahead, are marked as obstacles when blocked.
         mark_half_angle_rad: See ``mark_within_m``.
-        lidar_forward_m: The lidar's offset ahead of the robot's centre.
+        lidar_forward_m: The lidar's offset ahead of the robot's centre (default: the
+            localiser's sensor model's).
 
     Blackboard variables:
         /navigation/path [r], /localisation/pose [r], /sensors/scan [r]
@@ -128,7 +130,8 @@ class FollowPath(_RobotBehaviour):
 
     def __init__(self, dt_s: float = 0.1, blocked_limit_s: float = 3.0,
                  mark_within_m: float = 0.8, mark_half_angle_rad: float = math.radians(60),
-                 lidar_forward_m: float = 0.17, name: str = "FollowPath") -> None:
+                 lidar_forward_m: float = SensorModel().lidar_offset_m[0],
+                 name: str = "FollowPath") -> None:
         super().__init__(name)
         self.dt_s = dt_s
         self.blocked_limit_s = blocked_limit_s

@@ -18,7 +18,6 @@ import math
 import multiprocessing
 import os
 import time
-import traceback
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import asdict, dataclass
 from multiprocessing.connection import Connection, wait
@@ -28,10 +27,12 @@ from typing import Any
 DETECTORS = ("imagination", "closed-set")
 SUITES_DIR = Path(__file__).resolve().parents[1] / "sim_world" / "scenarios" / "suites"
 PHASE_COLUMNS = ("GoToRoom", "Search", "Timeout AlignAndApproach")
+"""The run summary's phases that get a column, as ``PHASE_KEYS`` names it."""
+PHASE_KEYS = tuple(f"{p.split()[-1]}_sim_s" for p in PHASE_COLUMNS)
 COLUMNS = ("suite", "scenario", "seed", "detector", "status", "outcome", "reason",
            "target_reached", "chosen_object", "chosen_variant", "expected_target",
-           "expected_variant", "match_score", "wall_time_s", "sim_time_s",
-           *(f"{p.split()[-1]}_sim_s" for p in PHASE_COLUMNS), "run_dir")
+           "expected_variant", "match_score", "wall_time_s", "sim_time_s", *PHASE_KEYS,
+           "run_dir")
 PROBE_HEADINGS = 12
 Job = Callable[["RunSpec"], tuple[dict[str, Any], dict[str, Any]]]
 
@@ -142,7 +143,8 @@ def run_one(spec: RunSpec) -> tuple[dict[str, Any], dict[str, Any]]:
         "expected_variant": variant(summary["expected_target"]),
         "match_score": summary["match_score"], "wall_time_s": summary["wall_time_s"],
         "sim_time_s": summary["sim_time_s"],
-        **{f"{p.split()[-1]}_sim_s": phases.get(p, {}).get("sim_s") for p in PHASE_COLUMNS},
+        **{key: phases.get(p, {}).get("sim_s") for p, key in zip(PHASE_COLUMNS, PHASE_KEYS,
+                                                                     strict=True)},
         "run_dir": str(spec.out_dir),
     }
     probe = {"suite": spec.suite, "scenario": spec.path.stem, "seed": spec.seed,
@@ -212,8 +214,7 @@ def _worker(conn: Connection, job: Job) -> None:
         try:
             conn.send(("done", job(spec)))
         except Exception as e:  # a run's error is recorded, the worker goes on
-            last = traceback.format_exc().strip().splitlines()[-1]
-            conn.send(("error", f"{type(e).__name__}: {e}"[:300] or last))
+            conn.send(("error", f"{type(e).__name__}: {e}"[:300]))
 
 
 @dataclass

@@ -25,6 +25,8 @@ from collections import Counter
 from pathlib import Path
 from typing import Any
 
+from executive.evaluate import PHASE_KEYS
+
 
 def _truthy(value: str | None) -> bool | None:
     if value in (None, ""):
@@ -43,8 +45,7 @@ def load_rows(folder: Path) -> list[dict[str, Any]]:
                                         else int(row["expected_target"]))
             typed["chosen_object"] = (None if row["chosen_object"] in ("", "None")
                                       else int(row["chosen_object"]))
-            for key in ("wall_time_s", "sim_time_s", "match_score", "GoToRoom_sim_s",
-                        "Search_sim_s", "AlignAndApproach_sim_s"):
+            for key in ("wall_time_s", "sim_time_s", "match_score", *PHASE_KEYS):
                 typed[key] = float(row[key]) if row.get(key) not in (None, "", "None") else None
             rows.append(typed)
     return rows
@@ -68,6 +69,18 @@ def confusion(row: dict[str, Any]) -> str:
     if claimed:
         return "FP"
     return "TN" if row["outcome"] == "not_found" else "failed"
+
+
+def _successes(rows: list[dict[str, Any]], detector: str, suite: str) -> tuple[int, int]:
+    """(successful runs, runs) of one detector in one suite."""
+    sel = [r for r in rows if r["detector"] == detector and r["suite"] == suite]
+    return sum(map(success, sel)), len(sel)
+
+
+def _mean(rows: list[dict[str, Any]], key: str) -> float | None:
+    """Mean of a column over the rows that have it (None if none do)."""
+    values = [r[key] for r in rows if r[key] is not None]
+    return sum(values) / len(values) if values else None
 
 
 def metrics(rows: list[dict[str, Any]]) -> dict[str, float | int]:
@@ -110,10 +123,7 @@ def _plots(folder: Path, rows: list[dict[str, Any]], probes: list[dict[str, Any]
     fig, ax = plt.subplots(figsize=(6, 3.2))
     width = 0.8 / max(1, len(detectors))
     for k, d in enumerate(detectors):
-        rates = []
-        for s in suites:
-            sel = [r for r in rows if r["detector"] == d and r["suite"] == s]
-            rates.append(100 * sum(map(success, sel)) / len(sel) if sel else 0)
+        rates = [100 * ok / n if n else 0 for ok, n in (_successes(rows, d, s) for s in suites)]
         ax.bar([i + k * width for i in range(len(suites))], rates, width, label=d)
     ax.set_xticks([i + width * (len(detectors) - 1) / 2 for i in range(len(suites))], suites)
     ax.set_ylabel("success %")
@@ -139,15 +149,12 @@ def _plots(folder: Path, rows: list[dict[str, Any]], probes: list[dict[str, Any]
     written.append("roc.png")
 
     fig, ax = plt.subplots(figsize=(6, 3.2))
-    phases = ("GoToRoom_sim_s", "Search_sim_s", "AlignAndApproach_sim_s")
     for k, d in enumerate(detectors):
-        means = []
-        for p in phases:
-            values = [r[p] for r in rows if r["detector"] == d and r[p] is not None]
-            means.append(sum(values) / len(values) if values else 0)
-        ax.bar([i + k * width for i in range(len(phases))], means, width, label=d)
-    ax.set_xticks([i + width * (len(detectors) - 1) / 2 for i in range(len(phases))],
-                  [p.removesuffix("_sim_s") for p in phases])
+        sel = [r for r in rows if r["detector"] == d]
+        means = [_mean(sel, p) or 0 for p in PHASE_KEYS]
+        ax.bar([i + k * width for i in range(len(PHASE_KEYS))], means, width, label=d)
+    ax.set_xticks([i + width * (len(detectors) - 1) / 2 for i in range(len(PHASE_KEYS))],
+                  [p.removesuffix("_sim_s") for p in PHASE_KEYS])
     ax.set_ylabel("mean simulated s")
     ax.legend()
     fig.tight_layout()
@@ -178,9 +185,8 @@ def write_report(folder: Path) -> Path:
     for s in suites:
         cells = []
         for d in detectors:
-            sel = [r for r in rows if r["detector"] == d and r["suite"] == s]
-            ok = sum(map(success, sel))
-            cells.append(f"{ok}/{len(sel)} ({100 * ok / len(sel):.0f} %)" if sel else "-")
+            ok, n = _successes(rows, d, s)
+            cells.append(f"{ok}/{n} ({100 * ok / n:.0f} %)" if n else "-")
         lines.append(f"| {s} | " + " | ".join(cells) + " |")
     lines += ["", "![success](success.png)", "",
               "## Detection (the paper's Table 3)", "",
@@ -220,14 +226,9 @@ def write_report(folder: Path) -> Path:
               "run, wall |", "| --- |" + " --- |" * 5]
     for d in detectors:
         sel = [r for r in rows if r["detector"] == d]
-
-        def mean(key: str, sel: list[dict[str, Any]] = sel) -> str:
-            values = [r[key] for r in sel if r[key] is not None]
-            return f"{sum(values) / len(values):.1f}" if values else "-"
-
-        lines.append(f"| {d} | {mean('GoToRoom_sim_s')} | {mean('Search_sim_s')} | "
-                     f"{mean('AlignAndApproach_sim_s')} | {mean('sim_time_s')} | "
-                     f"{mean('wall_time_s')} |")
+        means = [_mean(sel, key) for key in (*PHASE_KEYS, "sim_time_s", "wall_time_s")]
+        lines.append(f"| {d} | " + " | ".join("-" if m is None else f"{m:.1f}" for m in means)
+                     + " |")
     lines += ["", "![phases](phases.png)", ""]
     gan_path = folder / "gan_scores.json"
     if gan_path.is_file():
