@@ -110,13 +110,16 @@ def _cmd_train(args: argparse.Namespace) -> int:
                              checkpoint_every=args.sample_every, aux_weight=args.aux_weight,
                              augment_translation=0.125 if args.diffaugment else 0.0,
                              augment_cutout=0.25 if args.diffaugment else 0.0,
-                             keep_exports=args.keep_exports, ema_decay=args.ema_decay)
+                             keep_exports=args.keep_exports, ema_decay=args.ema_decay,
+                             hard_negatives=args.hard_negatives)
     except ValueError as e:
         raise UsageError(f"imagine train: {e}") from e
     if args.aux_weight < 0:
         raise UsageError("imagine train: --aux-weight must be >= 0")
     if not 0 <= args.ema_decay < 1:
         raise UsageError("imagine train: --ema-decay must be in [0, 1) (0: no average)")
+    if not 0 <= args.hard_negatives <= 1:
+        raise UsageError("imagine train: --hard-negatives must be in [0, 1] (a share)")
     if args.steps < 1 or args.batch < 2:
         raise UsageError("imagine train: --steps must be >= 1 and --batch >= 2")
     data = load_captioned_images(Path(args.data))
@@ -362,6 +365,9 @@ def build_parser() -> argparse.ArgumentParser:
                    "discriminator's auxiliary class losses (TAC-GAN; 0 turns them off)")
     p.add_argument("--ema-decay", type=float, default=0.999, help="the exported generator "
                    "is this moving average of the trained weights (0: the weights)")
+    p.add_argument("--hard-negatives", type=float, default=0.5, help="share of the "
+                   "discriminator's mismatched captions taken from the two classes whose "
+                   "captions read most alike (0: any other class)")
     p.add_argument("--keep-exports", action="store_true", help="keep every interval's "
                    "exported generator beside the samples (to choose one afterwards)")
     p.add_argument("--diffaugment", action="store_true", help="DiffAugment what the "

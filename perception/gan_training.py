@@ -2,7 +2,10 @@
 
 Loss: the matching-aware discriminator of GAN-CLS (Reed et al. 2016), in three passes:
 real image with its caption -> 1, real image with a caption of another class -> 0, generated
-image with its caption -> 0 (the last two halved). The generator wants its images judged real
+image with its caption -> 0 (the last two halved). The mismatched caption is any of the other
+image's captions, and a share of them (``hard_negatives``) comes from the classes whose
+captions read most alike (a rotten apple's: fresh and green apples): see
+:class:`MismatchSampler`. The generator wants its images judged real
 for their caption, also for interpolations of two captions' embeddings (GAN-INT, beta 0.5),
 plus the conditioning-augmentation KL term. Adam, lr 2e-4, beta1 0.5, batch 64.
 
@@ -145,6 +148,11 @@ class TrainConfig:
         keep_exports: Also keep each interval's exported generator beside the samples
             (``generator_stepNNNNNN.safetensors``), to choose among them afterwards; the
             ``out`` file is always the last.
+        hard_negatives: Share of mismatched captions drawn from the two classes nearest
+            in caption embedding instead of from any other class (0: Reed et al.'s
+            uniform draw). With uniform draws most mismatches differ in kind, which the
+            discriminator tells from the picture alone, and few teach it the words that
+            separate a rotten apple from a fresh one.
     """
 
     spec: GanSpec = field(default_factory=GanSpec)
@@ -167,6 +175,7 @@ class TrainConfig:
     augment_cutout: float = 0.0
     keep_exports: bool = False
     ema_decay: float = 0.999
+    hard_negatives: float = 0.5
 
     def aux_classes(self, data: CaptionedImages) -> int:
         """Size of the discriminator's class head for this data (0: no head)."""
@@ -175,6 +184,53 @@ class TrainConfig:
 
 
 StepReport = Callable[[int, int, dict[str, float]], None]
+
+
+class MismatchSampler:
+    """Draws the mismatched captions of the matching-aware loss.
+
+    A mismatch is a caption of an image of another class, any of its captions (had it been
+    only the first, the discriminator would judge the other phrasings by the picture alone,
+    and the generator would learn them from the class loss only: a previous checkpoint drew
+    "rotten apple" as a fresh one 16 times in 16). With probability ``hard_share`` the other
+    image comes from one of the ``hard_classes`` classes whose mean caption embedding is
+    nearest; otherwise from any other class.
+
+    Args:
+        labels: (N,) class index of each image.
+        embeddings: (N, K, D) caption embeddings, captions repeated up to K.
+        counts: (N,) captions per image.
+        hard_share: Share of hard mismatches, in [0, 1].
+        hard_classes: How many nearest classes make the hard pool.
+    """
+
+    def __init__(self, labels: np.ndarray, embeddings: torch.Tensor, counts: torch.Tensor,
+                 hard_share: float, hard_classes: int = 2) -> None:
+        if not 0 <= hard_share <= 1:
+            raise ValueError(f"hard negatives share {hard_share} must be in [0, 1]")
+        self.embeddings, self.counts, self.hard_share = embeddings, counts.numpy(), hard_share
+        self.labels = labels
+        n_classes = int(labels.max()) + 1
+        per_image = torch.stack([embeddings[i, :c].mean(0) for i, c in enumerate(counts)])
+        means = torch.stack([per_image[torch.from_numpy(labels == k)].mean(0)
+                             for k in range(n_classes)])
+        means = F.normalize(means, dim=1)
+        similar = means @ means.T
+        similar.fill_diagonal_(-float("inf"))
+        self.nearest = [similar[k].argsort(descending=True)[:hard_classes].tolist()
+                        for k in range(n_classes)]
+        self.others = [np.flatnonzero(labels != k) for k in range(n_classes)]
+        self.hard = [np.flatnonzero(np.isin(labels, near)) for near in self.nearest]
+
+    def draw(self, idx: np.ndarray, rng: np.random.Generator) -> torch.Tensor:
+        """(B, D) one mismatched caption embedding for each image index in ``idx``."""
+        chosen = np.empty(len(idx), dtype=np.int64)
+        for b, i in enumerate(idx):
+            k = self.labels[i]
+            pool = self.hard[k] if rng.random() < self.hard_share else self.others[k]
+            chosen[b] = pool[rng.integers(len(pool))]
+        captions = rng.integers(0, 1 << 30, size=len(idx)) % self.counts[chosen]
+        return self.embeddings[chosen, captions]
 
 
 def diff_augment(images: torch.Tensor, translation: float, cutout: float) -> torch.Tensor:
@@ -450,7 +506,7 @@ def train(data: CaptionedImages, out: Path, config: TrainConfig,
     embeddings, counts = _embed_all(data)
     class_index = {name: i for i, name in enumerate(data.class_names)}
     labels = np.array([class_index[c] for c in data.classes])
-    by_class = [np.flatnonzero(labels != i) for i in range(len(class_index))]
+    mismatches = MismatchSampler(labels, embeddings, counts, config.hard_negatives)
     images = data.images.float().div(127.5).sub(1.0)
     n = len(images)
     # One fixed caption per class for the sample grids.
@@ -474,6 +530,7 @@ def train(data: CaptionedImages, out: Path, config: TrainConfig,
                 "aux_weight": config.aux_weight if aux_classes else 0.0,
                 "augment_translation": config.augment_translation,
                 "augment_cutout": config.augment_cutout, "ema_decay": config.ema_decay,
+                "hard_negatives": config.hard_negatives, "mismatch": "any caption",
                 "losses": losses}
 
     t_last = time.perf_counter()
@@ -481,8 +538,7 @@ def train(data: CaptionedImages, out: Path, config: TrainConfig,
         idx = rng.choice(n, size=batch, replace=False)
         pick = torch.from_numpy(rng.integers(0, 1 << 30, size=batch)) % counts[idx]
         right = embeddings[idx, pick]
-        wrong_idx = np.array([rng.choice(by_class[labels[i]]) for i in idx])
-        wrong = embeddings[wrong_idx, 0]
+        wrong = mismatches.draw(idx, rng)
         real = images[idx]
         if config.channels_last:
             real = real.contiguous(memory_format=torch.channels_last)
@@ -511,7 +567,9 @@ def train(data: CaptionedImages, out: Path, config: TrainConfig,
                                                  config.augment_cutout), right)
             g_loss = F.binary_cross_entropy_with_logits(g_logit.float(), ones)
             if config.gan_int:
-                other = embeddings[rng.choice(n, size=batch), 0]
+                others = rng.choice(n, size=batch)
+                other = embeddings[others, rng.integers(0, 1 << 30, size=batch)
+                                   % mismatches.counts[others]]
                 mixed = 0.5 * right + 0.5 * other
                 fake_int, _, _ = generator(torch.randn(batch, config.spec.noise_dim), mixed,
                                            sample_ca=config.augment_text)

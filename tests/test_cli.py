@@ -23,6 +23,8 @@ def test_usage_errors_are_one_line_and_exit_2(capsys):
     assert "--out" in capsys.readouterr().err
     assert main(["train", "--ema-decay", "1", "--out", "g.safetensors"]) == 2
     assert "--ema-decay must be in [0, 1)" in capsys.readouterr().err
+    assert main(["train", "--hard-negatives", "1.5", "--out", "g.safetensors"]) == 2
+    assert "--hard-negatives must be in [0, 1]" in capsys.readouterr().err
 
 
 def test_evaluate_refuses_bad_input_in_one_line(capsys, tmp_path):

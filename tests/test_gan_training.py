@@ -11,6 +11,7 @@ from PIL import Image
 from perception.errors import CheckpointError, DatasetError
 from perception.gan_models import GanSpec
 from perception.gan_training import (
+    MismatchSampler,
     TrainConfig,
     load_captioned_images,
     load_generator,
@@ -126,3 +127,39 @@ def test_diff_augment_shifts_and_cuts_but_keeps_colours_and_gradients():
     out.sum().backward()
     assert images.grad is not None and images.grad.abs().sum() > 0
     assert diff_augment(images, 0.0, 0.0) is images
+
+
+def _toy_captions():
+    """Three classes of four images, three captions each; classes 0 and 1 read alike."""
+    directions = torch.tensor([[1.0, 0.0, 0.0], [0.9, 0.43, 0.0], [0.0, 0.2, 0.98]])
+    labels = np.repeat(np.arange(3), 4)
+    # Caption j of image i is its class direction plus a tag that says which caption it is.
+    embeddings = torch.zeros(12, 3, 4)
+    embeddings[:, :, :3] = directions[labels][:, None, :]
+    embeddings[:, :, 3] = torch.arange(3.0)
+    return labels, embeddings, torch.full((12,), 3)
+
+
+def test_mismatches_come_from_other_classes_and_any_caption():
+    labels, embeddings, counts = _toy_captions()
+    rng = np.random.default_rng(0)
+    uniform = MismatchSampler(labels, embeddings, counts, hard_share=0.0, hard_classes=1)
+    idx = np.zeros(600, dtype=np.int64)  # all of class 0
+    drawn = uniform.draw(idx, rng)
+    assert not (drawn[:, :3] == embeddings[0, 0, :3]).all(dim=1).any()  # never its own class
+    assert set(drawn[:, 3].tolist()) == {0.0, 1.0, 2.0}  # every caption, not just the first
+    from_far = (drawn[:, 2] > 0.5).float().mean().item()
+    assert 0.4 < from_far < 0.6  # two other classes, drawn alike
+
+
+def test_hard_mismatches_come_from_the_nearest_class():
+    labels, embeddings, counts = _toy_captions()
+    hard = MismatchSampler(labels, embeddings, counts, hard_share=1.0, hard_classes=1)
+    assert hard.nearest == [[1], [0], [1]]
+    drawn = hard.draw(np.zeros(200, dtype=np.int64), np.random.default_rng(1))
+    assert (drawn[:, :3] == embeddings[4, 0, :3]).all()  # class 1 only
+    half = MismatchSampler(labels, embeddings, counts, hard_share=0.5, hard_classes=1)
+    far = (half.draw(np.zeros(2000, dtype=np.int64), np.random.default_rng(2))[:, 2] > 0.5)
+    assert 0.2 < far.float().mean().item() < 0.3  # half uniform, of which half is class 2
+    with pytest.raises(ValueError, match="must be in"):
+        MismatchSampler(labels, embeddings, counts, hard_share=1.5)
