@@ -1,10 +1,15 @@
 """The search (Algorithm 2): turn once in place, scoring every frame (Algorithms 3 and 4).
 
-RotateScan asks for a frame on every tick while it turns at a set rate, scores each frame
-against the imagined object (proposals, colour filter, deep similarity) and stops the robot
-on the first tick whose best box reaches the threshold. The magnified variant renders through
-the camera's optical zoom (see perception.magnify). A full turn without a match is a FAILURE,
-so a selector can move on to the magnified turn and then to the corner tour.
+RotateScan asks for a frame every few ticks while it turns at a set rate and scores each
+frame against the imagined object (proposals, colour filter, deep similarity). By default it
+turns the whole way round, remembers the heading of the best box that reached the threshold,
+turns back to it and accepts the best box of a fresh frame there: with two fruits of one kind
+in a room (the disambiguation suite), the first to pass the threshold is the one that happens
+to come into view first, not the one that looks most like what was imagined. With
+``whole_turn=False`` it stops on the first frame whose best box passes (the paper's Algorithm
+2, a shorter search). The magnified variant renders through the camera's optical zoom (see
+perception.magnify). A full turn without a match is a FAILURE, so a selector can move on to
+the magnified turn and then to the corner tour.
 """
 
 from __future__ import annotations
@@ -60,7 +65,7 @@ def extents_in(frame: Frame, scan: LaserScan | None) -> Callable[[Box], Extent |
 
 
 class RotateScan(_RobotBehaviour):
-    """One full turn in place, matching every frame; stops at the first match.
+    """One full turn in place, matching every frame; then back to the best match.
 
     Args:
         zoom: Camera zoom of the frames (1: plain turn, 2: the magnified turn).
@@ -69,6 +74,11 @@ class RotateScan(_RobotBehaviour):
             the reference's).
         frame_every: Ask for a frame every this many ticks (at 0.5 rad/s and 10 Hz, every
             third frame still sees an object in the 80 degree view about nine times).
+        whole_turn: Turn the whole way and go back to the best match (True), or stop at
+            the first (False).
+        heading_tolerance_rad: How close to the best match's heading the return must come.
+        confirm_frames: Frames scored at that heading before giving up on seeing the match
+            again (a FAILURE).
 
     Blackboard variables:
         /sensors/camera [r], /sensors/scan [r], /localisation/pose [r]
@@ -81,9 +91,15 @@ class RotateScan(_RobotBehaviour):
 
     def __init__(self, zoom: float = 1.0, angular_radps: float = 0.5,
                  config: MatchConfig | None = None, frame_every: int = 3,
-                 name: str = "RotateScan") -> None:
+                 whole_turn: bool = True, heading_tolerance_rad: float = 0.03,
+                 confirm_frames: int = 3, name: str = "RotateScan") -> None:
         super().__init__(name)
         self.zoom = zoom
+        self.whole_turn = whole_turn
+        self.heading_tolerance_rad = heading_tolerance_rad
+        self.confirm_frames = confirm_frames
+        self.best: tuple[float, float] | None = None  # (score, heading) of the best match
+        self.confirming = 0
         self.frame_every = max(1, frame_every)
         self.ticks = 0
         self.angular_radps = angular_radps
@@ -105,33 +121,70 @@ class RotateScan(_RobotBehaviour):
         self.last_yaw = None
         self.frames = 0
         self.ticks = 0
+        self.best = None
+        self.confirming = 0
         self.bb.set(keys.MATCH, None)
 
+    def _accept(self, match: Candidate, frame: Frame) -> Status:
+        self._robot.drive(0.0, 0.0)
+        self.bb.set(keys.MATCH, Match(match, self.zoom, frame.stamp_s,
+                                      frame.intrinsics.width_px, frame.intrinsics.height_px))
+        self.feedback_message = (f"match {match.describe()} after "
+                                 f"{math.degrees(self.turned_rad):.0f} deg")
+        return Status.SUCCESS
+
+    def _score(self, frame: Frame) -> Candidate | None:
+        reference = self.bb.get(keys.REFERENCE)
+        candidates = score_frame(frame.rgb, reference, self.config,
+                                 extents_in(frame, self.bb.get(keys.SCAN)))
+        self.bb.set(keys.CANDIDATES, candidates)
+        return best_match(candidates, threshold_of(reference, self.config))
+
+    def _return_to_best(self, yaw: float, best_score: float, heading: float) -> Status:
+        """Turn back to the best match's heading, then take it from a fresh frame."""
+        error = math.remainder(heading - yaw, math.tau)
+        if abs(error) > self.heading_tolerance_rad:
+            self.confirming = 0
+            w = max(-self.angular_radps, min(self.angular_radps, 2.0 * error))
+            self._robot.drive(0.0, w)
+            self.feedback_message = (f"back to the best match ({best_score:.2f}), "
+                                     f"{math.degrees(error):+.0f} deg to go")
+            return Status.RUNNING
+        self._robot.drive(0.0, 0.0)
+        frame = self.bb.get(keys.CAMERA) if self.confirming else None
+        if frame is not None:
+            match = self._score(frame)
+            if match is not None:
+                return self._accept(match, frame)
+            if self.confirming >= self.confirm_frames:
+                self.feedback_message = f"the best match ({best_score:.2f}) was not seen again"
+                return Status.FAILURE
+        self.confirming += 1
+        self.bb.set(keys.CAMERA_REQUEST, self.zoom)
+        self.feedback_message = f"at the best match's heading, looking ({self.confirming})"
+        return Status.RUNNING
+
     def update(self) -> Status:
-        """RUNNING while turning; SUCCESS on a match; FAILURE after a full turn."""
+        """RUNNING while turning; SUCCESS on a match; FAILURE after a full turn without one."""
         yaw = float(self.bb.get(keys.POSE)[2])
+        if self.best is not None and self.turned_rad >= math.tau:
+            return self._return_to_best(yaw, *self.best)
         if self.last_yaw is not None:
             self.turned_rad += abs(math.remainder(yaw - self.last_yaw, math.tau))
         self.last_yaw = yaw
         frame = self.bb.get(keys.CAMERA)
         if frame is not None:
             self.frames += 1
-            reference = self.bb.get(keys.REFERENCE)
-            candidates = score_frame(frame.rgb, reference, self.config,
-                                     extents_in(frame, self.bb.get(keys.SCAN)))
-            self.bb.set(keys.CANDIDATES, candidates)
-            match = best_match(candidates, threshold_of(reference, self.config))
-            if match is not None:
-                self._robot.drive(0.0, 0.0)
-                self.bb.set(keys.MATCH, Match(match, self.zoom, frame.stamp_s,
-                                              frame.intrinsics.width_px,
-                                              frame.intrinsics.height_px))
-                self.feedback_message = (f"match {match.describe()} after "
-                                         f"{math.degrees(self.turned_rad):.0f} deg")
-                return Status.SUCCESS
+            match = self._score(frame)
+            if match is not None and not self.whole_turn:
+                return self._accept(match, frame)
+            if match is not None and (self.best is None or match.score > self.best[0]):
+                self.best = (match.score, yaw)
         if self.turned_rad >= math.tau:
             self._robot.drive(0.0, 0.0)
             self.bb.set(keys.ROTATIONS, int(self.bb.get(keys.ROTATIONS)) + 1)
+            if self.best is not None:
+                return self._return_to_best(yaw, *self.best)
             self.feedback_message = f"full turn, {self.frames} frames, no match"
             return Status.FAILURE
         if self.ticks % self.frame_every == 0:

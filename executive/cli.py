@@ -15,6 +15,8 @@ from pathlib import Path
 from typing import Any
 
 EXIT_OK, EXIT_NOT_FOUND, EXIT_BAD_INPUT, EXIT_FAILED = 0, 1, 2, 3
+FIRST_MATCH_HELP = ("each search turn stops at its first match (the paper's Algorithm 2) "
+                    "instead of turning the whole way and going back to the best one")
 
 
 class UsageError(Exception):
@@ -230,7 +232,8 @@ def _cmd_fetch(args: argparse.Namespace) -> int:
     out = Path(args.out) if args.out else Path("runs") / f"fetch-{scenario.name}-{scenario.seed}"
     summary = run_fetch(FetchOptions(scenario, out, snapshots=args.snapshots,
                                      unicode=args.unicode, gui=args.gui,
-                                     tree=TreeConfig(detector=args.detector)))
+                                     tree=TreeConfig(detector=args.detector,
+                                                     whole_turn=not args.first_match)))
     print(f"run folder: {out}")
     print(json.dumps(summary))
     return {"fetched": EXIT_OK, "not_found": EXIT_NOT_FOUND}.get(summary["outcome"],
@@ -262,7 +265,7 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     options = EvaluateOptions(tuple(args.suites), Path(args.out), seeds=args.seeds,
                               workers=args.workers, detectors=detectors, backend=args.backend,
                               address=args.address, timeout_s=args.timeout_s,
-                              threshold=args.threshold,
+                              threshold=args.threshold, first_match=args.first_match,
                               gancls=Path(args.gan_scores) if args.gan_scores else None,
                               data_dir=Path(args.data))
     if options.gancls is not None and not options.gancls.is_file():
@@ -314,6 +317,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--detector", choices=("imagination", "closed-set"), default="imagination",
                    help="closed-set: the evaluation's baseline (a classifier of the training "
                         "classes, nothing imagined)")
+    p.add_argument("--first-match", action="store_true", help=FIRST_MATCH_HELP)
     p.set_defaults(run=_cmd_fetch)
 
     p = sub.add_parser("scene", help="top-down picture, camera frame and lidar plot")
@@ -406,6 +410,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="wall-clock limit of one run")
     p.add_argument("--threshold", type=float, help="the imagination robot's match threshold "
                    "(default: its own, 0.30)")
+    p.add_argument("--first-match", action="store_true", help=FIRST_MATCH_HELP)
     p.add_argument("--gan-scores", metavar="GANCLS", help="also score the shipped TI-GAN "
                    "against this GAN-CLS generator (the paper's Table 2)")
     p.add_argument("--data", default="runs/dataset", help="captioned renders for the GAN "

@@ -52,6 +52,8 @@ class RunSpec:
         detector: ``imagination`` or ``closed-set``.
         out_dir: Its run folder.
         threshold: The imagination robot's match threshold (None: its default).
+        first_match: Each search turn stops at its first match (the paper's Algorithm 2)
+            instead of turning the whole way and going back to the best.
     """
 
     suite: str
@@ -60,6 +62,7 @@ class RunSpec:
     detector: str
     out_dir: Path
     threshold: float | None = None
+    first_match: bool = False
 
 
 def shipped_suites() -> list[str]:
@@ -92,7 +95,7 @@ def resolve(items: Sequence[str]) -> list[tuple[str, Path]]:
 
 
 def plan(items: Sequence[str], seeds: int, detectors: Sequence[str], out_dir: Path,
-         threshold: float | None = None) -> list[RunSpec]:
+         threshold: float | None = None, first_match: bool = False) -> list[RunSpec]:
     """Every run of the evaluation, scenario files checked first (a bad one fails early).
 
     Each scenario runs under its file's seed and the ``seeds - 1`` seeds after it.
@@ -112,7 +115,8 @@ def plan(items: Sequence[str], seeds: int, detectors: Sequence[str], out_dir: Pa
             for detector in detectors:
                 name = f"{suite}/{path.stem}-s{seed}-{detector}"
                 runs.append(RunSpec(suite, path, seed, detector, out_dir / "runs" / name,
-                                    threshold if detector == "imagination" else None))
+                                    threshold if detector == "imagination" else None,
+                                    first_match))
     return runs
 
 
@@ -124,7 +128,8 @@ def run_one(spec: RunSpec) -> tuple[dict[str, Any], dict[str, Any]]:
     from sim_world.scenario import load_scenario
 
     scenario = load_scenario(spec.path).with_seed(spec.seed)
-    tree = TreeConfig(detector=spec.detector, match=MatchConfig(threshold=spec.threshold))
+    tree = TreeConfig(detector=spec.detector, match=MatchConfig(threshold=spec.threshold),
+                      whole_turn=not spec.first_match)
     summary = run_fetch(FetchOptions(scenario, spec.out_dir, snapshots="none", tree=tree),
                         echo=lambda _: None)
     placed = scenario.placed
@@ -357,6 +362,7 @@ class EvaluateOptions:
         address: A Ray cluster's address (None: start a local one).
         timeout_s: Wall-clock limit of one run.
         threshold: The imagination robot's match threshold (None: its default).
+        first_match: Search turns stop at their first match (see :class:`RunSpec`).
         gancls: A GAN-CLS generator to score against the shipped TI-GAN (the paper's
             Table 2), or None to skip the GAN scores.
         data_dir: The captioned renders the GAN scores' real images come from.
@@ -371,6 +377,7 @@ class EvaluateOptions:
     address: str | None = None
     timeout_s: float = 600.0
     threshold: float | None = None
+    first_match: bool = False
     gancls: Path | None = None
     data_dir: Path = Path("runs/dataset")
 
@@ -378,7 +385,7 @@ class EvaluateOptions:
 def plan_of(options: EvaluateOptions) -> list[RunSpec]:
     """The runs of an evaluation (checks its input; see :func:`plan`)."""
     return plan(options.items, options.seeds, options.detectors, options.out_dir,
-                options.threshold)
+                options.threshold, options.first_match)
 
 
 def evaluate(options: EvaluateOptions,

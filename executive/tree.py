@@ -51,6 +51,8 @@ class TreeConfig:
         control_hz: Tick rate.
         imagined: Pictures imagined per command.
         scan_radps: Turn rate of the search rotations.
+        whole_turn: Each rotation turns the whole way and goes back to its best match
+            (False: stops at the first frame with a match, the paper's Algorithm 2).
         magnify_zoom: Camera zoom of the second rotation.
         goal_retries: Attempts to reach a goal (each resamples it).
         goal_radius_m: Radius of Algorithm 1's disc around the room's stored goal.
@@ -66,6 +68,7 @@ class TreeConfig:
     control_hz: float = 10.0
     imagined: int = 4
     scan_radps: float = 0.5
+    whole_turn: bool = True
     magnify_zoom: float = MAGNIFY_ZOOM
     goal_retries: int = 3
     goal_radius_m: float = 0.5
@@ -82,8 +85,8 @@ class TreeConfig:
 
     @property
     def rotate_limit_s(self) -> float:
-        """A full turn's time with a margin."""
-        return 1.5 * math.tau / self.scan_radps + 5.0
+        """A full turn and a half (the way back to the best match) with a margin."""
+        return 2.0 * math.tau / self.scan_radps + 5.0
 
 
 def corner_order(room: Room) -> list[tuple[float, float]]:
@@ -127,8 +130,10 @@ def go_to(name: str, desired: GoalSource, config: TreeConfig, radius_m: float
 
 def rotations(suffix: str, config: TreeConfig) -> list[py_trees.behaviour.Behaviour]:
     """The plain and the magnified turn, each with its timeout."""
-    plain = RotateScan(1.0, config.scan_radps, config.match, name=f"RotateScan{suffix}")
+    plain = RotateScan(1.0, config.scan_radps, config.match, whole_turn=config.whole_turn,
+                       name=f"RotateScan{suffix}")
     magnified = RotateScan(config.magnify_zoom, config.scan_radps, config.match,
+                           whole_turn=config.whole_turn,
                            name=f"RotateScan x{config.magnify_zoom:g}{suffix}")
     return [SimTimeout(b, config.rotate_limit_s, name=f"Timeout {b.name}")
             for b in (plain, magnified)]

@@ -102,8 +102,8 @@ def test_camera_renders_only_when_asked():
     assert bb.get(keys.CAMERA) is None and robot.renders == [2.0]
 
 
-def _rotate_scan(robot, bb):
-    scan = RotateScan(1.0, 0.5, MatchConfig(threshold=0.5))
+def _rotate_scan(robot, bb, whole_turn=False):
+    scan = RotateScan(1.0, 0.5, MatchConfig(threshold=0.5), whole_turn=whole_turn)
     scan.setup(robot=robot)
     camera = Camera2BB()
     camera.setup(robot=robot)
@@ -126,10 +126,63 @@ def test_rotate_scan_stops_on_the_tick_a_frame_matches():
     assert robot.commands[-1] == (0.0, 0.0)
 
 
-def test_rotate_scan_fails_after_a_full_turn_without_a_match():
+def _two_fruits(robot, monkeypatch):
+    """A weak match at heading 1.0 rad and a strong one at -2.0 rad, seen within 0.3 rad."""
+    import behaviours.search as search
+
+    fruits = {1.0: (0.55, Box(10, 100, 30, 30)), -2.0: (0.9, Box(200, 100, 30, 30))}
+
+    def fake_score_frame(rgb, reference, config, extent_of):
+        out = []
+        for heading, (score, box) in fruits.items():
+            off = abs(math.remainder(robot.yaw - heading, math.tau))
+            if off < 0.3:
+                out.append(Candidate(box, 1.0, score * (1 - off)))
+        return sorted(out, key=lambda c: -c.score)
+
+    monkeypatch.setattr(search, "score_frame", fake_score_frame)
+
+
+@pytest.mark.parametrize("whole_turn", [False, True])
+def test_rotate_scan_takes_the_first_or_the_best_match_of_the_turn(monkeypatch, whole_turn):
+    robot = FakeRobot()
+    _two_fruits(robot, monkeypatch)
+    bb = _blackboard()
+    scan, camera = _rotate_scan(robot, bb, whole_turn)
+    statuses = [_tick(scan, robot, bb, camera) for _ in range(400)
+                if scan.status not in (Status.SUCCESS, Status.FAILURE)]
+    assert statuses[-1] == Status.SUCCESS
+    match = bb.get(keys.MATCH)
+    if not whole_turn:  # the weak one comes first, turning left from 0
+        assert match.candidate.box.x == 10 and scan.turned_rad < 1.5
+        return
+    # The whole turn, then back to the strong one, taken from a frame at its heading.
+    assert match.candidate.box.x == 200 and match.candidate.score > 0.85
+    assert scan.turned_rad >= math.tau and abs(math.remainder(robot.yaw + 2.0, math.tau)) < 0.1
+    assert robot.commands[-1] == (0.0, 0.0)
+
+
+def test_rotate_scan_fails_when_the_best_match_is_not_seen_again(monkeypatch):
+    robot = FakeRobot()
+    _two_fruits(robot, monkeypatch)
+    bb = _blackboard()
+    scan, camera = _rotate_scan(robot, bb, whole_turn=True)
+    for _ in range(400):
+        if scan.status in (Status.SUCCESS, Status.FAILURE):
+            break
+        if scan.turned_rad >= math.tau:
+            robot.frames = None
+            monkeypatch.setattr("behaviours.search.score_frame", lambda *a: [])  # gone
+        _tick(scan, robot, bb, camera)
+    assert scan.status == Status.FAILURE and "not seen again" in scan.feedback_message
+    assert robot.commands[-1] == (0.0, 0.0)
+
+
+@pytest.mark.parametrize("whole_turn", [False, True])
+def test_rotate_scan_fails_after_a_full_turn_without_a_match(whole_turn):
     robot = FakeRobot()  # blank frames
     bb = _blackboard()
-    scan, camera = _rotate_scan(robot, bb)
+    scan, camera = _rotate_scan(robot, bb, whole_turn)
     statuses = [_tick(scan, robot, bb, camera) for _ in range(200)
                 if scan.status not in (Status.SUCCESS, Status.FAILURE)]
     assert statuses[-1] == Status.FAILURE and Status.SUCCESS not in statuses
