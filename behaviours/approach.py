@@ -9,8 +9,9 @@ Phases, one per tick:
    ahead reads the safe distance.
 If the track is lost close up (the fruit drops out of view under the camera), the laser
 carries the last stretch; otherwise the behaviour re-acquires the object by matching the next
-frames around the last box; after ``reacquire_frames`` frames without it, it FAILS, so that the
-tree can fall back to the search.
+frames around the last box; after ``reacquire_frames`` frames without it, it FAILS and marks
+the match's place as rejected (``/search/rejected``), so that the tree's second search does not
+take the same box again.
 """
 
 from __future__ import annotations
@@ -77,6 +78,7 @@ class AlignAndApproach(_RobotBehaviour):
         /search/match [r], /sensors/camera [r], /sensors/scan [r]
         /imagination/reference [r]
         /sensors/camera_request [w]: a plain frame every tick.
+        /search/rejected [w]: the match's place, appended when the object was lost.
     """
 
     def __init__(self, config: ApproachConfig | None = None,
@@ -86,7 +88,10 @@ class AlignAndApproach(_RobotBehaviour):
         for key in (keys.MATCH, keys.CAMERA, keys.SCAN, keys.REFERENCE):
             self.bb.register_key(key, access=Access.READ)
         self.bb.register_key(keys.CAMERA_REQUEST, access=Access.WRITE)
+        self.bb.register_key(keys.REJECTED, access=Access.WRITE)
+        self.bb.set(keys.REJECTED, [], overwrite=False)
         self.tracker = Tracker()
+        self.tracking = False  # False once the track is lost, until it is re-acquired
         self.phase = "start"
         self.box: Box | None = None
         self.missing = 0
@@ -98,6 +103,7 @@ class AlignAndApproach(_RobotBehaviour):
         self.box = None if match is None else unzoom(match.candidate.box, match.zoom,
                                                      match.width_px, match.height_px)
         self.tracker = Tracker()
+        self.tracking = False
         self.phase = "start"
         self.missing = 0
         self.implausible = 0
@@ -129,10 +135,13 @@ class AlignAndApproach(_RobotBehaviour):
             return Status.RUNNING
         if self.phase == "start":
             self.tracker.start(frame.rgb, self._clip(self.box, frame.rgb))
+            self.tracking = True
             self.phase = "align"
             self.feedback_message = f"tracking {self.box.as_tuple()}" if self.box else ""
             return Status.RUNNING
-        box = self.tracker.update(frame.rgb)
+        # A lost track stays lost until re-acquired: a tracker that slid onto a wall keeps
+        # reporting boxes there, and those are not the object.
+        box = self.tracker.update(frame.rgb) if self.tracking else None
         ahead = self.bb.get(keys.SCAN).ahead_m()
         c = self.config
         if box is None and self.phase == "approach" and ahead <= c.blind_m:
@@ -147,6 +156,7 @@ class AlignAndApproach(_RobotBehaviour):
             return Status.RUNNING
         if box is not None and not self._plausible(box, frame, ahead):
             box = None
+            self.tracking = False
         if box is None:
             self._robot.drive(0.0, 0.0)
             found = self._reacquire(frame)
@@ -154,9 +164,11 @@ class AlignAndApproach(_RobotBehaviour):
                 self.missing += 1
                 self.feedback_message = f"lost the object ({self.missing} frames)"
                 if self.missing >= self.config.reacquire_frames:
+                    self._reject()
                     return Status.FAILURE
                 return Status.RUNNING
             self.tracker.start(frame.rgb, self._clip(found, frame.rgb))
+            self.tracking = True
             box = found
         self.missing = 0
         self.box = box
@@ -177,6 +189,13 @@ class AlignAndApproach(_RobotBehaviour):
         self._robot.drive(c.speed_mps, w)
         self.feedback_message = f"approaching, laser {ahead:.2f} m, {offset_px:+.0f} px"
         return Status.RUNNING
+
+    def _reject(self) -> None:
+        match: Match | None = self.bb.get(keys.MATCH)
+        if match is not None and match.position_xy is not None:
+            self.bb.set(keys.REJECTED, [*self.bb.get(keys.REJECTED), match.position_xy])
+            x, y = match.position_xy
+            self.feedback_message += f"; ({x:.2f}, {y:.2f}) rejected"
 
     def _plausible(self, box: Box, frame, ahead_m: float) -> bool:  # type: ignore[no-untyped-def]
         """False once the tracked box has been of an impossible size for some frames."""

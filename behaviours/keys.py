@@ -38,6 +38,7 @@ PATH = "/navigation/path"                    # (M, 2) map-frame points | None
 CANDIDATES = "/search/candidates"     # list[Candidate]: this frame's scored boxes
 MATCH = "/search/match"               # Candidate | None: the accepted match
 ROTATIONS = "/search/rotations"       # int: rotations done so far
+REJECTED = "/search/rejected"         # list[(x, y)]: map points of matches the approach lost
 
 # Outcome.
 OUTCOME = "/outcome"                  # Outcome | None

@@ -22,7 +22,7 @@ from py_trees.common import Access, Status
 
 from behaviours import keys
 from behaviours.sensors import _RobotBehaviour
-from perception.geometry import Extent, box_extent
+from perception.geometry import Extent, box_extent, box_position
 from perception.matcher import Candidate, MatchConfig, best_match, score_frame, threshold_of
 from perception.proposals import Box
 from sim_world.interface import Frame, LaserScan
@@ -38,6 +38,8 @@ class Match:
         stamp_s: Simulated time of that frame.
         width_px: Width of that frame.
         height_px: Height of that frame.
+        position_xy: Map-frame point of the object (the robot's pose, the box's bearing,
+            the laser's range), or None without a laser range.
     """
 
     candidate: Candidate
@@ -45,6 +47,22 @@ class Match:
     stamp_s: float
     width_px: int
     height_px: int
+    position_xy: tuple[float, float] | None = None
+
+
+REJECT_RADIUS_M = 0.4
+"""A box within this distance of a place the approach lost its match is not matched again (the
+localisation's and the laser's errors together stay well under it; two fruits on one table
+top are closer, and the second is then found from another side or not at all)."""
+
+
+def position_of(candidate: Candidate, frame: Frame, pose: tuple[float, float, float]
+                ) -> tuple[float, float] | None:
+    """Where a candidate of this frame is in the map (None without a laser range)."""
+    if candidate.extent is None:
+        return None
+    k = frame.intrinsics
+    return box_position(candidate.box, k.fx_px, k.cx_px, candidate.extent.range_m, pose)
 
 
 def extents_in(frame: Frame, scan: LaserScan | None) -> Callable[[Box], Extent | None] | None:
@@ -62,6 +80,10 @@ def extents_in(frame: Frame, scan: LaserScan | None) -> Callable[[Box], Extent |
         return box_extent(box, k.fx_px, k.fy_px, k.cx_px, angles, ranges)
 
     return extent
+
+
+def _near(point: tuple[float, float] | None, places: list[tuple[float, float]]) -> bool:
+    return point is not None and any(math.dist(point, p) < REJECT_RADIUS_M for p in places)
 
 
 class RotateScan(_RobotBehaviour):
@@ -85,6 +107,7 @@ class RotateScan(_RobotBehaviour):
         /imagination/reference [r]: what boxes are scored against.
         /sensors/camera_request [w]: a frame at this zoom, every tick.
         /search/candidates [w]: the last frame's scored boxes.
+        /search/rejected [r]: places of lost matches; boxes there are not matched.
         /search/match [w]: the accepted match.
         /search/rotations [w]: turns completed.
     """
@@ -106,8 +129,10 @@ class RotateScan(_RobotBehaviour):
         self.config = config or MatchConfig()
         for key in (keys.CAMERA, keys.SCAN, keys.POSE, keys.REFERENCE):
             self.bb.register_key(key, access=Access.READ)
-        for key in (keys.CAMERA_REQUEST, keys.CANDIDATES, keys.MATCH, keys.ROTATIONS):
+        for key in (keys.CAMERA_REQUEST, keys.CANDIDATES, keys.MATCH, keys.ROTATIONS,
+                    keys.REJECTED):
             self.bb.register_key(key, access=Access.WRITE)
+        self.bb.set(keys.REJECTED, [], overwrite=False)
         self.bb.set(keys.CANDIDATES, [], overwrite=False)
         self.bb.set(keys.MATCH, None, overwrite=False)
         self.bb.set(keys.ROTATIONS, 0, overwrite=False)
@@ -128,15 +153,25 @@ class RotateScan(_RobotBehaviour):
     def _accept(self, match: Candidate, frame: Frame) -> Status:
         self._robot.drive(0.0, 0.0)
         self.bb.set(keys.MATCH, Match(match, self.zoom, frame.stamp_s,
-                                      frame.intrinsics.width_px, frame.intrinsics.height_px))
+                                      frame.intrinsics.width_px, frame.intrinsics.height_px,
+                                      position_of(match, frame, self._pose())))
         self.feedback_message = (f"match {match.describe()} after "
                                  f"{math.degrees(self.turned_rad):.0f} deg")
         return Status.SUCCESS
+
+    def _pose(self) -> tuple[float, float, float]:
+        x, y, yaw = (float(v) for v in self.bb.get(keys.POSE))
+        return x, y, yaw
 
     def _score(self, frame: Frame) -> Candidate | None:
         reference = self.bb.get(keys.REFERENCE)
         candidates = score_frame(frame.rgb, reference, self.config,
                                  extents_in(frame, self.bb.get(keys.SCAN)))
+        rejected = self.bb.get(keys.REJECTED)
+        if rejected:
+            pose = self._pose()
+            candidates = [c for c in candidates
+                          if not _near(position_of(c, frame, pose), rejected)]
         self.bb.set(keys.CANDIDATES, candidates)
         return best_match(candidates, threshold_of(reference, self.config))
 

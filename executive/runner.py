@@ -31,7 +31,8 @@ from perception.matcher import threshold_of
 from sim_world.scenario import Scenario
 from sim_world.world import World
 
-PHASES = ("Understand", "GoToRoom", "Search", "Timeout AlignAndApproach", "Report")
+PHASES = ("Understand", "GoToRoom", "Search", "Timeout AlignAndApproach", "Search again",
+          "Report")
 REACHED_M = 0.5
 FACING_RAD = math.radians(30.0)
 

@@ -12,7 +12,8 @@ Executive (Parallel: succeeds when FetchAndReport does)
     │   │       ├── Search (Selector, memory): RotateScan, RotateScan x2,
     │   │       │   CornerTour (Selector: per corner GoTo, RotateScan, RotateScan x2),
     │   │       │   Declare not_found (FAILURE)
-    │   │       ├── Timeout(AlignAndApproach)
+    │   │       ├── Approach (Selector, memory): Timeout(AlignAndApproach),
+    │   │       │   Search again (Sequence): a second Search, Timeout(AlignAndApproach)
     │   │       └── Declare fetched
     │   └── Conclude (records why the steps failed)
     └── Report
@@ -146,7 +147,8 @@ def _room(layout: HouseLayout, bb: Any) -> Room:
     return room
 
 
-def corner_tour(layout: HouseLayout, config: TreeConfig) -> py_trees.behaviour.Behaviour:
+def corner_tour(layout: HouseLayout, config: TreeConfig, suffix: str = ""
+                ) -> py_trees.behaviour.Behaviour:
     """Visit the commanded room's corners in tour order, both turns at each."""
     corners = []
     for k in range(4):
@@ -155,20 +157,38 @@ def corner_tour(layout: HouseLayout, config: TreeConfig) -> py_trees.behaviour.B
 
         # Reaching a corner is best effort: scanning from wherever the robot got to helps.
         reach = py_trees.decorators.FailureIsSuccess(
-            f"Reach corner {k + 1}", go_to(f"GoToCorner{k + 1}", desired, config, 0.2))
-        scans = py_trees.composites.Selector(f"Scan corner {k + 1}", memory=True,
-                                             children=rotations(f" c{k + 1}", config))
-        corners.append(py_trees.composites.Sequence(f"Corner {k + 1}", memory=True,
+            f"Reach corner {k + 1}{suffix}",
+            go_to(f"GoToCorner{k + 1}{suffix}", desired, config, 0.2))
+        scans = py_trees.composites.Selector(f"Scan corner {k + 1}{suffix}", memory=True,
+                                             children=rotations(f" c{k + 1}{suffix}", config))
+        corners.append(py_trees.composites.Sequence(f"Corner {k + 1}{suffix}", memory=True,
                                                     children=[reach, scans]))
-    return py_trees.composites.Selector("CornerTour", memory=True, children=corners)
+    return py_trees.composites.Selector(f"CornerTour{suffix}", memory=True, children=corners)
 
 
-def search(layout: HouseLayout, config: TreeConfig) -> py_trees.behaviour.Behaviour:
+def search(layout: HouseLayout, config: TreeConfig, suffix: str = ""
+           ) -> py_trees.behaviour.Behaviour:
     """Algorithm 2: turn, turn magnified, tour the corners; else not found."""
     not_found = Declare(Outcome("not_found", "task done, no matched object in the room"),
-                        Status.FAILURE, name="NotFound")
-    return py_trees.composites.Selector("Search", memory=True, children=[
-        *rotations("", config), corner_tour(layout, config), not_found])
+                        Status.FAILURE, name=f"NotFound{suffix}")
+    return py_trees.composites.Selector(f"Search{suffix}", memory=True, children=[
+        *rotations(suffix, config), corner_tour(layout, config, suffix), not_found])
+
+
+def approach(layout: HouseLayout, config: TreeConfig) -> py_trees.behaviour.Behaviour:
+    """Algorithm 5, and a second search if it loses the object.
+
+    The second search starts from where the robot is and skips the lost box's place, so a
+    box that only looked like the object from afar is not taken twice.
+    """
+
+    def timed(suffix: str) -> py_trees.behaviour.Behaviour:
+        return SimTimeout(AlignAndApproach(config.approach, name=f"AlignAndApproach{suffix}"),
+                          config.approach_limit_s, name=f"Timeout AlignAndApproach{suffix}")
+
+    again = py_trees.composites.Sequence("Search again", memory=True, children=[
+        search(layout, config, " again"), timed(" again")])
+    return py_trees.composites.Selector("Approach", memory=True, children=[timed(""), again])
 
 
 def create_root(layout: HouseLayout, config: TreeConfig | None = None
@@ -183,8 +203,7 @@ def create_root(layout: HouseLayout, config: TreeConfig | None = None
         understand(layout, config),
         go_to("GoToRoom", room_goal, config, config.goal_radius_m),
         search(layout, config),
-        SimTimeout(AlignAndApproach(config.approach), config.approach_limit_s,
-                   name="Timeout AlignAndApproach"),
+        approach(layout, config),
         Declare(Outcome("fetched", "stopped at the matched object"), Status.SUCCESS,
                 name="Fetched"),
     ])

@@ -94,3 +94,19 @@ def box_extent(box: Box, fx_px: float, fy_px: float, cx_px: float,
     bearing = 0.5 * (left + right)
     depth = reach * math.cos(bearing)  # distance along the optical axis
     return Extent(reach, box.w * depth / fx_px, box.h * depth / fy_px)
+
+
+def box_position(box: Box, fx_px: float, cx_px: float, range_m: float,
+                 pose: tuple[float, float, float]) -> tuple[float, float]:
+    """Map-frame point of what a box shows: its centre's bearing at ``range_m`` from ``pose``.
+
+    Args:
+        box: A box in a frame.
+        fx_px: Horizontal focal length of that frame in pixels.
+        cx_px: Principal point column.
+        range_m: How far the box's object is (an :class:`Extent`'s ``range_m``).
+        pose: The robot's map-frame (x, y, yaw) when the frame was taken.
+    """
+    bearing = math.atan2(cx_px - (box.x + 0.5 * box.w), fx_px)  # positive to the left
+    x, y, yaw = pose
+    return (x + range_m * math.cos(yaw + bearing), y + range_m * math.sin(yaw + bearing))

@@ -62,7 +62,7 @@ def _orange_at(robot, radius_m=OBJECT_RADIUS_M):
 def _blackboard():
     bb = py_trees.blackboard.Client(name="test")
     for key in (keys.POSE, keys.REFERENCE, keys.SIMILARITY, keys.SCAN,
-                keys.CAMERA, keys.MATCH, keys.TIME_S, keys.PATH, keys.PLANNER):
+                keys.CAMERA, keys.MATCH, keys.TIME_S, keys.PATH, keys.PLANNER, keys.REJECTED):
         bb.register_key(key, access=Access.WRITE)
     disc = np.full((64, 64, 3), (200, 200, 205), np.uint8)
     cv2.circle(disc, (32, 32), 20, (235, 130, 20), -1)
@@ -204,6 +204,40 @@ def test_rotate_scan_ignores_an_object_coloured_thing_the_laser_shows_too_large(
     assert statuses[-1] == Status.FAILURE and Status.SUCCESS not in statuses
 
 
+def test_a_match_knows_its_place_and_a_rejected_place_is_not_matched_again():
+    robot = FakeRobot(objects=(OBJECT,))
+    robot.frames = _orange_at(robot)
+    robot.yaw = math.pi
+    bb = _blackboard()
+    scan, camera = _rotate_scan(robot, bb)
+    while scan.status != Status.SUCCESS:
+        _tick(scan, robot, bb, camera)
+    place = bb.get(keys.MATCH).position_xy
+    # The laser reads the disc's near side; its centre is one radius further.
+    assert place is not None and math.dist(place, OBJECT_XY) < 2 * OBJECT_RADIUS_M
+    bb.set(keys.REJECTED, [place])
+    again, camera = _rotate_scan(robot, bb)
+    robot.yaw = math.pi
+    statuses = [_tick(again, robot, bb, camera) for _ in range(200)
+                if again.status not in (Status.SUCCESS, Status.FAILURE)]
+    assert statuses[-1] == Status.FAILURE and Status.SUCCESS not in statuses
+
+
+def test_an_approach_that_loses_its_object_rejects_the_place():
+    robot = FakeRobot()  # blank frames: the tracked thing is gone at once
+    bb = _blackboard()
+    bb.set(keys.MATCH, Match(Candidate(Box(150, 100, 20, 20), 0.9, 0.9), 1.0, 0.0, 320, 240,
+                             (2.0, 1.0)))
+    approach = AlignAndApproach(ApproachConfig(reacquire_frames=3))
+    approach.setup(robot=robot)
+    camera = Camera2BB()
+    camera.setup(robot=robot)
+    statuses = [_tick(approach, robot, bb, camera) for _ in range(50)
+                if approach.status not in (Status.SUCCESS, Status.FAILURE)]
+    assert statuses[-1] == Status.FAILURE and "rejected" in approach.feedback_message
+    assert bb.get(keys.REJECTED) == [(2.0, 1.0)]
+
+
 def test_a_preempted_rotation_is_invalid_and_has_stopped_the_wheels():
     robot = FakeRobot()
     bb = _blackboard()
@@ -281,7 +315,9 @@ def test_the_tree_has_every_phase_and_a_sensible_corner_order():
     names = {b.name for b in root.iterate()}
     for name in ("Sensors2BB", "Camera2BB", "Localise", "Transcribe", "ParseCommand", "Imagine",
                  "SampleGoal GoToRoom", "PlanPath GoToRoom", "FollowPath GoToRoom",
-                 "RotateScan", "RotateScan x2", "CornerTour", "AlignAndApproach", "Report"):
+                 "RotateScan", "RotateScan x2", "CornerTour", "AlignAndApproach", "Report",
+                 "Search again", "RotateScan again", "GoToCorner4 again",
+                 "AlignAndApproach again"):
         assert name in names
     room = DEFAULT_HOUSE.room("kitchen")
     tour = corner_order(room)

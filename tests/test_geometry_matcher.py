@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from perception.colours import histogram_agreement, lab_histogram, object_mask
-from perception.geometry import Extent, SizePrior, box_extent
+from perception.geometry import Extent, SizePrior, box_extent, box_position
 from perception.matcher import Imagined, MatchConfig, score_frame
 from perception.proposals import Box
 from perception.similarity import DeepSimilarity
@@ -22,6 +22,17 @@ def _scan(default_m=5.0, near=()):
     for low, high, reach in near:
         ranges[(ANGLES >= math.radians(low)) & (ANGLES <= math.radians(high))] = reach
     return ranges
+
+
+def test_a_box_is_placed_in_the_map_along_its_bearing():
+    # Straight ahead of a robot at (1, 2) facing +y: 3 m further along y.
+    assert box_position(Box(150, 100, 20, 30), FX, 160.0, 3.0, (1.0, 2.0, math.pi / 2)) \
+        == pytest.approx((1.0, 5.0))
+    # A box centred 20 degrees left of the centre column, robot facing +x at the origin.
+    u = 160 - FX * math.tan(math.radians(20))
+    x, y = box_position(Box(round(u) - 5, 100, 10, 10), FX, 160.0, 2.0, (0.0, 0.0, 0.0))
+    assert math.degrees(math.atan2(y, x)) == pytest.approx(20, abs=0.5)
+    assert math.hypot(x, y) == pytest.approx(2.0)
 
 
 def test_a_box_is_measured_at_the_range_of_the_nearest_return_in_its_bearings():
