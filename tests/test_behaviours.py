@@ -86,6 +86,15 @@ def _tick(behaviour, robot, bb, camera=None):
     return behaviour.status
 
 
+def _run(behaviour, robot, bb, ticks):
+    """Set up and tick until it ends (or ``ticks`` run out); the statuses it went through."""
+    behaviour.setup(robot=robot)
+    camera = Camera2BB()
+    camera.setup(robot=robot)
+    return [_tick(behaviour, robot, bb, camera) for _ in range(ticks)
+            if behaviour.status not in (Status.SUCCESS, Status.FAILURE)]
+
+
 def test_camera_renders_only_when_asked():
     robot = FakeRobot()
     camera = Camera2BB()
@@ -229,11 +238,7 @@ def test_an_approach_that_loses_its_object_rejects_the_place():
     bb.set(keys.MATCH, Match(Candidate(Box(150, 100, 20, 20), 0.9, 0.9), 1.0, 0.0, 320, 240,
                              (2.0, 1.0)))
     approach = AlignAndApproach(ApproachConfig(reacquire_frames=3))
-    approach.setup(robot=robot)
-    camera = Camera2BB()
-    camera.setup(robot=robot)
-    statuses = [_tick(approach, robot, bb, camera) for _ in range(50)
-                if approach.status not in (Status.SUCCESS, Status.FAILURE)]
+    statuses = _run(approach, robot, bb, 50)
     assert statuses[-1] == Status.FAILURE and "rejected" in approach.feedback_message
     assert bb.get(keys.REJECTED) == [(2.0, 1.0)]
 
@@ -260,11 +265,7 @@ def test_align_turns_towards_the_box_then_stops_at_the_safe_distance(side):
     bb.set(keys.MATCH, Match(Candidate(Box(int(xs.min()), int(ys.min()), int(np.ptp(xs)) + 1,
                                            int(np.ptp(ys)) + 1), 0.9, 0.9), 1.0, 0.0, 320, 240))
     approach = AlignAndApproach(ApproachConfig(safe_distance_m=0.3))
-    approach.setup(robot=robot)
-    camera = Camera2BB()
-    camera.setup(robot=robot)
-    statuses = [_tick(approach, robot, bb, camera) for _ in range(400)
-                if approach.status not in (Status.SUCCESS, Status.FAILURE)]
+    statuses = _run(approach, robot, bb, 400)
     assert statuses[-1] == Status.SUCCESS
     turns = [w for v, w in robot.commands if v == 0.0 and w != 0.0]
     assert turns and all(np.sign(w) == -side for w in turns[:3])  # right: clockwise
