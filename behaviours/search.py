@@ -101,6 +101,10 @@ class RotateScan(_RobotBehaviour):
         heading_tolerance_rad: How close to the best match's heading the return must come.
         confirm_frames: Frames scored at that heading before giving up on seeing the match
             again (a FAILURE).
+        confirm_ratio: At that heading a box is taken at this share of the threshold: it
+            passed the threshold from within a few degrees of there moments before, and a
+            score just over the threshold can fall just under it from a slightly different
+            view (the proposals' edges move with every pixel).
 
     Blackboard variables:
         /sensors/camera [r], /sensors/scan [r], /localisation/pose [r]
@@ -115,12 +119,14 @@ class RotateScan(_RobotBehaviour):
     def __init__(self, zoom: float = 1.0, angular_radps: float = 0.5,
                  config: MatchConfig | None = None, frame_every: int = 3,
                  whole_turn: bool = True, heading_tolerance_rad: float = 0.03,
-                 confirm_frames: int = 3, name: str = "RotateScan") -> None:
+                 confirm_frames: int = 3, confirm_ratio: float = 0.9,
+                 name: str = "RotateScan") -> None:
         super().__init__(name)
         self.zoom = zoom
         self.whole_turn = whole_turn
         self.heading_tolerance_rad = heading_tolerance_rad
         self.confirm_frames = confirm_frames
+        self.confirm_ratio = confirm_ratio
         self.best: tuple[float, float] | None = None  # (score, heading) of the best match
         self.confirming = 0
         self.frame_every = max(1, frame_every)
@@ -163,7 +169,8 @@ class RotateScan(_RobotBehaviour):
         x, y, yaw = (float(v) for v in self.bb.get(keys.POSE))
         return x, y, yaw
 
-    def _score(self, frame: Frame) -> Candidate | None:
+    def _score(self, frame: Frame, share: float = 1.0) -> Candidate | None:
+        """The frame's best box if it reaches ``share`` of the threshold (None if not)."""
         reference = self.bb.get(keys.REFERENCE)
         candidates = score_frame(frame.rgb, reference, self.config,
                                  extents_in(frame, self.bb.get(keys.SCAN)))
@@ -173,7 +180,7 @@ class RotateScan(_RobotBehaviour):
             candidates = [c for c in candidates
                           if not _near(position_of(c, frame, pose), rejected)]
         self.bb.set(keys.CANDIDATES, candidates)
-        return best_match(candidates, threshold_of(reference, self.config))
+        return best_match(candidates, share * threshold_of(reference, self.config))
 
     def _return_to_best(self, yaw: float, best_score: float, heading: float) -> Status:
         """Turn back to the best match's heading, then take it from a fresh frame."""
@@ -188,7 +195,7 @@ class RotateScan(_RobotBehaviour):
         self._robot.drive(0.0, 0.0)
         frame = self.bb.get(keys.CAMERA) if self.confirming else None
         if frame is not None:
-            match = self._score(frame)
+            match = self._score(frame, self.confirm_ratio)
             if match is not None:
                 return self._accept(match, frame)
             if self.confirming >= self.confirm_frames:

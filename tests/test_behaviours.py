@@ -1,5 +1,6 @@
 """Behaviours tick by tick against a fake robot (no simulator, no models)."""
 
+import dataclasses
 import math
 
 import cv2
@@ -185,6 +186,24 @@ def test_rotate_scan_fails_when_the_best_match_is_not_seen_again(monkeypatch):
         _tick(scan, robot, bb, camera)
     assert scan.status == Status.FAILURE and "not seen again" in scan.feedback_message
     assert robot.commands[-1] == (0.0, 0.0)
+
+
+def test_rotate_scan_takes_the_best_match_again_a_little_under_the_threshold(monkeypatch):
+    import behaviours.search as search
+
+    robot = FakeRobot()
+    _two_fruits(robot, monkeypatch)
+    bb = _blackboard()
+    scan, camera = _rotate_scan(robot, bb, whole_turn=True)
+    real = search.score_frame
+    for _ in range(400):
+        if scan.status in (Status.SUCCESS, Status.FAILURE):
+            break
+        if scan.turned_rad >= math.tau:  # from the way back on, 0.9 -> 0.47 (share 0.94)
+            monkeypatch.setattr(search, "score_frame", lambda *a: [
+                dataclasses.replace(c, score=0.52 * c.score) for c in real(*a)])
+        _tick(scan, robot, bb, camera)
+    assert scan.status == Status.SUCCESS and bb.get(keys.MATCH).candidate.box.x == 200
 
 
 @pytest.mark.parametrize("whole_turn", [False, True])
