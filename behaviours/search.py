@@ -2,8 +2,8 @@
 
 RotateScan asks for a frame every few ticks while it turns at a set rate and scores each
 frame against the imagined object (proposals, colour filter, deep similarity). By default it
-turns the whole way round, remembers the heading of the best box that reached the threshold,
-turns back to it and accepts the best box of a fresh frame there: with two fruits of one kind
+turns the whole way round, remembers the bearing of the best box that reached the threshold,
+turns back to face it and accepts the best box of a fresh frame there: with two fruits of one kind
 in a room (the disambiguation suite), the first to pass the threshold is the one that happens
 to come into view first, not the one that looks most like what was imagined. With
 ``whole_turn=False`` it stops on the first frame whose best box passes (the paper's Algorithm
@@ -221,7 +221,11 @@ class RotateScan(_RobotBehaviour):
             if match is not None and not self.whole_turn:
                 return self._accept(match, frame)
             if match is not None and (self.best is None or match.score > self.best[0]):
-                self.best = (match.score, yaw)
+                # Return to face it: a box at the frame's edge is cut off and scores
+                # otherwise from a degree further on; centred, the whole fruit is in view.
+                k = frame.intrinsics
+                bearing = math.atan2(k.cx_px - match.box.centre[0], k.fx_px)
+                self.best = (match.score, yaw + bearing)
         if self.turned_rad >= math.tau:
             self._robot.drive(0.0, 0.0)
             self.bb.set(keys.ROTATIONS, int(self.bb.get(keys.ROTATIONS)) + 1)

@@ -136,18 +136,23 @@ def test_rotate_scan_stops_on_the_tick_a_frame_matches():
     assert robot.commands[-1] == (0.0, 0.0)
 
 
+WEAK, STRONG = 0.1, 0.2
+
+
 def _two_fruits(robot, monkeypatch):
     """A weak match at heading 1.0 rad and a strong one at -2.0 rad, seen within 0.3 rad."""
     import behaviours.search as search
 
-    fruits = {1.0: (0.55, Box(10, 100, 30, 30)), -2.0: (0.9, Box(200, 100, 30, 30))}
+    fruits = {1.0: (0.55, WEAK), -2.0: (0.9, STRONG)}  # colour_ratio tags which is which
 
     def fake_score_frame(rgb, reference, config, extent_of):
         out = []
-        for heading, (score, box) in fruits.items():
-            off = abs(math.remainder(robot.yaw - heading, math.tau))
-            if off < 0.3:
-                out.append(Candidate(box, 1.0, score * (1 - off)))
+        for heading, (score, tag) in fruits.items():
+            off = math.remainder(heading - robot.yaw, math.tau)
+            if abs(off) < 0.3:  # in view, at its bearing in the frame
+                u = 160 - FX * math.tan(off)
+                out.append(Candidate(Box(round(u) - 15, 100, 30, 30), tag,
+                                     score * (1 - abs(off))))
         return sorted(out, key=lambda c: -c.score)
 
     monkeypatch.setattr(search, "score_frame", fake_score_frame)
@@ -164,10 +169,11 @@ def test_rotate_scan_takes_the_first_or_the_best_match_of_the_turn(monkeypatch, 
     assert statuses[-1] == Status.SUCCESS
     match = bb.get(keys.MATCH)
     if not whole_turn:  # the weak one comes first, turning left from 0
-        assert match.candidate.box.x == 10 and scan.turned_rad < 1.5
+        assert match.candidate.colour_ratio == WEAK and scan.turned_rad < 1.5
         return
-    # The whole turn, then back to the strong one, taken from a frame at its heading.
-    assert match.candidate.box.x == 200 and match.candidate.score > 0.85
+    # The whole turn, then back to face the strong one, taken from a frame there.
+    assert match.candidate.colour_ratio == STRONG and match.candidate.score > 0.85
+    assert abs(match.candidate.box.centre[0] - 160) < 10
     assert scan.turned_rad >= math.tau and abs(math.remainder(robot.yaw + 2.0, math.tau)) < 0.1
     assert robot.commands[-1] == (0.0, 0.0)
 
@@ -203,7 +209,7 @@ def test_rotate_scan_takes_the_best_match_again_a_little_under_the_threshold(mon
             monkeypatch.setattr(search, "score_frame", lambda *a: [
                 dataclasses.replace(c, score=0.52 * c.score) for c in real(*a)])
         _tick(scan, robot, bb, camera)
-    assert scan.status == Status.SUCCESS and bb.get(keys.MATCH).candidate.box.x == 200
+    assert scan.status == Status.SUCCESS and bb.get(keys.MATCH).candidate.colour_ratio == STRONG
 
 
 @pytest.mark.parametrize("whole_turn", [False, True])
