@@ -2,7 +2,7 @@
 
 Prints, as one JSON object on its last line, perception.gan_scores.gan_scores for the shipped
 TI-GAN and a GAN-CLS trained with the same budget (`imagine train --model gancls --data
-runs/dataset2 --steps 3000 --batch 32 --out runs/train_cls3000/gancls.safetensors`), and the
+runs/dataset2 --steps 3000 --batch 32 --out runs/train_cls7/gancls.safetensors`), and the
 real renders' own row. Not comparable with the paper's Inception-v3 numbers (see the module).
 
     .venv/bin/python benchmarks/gan_scores.py [--gancls FILE] [--tigan FILE] [--data DIR]
@@ -26,7 +26,7 @@ from sim_world.dataset import heldout_caption_set  # noqa: E402
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--tigan", default=None, help="default: the shipped TI-GAN")
-    parser.add_argument("--gancls", default="runs/train_cls3000/gancls.safetensors")
+    parser.add_argument("--gancls", default="runs/train_cls7/gancls.safetensors")
     parser.add_argument("--data", default="runs/dataset")
     args = parser.parse_args()
     result = gan_scores({"tigan": Path(args.tigan) if args.tigan else None,
