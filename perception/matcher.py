@@ -43,11 +43,7 @@ from perception.proposals import (
     filter_by_colour,
     propose_boxes,
 )
-from perception.similarity import DeepSimilarity, framed, on_neutral
-
-CROP_MARGIN = 0.15
-"""Share of a box's side added on each side when it is cut out (frames' boxes and the
-imagined objects alike)."""
+from perception.similarity import DeepSimilarity, on_neutral
 
 
 @dataclass(frozen=True)
@@ -69,7 +65,7 @@ class MatchConfig:
     """
 
     threshold: float | None = None
-    crop_margin: float = CROP_MARGIN
+    crop_margin: float = 0.15
     max_crops: int = 8
     max_crops_unfiltered: int = 32
     proposals: ProposalConfig = field(default_factory=ProposalConfig)
@@ -168,17 +164,8 @@ class Imagined:
 
     @classmethod
     def from_images(cls, images: Sequence[NDArray[np.uint8]], similarity: DeepSimilarity,
-                    threshold: float = IMAGINED_THRESHOLD,
-                    crop_margin: float | None = CROP_MARGIN) -> Imagined:
+                    threshold: float = IMAGINED_THRESHOLD) -> Imagined:
         """The reference of these imagined images.
-
-        Args:
-            images: The imagined pictures.
-            similarity: The deep-similarity model.
-            threshold: Smallest score of a match.
-            crop_margin: Each picture's features are of its object cut out with this margin,
-                as the frame's boxes are (:func:`perception.similarity.framed`); None: of the
-                whole picture.
 
         Raises:
             ValueError: If no image is given.
@@ -186,9 +173,8 @@ class Imagined:
         if len(images) == 0:
             raise ValueError("no imagined image to search for")
         masks = [object_mask(image)[0] for image in images]
-        cut = [(im, m) if crop_margin is None else framed(im, m, crop_margin)
-               for im, m in zip(images, masks, strict=True)]
-        features = similarity.features([on_neutral(im, m) for im, m in cut])
+        features = similarity.features([on_neutral(im, m) for im, m in
+                                        zip(images, masks, strict=True)])
         histograms = np.stack([lab_histogram(im, m) for im, m in
                                zip(images, masks, strict=True)])
         return cls(imagined_colours(images), features, histograms, similarity, threshold)

@@ -6,7 +6,7 @@ import pytest
 
 from perception.errors import CheckpointError
 from perception.proposals import Box
-from perception.similarity import DeepSimilarity, framed
+from perception.similarity import DeepSimilarity
 from perception.tracker import Tracker
 
 
@@ -63,18 +63,6 @@ def _scene(x):
     cv2.circle(frame, (x, 120), 18, (235, 130, 20), -1)
     cv2.circle(frame, (x - 6, 114), 5, (250, 180, 90), -1)  # a highlight to lock onto
     return frame
-
-
-def test_an_imagined_object_is_cut_out_like_a_proposed_box():
-    image = np.full((64, 64, 3), 200, np.uint8)
-    mask = np.zeros((64, 64), bool)
-    mask[30:40, 20:30] = True  # a 10 x 10 object off centre
-    mask[0, 63] = True  # one stray pixel does not widen the cut
-    cut, cut_mask = framed(image, mask, 0.15)
-    assert cut.shape[:2] == cut_mask.shape == (14, 14)  # 10 px, 1.5 px each side, outwards
-    assert cut_mask.sum() == 100
-    whole, whole_mask = framed(image, np.zeros((64, 64), bool), 0.15)
-    assert whole.shape == image.shape and not whole_mask.any()
 
 
 def test_the_tracker_follows_a_moving_fruit_and_reports_it_lost():
