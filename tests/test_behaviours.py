@@ -178,23 +178,8 @@ def test_rotate_scan_takes_the_first_or_the_best_match_of_the_turn(monkeypatch, 
     assert robot.commands[-1] == (0.0, 0.0)
 
 
-def test_rotate_scan_fails_when_the_best_match_is_not_seen_again(monkeypatch):
-    robot = FakeRobot()
-    _two_fruits(robot, monkeypatch)
-    bb = _blackboard()
-    scan, camera = _rotate_scan(robot, bb, whole_turn=True)
-    for _ in range(400):
-        if scan.status in (Status.SUCCESS, Status.FAILURE):
-            break
-        if scan.turned_rad >= math.tau:
-            robot.frames = None
-            monkeypatch.setattr("behaviours.search.score_frame", lambda *a: [])  # gone
-        _tick(scan, robot, bb, camera)
-    assert scan.status == Status.FAILURE and "not seen again" in scan.feedback_message
-    assert robot.commands[-1] == (0.0, 0.0)
-
-
-def test_rotate_scan_takes_the_best_match_again_a_little_under_the_threshold(monkeypatch):
+def _turn_then_score_with(monkeypatch, rescore):
+    """A whole turn past the two fruits; from the way back on, ``rescore(real_scores)``."""
     import behaviours.search as search
 
     robot = FakeRobot()
@@ -205,10 +190,22 @@ def test_rotate_scan_takes_the_best_match_again_a_little_under_the_threshold(mon
     for _ in range(400):
         if scan.status in (Status.SUCCESS, Status.FAILURE):
             break
-        if scan.turned_rad >= math.tau:  # from the way back on, 0.9 -> 0.47 (share 0.94)
-            monkeypatch.setattr(search, "score_frame", lambda *a: [
-                dataclasses.replace(c, score=0.52 * c.score) for c in real(*a)])
+        if scan.turned_rad >= math.tau:
+            monkeypatch.setattr(search, "score_frame", lambda *a: rescore(real(*a)))
         _tick(scan, robot, bb, camera)
+    return scan, robot, bb
+
+
+def test_rotate_scan_fails_when_the_best_match_is_not_seen_again(monkeypatch):
+    scan, robot, _ = _turn_then_score_with(monkeypatch, lambda scores: [])  # gone
+    assert scan.status == Status.FAILURE and "not seen again" in scan.feedback_message
+    assert robot.commands[-1] == (0.0, 0.0)
+
+
+def test_rotate_scan_takes_the_best_match_again_a_little_under_the_threshold(monkeypatch):
+    # From the way back on the strong fruit scores 0.9 * 0.52 = 0.47: 0.94 of the threshold.
+    scan, _, bb = _turn_then_score_with(monkeypatch, lambda scores: [
+        dataclasses.replace(c, score=0.52 * c.score) for c in scores])
     assert scan.status == Status.SUCCESS and bb.get(keys.MATCH).candidate.colour_ratio == STRONG
 
 
