@@ -187,7 +187,7 @@ StepReport = Callable[[int, int, dict[str, float]], None]
 
 
 class MismatchSampler:
-    """Draws the mismatched captions of the matching-aware loss.
+    """Draws the mismatched captions of the matching-aware loss (and, alike, the matched ones).
 
     A mismatch is a caption of an image of another class, any of its captions (had it been
     only the first, the discriminator would judge the other phrasings by the picture alone,
@@ -222,6 +222,11 @@ class MismatchSampler:
         self.others = [np.flatnonzero(labels != k) for k in range(n_classes)]
         self.hard = [np.flatnonzero(np.isin(labels, near)) for near in self.nearest]
 
+    def captions(self, idx: np.ndarray, rng: np.random.Generator) -> torch.Tensor:
+        """(B, D) one of its captions' embeddings, drawn alike, for each image in ``idx``."""
+        pick = rng.integers(0, 1 << 30, size=len(idx)) % self.counts[idx]
+        return self.embeddings[idx, pick]
+
     def draw(self, idx: np.ndarray, rng: np.random.Generator) -> torch.Tensor:
         """(B, D) one mismatched caption embedding for each image index in ``idx``."""
         chosen = np.empty(len(idx), dtype=np.int64)
@@ -229,8 +234,7 @@ class MismatchSampler:
             k = self.labels[i]
             pool = self.hard[k] if rng.random() < self.hard_share else self.others[k]
             chosen[b] = pool[rng.integers(len(pool))]
-        captions = rng.integers(0, 1 << 30, size=len(idx)) % self.counts[chosen]
-        return self.embeddings[chosen, captions]
+        return self.captions(chosen, rng)
 
 
 def diff_augment(images: torch.Tensor, translation: float, cutout: float) -> torch.Tensor:
@@ -536,8 +540,7 @@ def train(data: CaptionedImages, out: Path, config: TrainConfig,
     t_last = time.perf_counter()
     for step in range(start_step + 1, config.steps + 1):
         idx = rng.choice(n, size=batch, replace=False)
-        pick = torch.from_numpy(rng.integers(0, 1 << 30, size=batch)) % counts[idx]
-        right = embeddings[idx, pick]
+        right = mismatches.captions(idx, rng)
         wrong = mismatches.draw(idx, rng)
         real = images[idx]
         if config.channels_last:
@@ -567,9 +570,7 @@ def train(data: CaptionedImages, out: Path, config: TrainConfig,
                                                  config.augment_cutout), right)
             g_loss = F.binary_cross_entropy_with_logits(g_logit.float(), ones)
             if config.gan_int:
-                others = rng.choice(n, size=batch)
-                other = embeddings[others, rng.integers(0, 1 << 30, size=batch)
-                                   % mismatches.counts[others]]
+                other = mismatches.captions(rng.choice(n, size=batch), rng)
                 mixed = 0.5 * right + 0.5 * other
                 fake_int, _, _ = generator(torch.randn(batch, config.spec.noise_dim), mixed,
                                            sample_ca=config.augment_text)
