@@ -22,7 +22,7 @@ from py_trees.common import Access, Status
 
 from behaviours import keys
 from behaviours.sensors import _RobotBehaviour
-from perception.geometry import Extent, box_extent, box_position
+from perception.geometry import Extent, box_bearing, box_extent, box_position
 from perception.matcher import Candidate, MatchConfig, best_match, score_frame, threshold_of
 from perception.proposals import Box
 from sim_world.interface import Frame, LaserScan
@@ -208,7 +208,7 @@ class RotateScan(_RobotBehaviour):
 
     def update(self) -> Status:
         """RUNNING while turning; SUCCESS on a match; FAILURE after a full turn without one."""
-        yaw = float(self.bb.get(keys.POSE)[2])
+        yaw = self._pose()[2]
         if self.best is not None and self.turned_rad >= math.tau:
             return self._return_to_best(yaw, *self.best)
         if self.last_yaw is not None:
@@ -224,8 +224,7 @@ class RotateScan(_RobotBehaviour):
                 # Return to face it: a box at the frame's edge is cut off and scores
                 # otherwise from a degree further on; centred, the whole fruit is in view.
                 k = frame.intrinsics
-                bearing = math.atan2(k.cx_px - match.box.centre[0], k.fx_px)
-                self.best = (match.score, yaw + bearing)
+                self.best = (match.score, yaw + box_bearing(match.box, k.fx_px, k.cx_px))
         if self.turned_rad >= math.tau:
             self._robot.drive(0.0, 0.0)
             self.bb.set(keys.ROTATIONS, int(self.bb.get(keys.ROTATIONS)) + 1)

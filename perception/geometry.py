@@ -96,6 +96,11 @@ def box_extent(box: Box, fx_px: float, fy_px: float, cx_px: float,
     return Extent(reach, box.w * depth / fx_px, box.h * depth / fy_px)
 
 
+def box_bearing(box: Box, fx_px: float, cx_px: float) -> float:
+    """Bearing of a box's centre from the camera's axis (radians, positive to the left)."""
+    return math.atan2(cx_px - (box.x + 0.5 * box.w), fx_px)
+
+
 def box_position(box: Box, fx_px: float, cx_px: float, range_m: float,
                  pose: tuple[float, float, float]) -> tuple[float, float]:
     """Map-frame point of what a box shows: its centre's bearing at ``range_m`` from ``pose``.
@@ -107,6 +112,6 @@ def box_position(box: Box, fx_px: float, cx_px: float, range_m: float,
         range_m: How far the box's object is (an :class:`Extent`'s ``range_m``).
         pose: The robot's map-frame (x, y, yaw) when the frame was taken.
     """
-    bearing = math.atan2(cx_px - (box.x + 0.5 * box.w), fx_px)  # positive to the left
+    bearing = box_bearing(box, fx_px, cx_px)
     x, y, yaw = pose
     return (x + range_m * math.cos(yaw + bearing), y + range_m * math.sin(yaw + bearing))
