@@ -193,6 +193,65 @@ class DatasetConfig:
             raise ValueError(f"unknown classes {unknown}; allowed: {', '.join(TRAINING_CLASSES)}")
 
 
+def mesh_points(path: Path, most: int = 400) -> np.ndarray:
+    """Up to ``most`` vertex positions of an OBJ file, (N, 3) in its own frame."""
+    rows = [line.split()[1:4] for line in path.read_text().splitlines() if line.startswith("v ")]
+    points = np.asarray(rows, dtype=np.float64)
+    return points[:: max(1, len(points) // most)]
+
+
+def projected_box(points: np.ndarray, eye: np.ndarray, target: np.ndarray, fov_deg: float
+                  ) -> tuple[np.ndarray, float, float]:
+    """Where ``points`` fall in a square pinhole view of ``fov_deg``.
+
+    Returns the centre of their bounding box and its longer side, both in units of the
+    frame's side (0 is the middle, 1 the whole side), and the mean depth of the four points
+    that bound it (metres along the view).
+    """
+    forward = (target - eye) / np.linalg.norm(target - eye)
+    right = np.cross(forward, [0.0, 0.0, 1.0])
+    right /= np.linalg.norm(right)
+    up = np.cross(right, forward)
+    rel = points - eye
+    depth = rel @ forward
+    scale = 2 * math.tan(math.radians(fov_deg) / 2)
+    xy = np.stack([rel @ right, rel @ up], axis=1) / (depth[:, None] * scale)
+    lo, hi = xy.min(axis=0), xy.max(axis=0)
+    bounding = np.concatenate([xy.argmin(axis=0), xy.argmax(axis=0)])
+    return (lo + hi) / 2, float((hi - lo).max()), float(depth[bounding].mean())
+
+
+def frame_fruit(points: np.ndarray, towards_eye: np.ndarray, fov_deg: float, fill: float,
+                centre: np.ndarray | None = None, iterations: int = 10
+                ) -> tuple[np.ndarray, np.ndarray]:
+    """Eye and target of a camera that frames ``points`` from the direction ``towards_eye``.
+
+    The longer side of their picture spans ``fill`` of the frame's side, and its centre
+    lands on ``centre`` (frame units, as :func:`projected_box` gives them).
+
+    A fruit is framed by what the camera sees of it, not by its bounding sphere: a banana
+    seen end-on or from above is far smaller in the picture than its length says, and
+    framing it by its length left it a thin fleck over a tenth of the frame.
+    """
+    centre = np.zeros(2) if centre is None else np.asarray(centre, dtype=np.float64)
+    towards_eye = towards_eye / np.linalg.norm(towards_eye)
+    target = points.mean(axis=0)
+    radius = float(np.linalg.norm(points - target, axis=1).max())
+    dist = radius / math.tan(math.radians(fov_deg) / 2 * fill)
+    for _ in range(iterations):
+        eye = target + dist * towards_eye
+        middle, side, depth = projected_box(points, eye, target, fov_deg)
+        right = np.cross(-towards_eye, [0.0, 0.0, 1.0])
+        right /= np.linalg.norm(right)
+        up = np.cross(right, -towards_eye)
+        # A frame unit at the depth of the box's bounding points, in metres: move the camera
+        # sideways so that the box lands on ``centre``, and along the view to scale it.
+        metres = depth * 2 * math.tan(math.radians(fov_deg) / 2)
+        target = target + (middle - centre) @ np.stack([right, up]) * metres
+        dist -= depth * (1 - side / fill)
+    return target + dist * towards_eye, target
+
+
 class FruitStudio:
     """A tiny pybullet scene that photographs one fruit at a time on a random background.
 
@@ -207,6 +266,7 @@ class FruitStudio:
         self._floor = self._quad(4.0, (0.0, 0.0, 0.0), horizontal=True)
         self._wall = self._quad(4.0, (0.0, 0.6, 0.0), horizontal=False)
         self._body: int | None = None
+        self._points = np.zeros((1, 3))
         self._textures: dict[Path, int] = {}
 
     def close(self) -> None:
@@ -241,6 +301,7 @@ class FruitStudio:
         asset = fruit_asset(kind, variant, instance_seed, self._cache_dir)
         vis = self._p.createVisualShape(pybullet.GEOM_MESH, fileName=str(asset.mesh_path))
         self._half = asset.half_extents_m
+        self._points = mesh_points(asset.mesh_path)
         self._body = int(self._p.createMultiBody(0, -1, vis, [0, 0, asset.half_extents_m[2]]))
         tex = self._textures.get(asset.texture_path)
         if tex is None:
@@ -263,16 +324,17 @@ class FruitStudio:
         p.changeVisualShape(self._floor, -1, rgbaColor=[*floor, 1])
         p.changeVisualShape(self._wall, -1, rgbaColor=[*wall, 1])
         p.resetBasePositionAndOrientation(self._wall, [0, rng.uniform(0.3, 1.2), 0], [0, 0, 0, 1])
-        radius = max(self._half)
-        fill = rng.uniform(0.45, 0.85)  # share of the frame the fruit spans
         fov = 40.0
-        dist = radius / math.tan(math.radians(fov / 2) * fill)
         elevation = math.radians(rng.uniform(10, 65))
         azimuth = rng.uniform(-0.5, 0.5) - math.pi / 2
-        target = np.array([0, 0, self._half[2]]) + rng.normal(0, radius * 0.15, 3)
-        eye = target + dist * np.array([math.cos(elevation) * math.cos(azimuth),
-                                        math.cos(elevation) * math.sin(azimuth),
-                                        math.sin(elevation)])
+        towards_eye = np.array([math.cos(elevation) * math.cos(azimuth),
+                                math.cos(elevation) * math.sin(azimuth), math.sin(elevation)])
+        c, s = math.cos(yaw), math.sin(yaw)
+        points = self._points @ np.array([[c, s, 0], [-s, c, 0], [0, 0, 1]])
+        points = points + np.array([0, 0, self._half[2]])
+        fill = rng.uniform(0.45, 0.85)  # share of the frame the fruit's longer side spans
+        eye, target = frame_fruit(points, towards_eye, fov, fill,
+                                  centre=rng.normal(0, 0.05, 2).clip(-0.1, 0.1))
         view = p.computeViewMatrix(eye.tolist(), target.tolist(), [0, 0, 1])
         proj = p.computeProjectionMatrixFOV(fov, 1.0, 0.01, 10.0)
         az, el = rng.uniform(0, 2 * math.pi), rng.uniform(math.radians(30), math.radians(85))

@@ -12,7 +12,10 @@ from sim_world.dataset import (
     DatasetConfig,
     attributes_for,
     captions_for,
+    frame_fruit,
     heldout_captions,
+    mesh_points,
+    projected_box,
     render_dataset,
 )
 
@@ -38,6 +41,35 @@ def test_captions_talk_about_colour_texture_shape_and_size():
     assert any("green" in c for c in captions_for(tinge))
     held = heldout_captions(a)
     assert not set(held) & set(caps)
+
+
+def _rod(length: float = 0.19, thickness: float = 0.03) -> np.ndarray:
+    """A banana-like point cloud: long along x, thin in y and z."""
+    rng = np.random.default_rng(3)
+    return rng.uniform(-0.5, 0.5, (300, 3)) * [length, thickness, thickness] + [0, 0, 0.02]
+
+
+@pytest.mark.parametrize("towards_eye", [(0.0, -1.0, 0.3), (1.0, 0.0, 0.2), (0.3, -0.4, 1.0)])
+@pytest.mark.parametrize("fill", [0.45, 0.85])
+def test_framing_makes_the_fruit_span_its_share_of_the_frame_from_any_side(towards_eye, fill):
+    points = _rod()
+    eye, target = frame_fruit(points, np.array(towards_eye), 40.0, fill, centre=np.array([0.05, 0]))
+    middle, side, _ = projected_box(points, eye, target, 40.0)
+    assert side == pytest.approx(fill, abs=0.02)
+    assert middle == pytest.approx([0.05, 0.0], abs=0.02)
+
+
+def test_a_rod_seen_end_on_is_framed_closer_than_one_seen_from_the_side():
+    points = _rod()
+    side_on, t1 = frame_fruit(points, np.array([0.0, -1.0, 0.2]), 40.0, 0.6)
+    end_on, t2 = frame_fruit(points, np.array([1.0, 0.0, 0.2]), 40.0, 0.6)
+    assert np.linalg.norm(end_on - t2) < 0.5 * np.linalg.norm(side_on - t1)
+
+
+def test_mesh_points_reads_an_obj_files_vertices(tmp_path):
+    obj = tmp_path / "m.obj"
+    obj.write_text("# x\nv 0 0 0\nv 1 2 3\nvt 0.5 0.5\nvn 0 0 1\nf 1 2 2\n")
+    assert mesh_points(obj).tolist() == [[0, 0, 0], [1, 2, 3]]
 
 
 def test_render_a_small_set_in_the_documented_format(tmp_path):
