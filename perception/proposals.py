@@ -175,6 +175,11 @@ class ColourFilterConfig:
         lightness_weight: Weight of the L difference in that distance.
         min_share: Smallest share of a dominant colour for it to count.
         min_ratio: Smallest share of matching pixels for a box to be kept.
+        diagonal_span: A box under ``min_ratio`` is still kept if its matching pixels fill
+            ``min_ratio`` of their own rotated rectangle and that rectangle's long side is at
+            least this share of the box's diagonal: a thin fruit lying across its box (a
+            banana on the floor at 30 degrees fills a quarter of the box, 0.24, while all
+            of it carries its colour). 0 turns this off.
     """
 
     hue_tolerance_deg: float = 22.0
@@ -184,6 +189,7 @@ class ColourFilterConfig:
     lightness_weight: float = 0.35
     min_share: float = 0.15
     min_ratio: float = 0.35
+    diagonal_span: float = 0.8
 
     def __post_init__(self) -> None:
         if self.hue_tolerance_deg <= 0 or self.grey_tolerance <= 0:
@@ -259,6 +265,26 @@ def filter_by_colour(rgb: NDArray[np.uint8], boxes: Sequence[Box], colours: Sequ
         count = (table[b.y + b.h, b.x + b.w] - table[b.y, b.x + b.w]
                  - table[b.y + b.h, b.x] + table[b.y, b.x])
         ratio = float(count) / b.area
+        if ratio < config.min_ratio and config.diagonal_span > 0 and count >= 3:
+            ratio = max(ratio, _diagonal_ratio(mask[b.y:b.y + b.h, b.x:b.x + b.w],
+                                               config.diagonal_span))
         if ratio >= config.min_ratio:
             kept.append(ColourMatch(b, ratio))
     return sorted(kept, key=lambda m: -m.ratio)
+
+
+def _diagonal_ratio(inside: NDArray[np.int32], span: float) -> float:
+    """The share of matching pixels in their own rotated rectangle.
+
+    0 unless that rectangle runs across the box: its long side ``span`` of the box's
+    diagonal or more.
+    """
+    rows, cols = np.nonzero(inside)
+    points = np.stack([cols, rows], axis=1).astype(np.float32)
+    (_, _), (a, b), _ = cv2.minAreaRect(points)
+    h, w = inside.shape
+    # +1: pixel centres span one pixel less than the pixels themselves.
+    long_side, short_side = max(a, b) + 1.0, min(a, b) + 1.0
+    if long_side < span * float(np.hypot(w, h)):
+        return 0.0
+    return min(1.0, len(rows) / (long_side * short_side))

@@ -53,6 +53,19 @@ def test_the_colour_filter_keeps_the_imagined_colour_only():
     assert green and green[0].box.iou(GREEN_BOX) >= 0.7
 
 
+def test_a_thin_fruit_lying_across_its_box_is_kept_and_a_fragment_in_a_corner_is_not():
+    frame = np.full((100, 120, 3), (150, 140, 130), np.uint8)
+    cv2.line(frame, (12, 60), (100, 14), (235, 200, 30), 5)  # a banana at 28 degrees
+    cv2.circle(frame, (20, 85), 4, (235, 200, 30), -1)       # a yellow speck below it
+    colours = dominant_colours(_imagined((235, 200, 30)))
+    across, corner = Box(10, 12, 93, 51), Box(10, 66, 50, 32)
+    plain = filter_by_colour(frame, [across, corner], colours,
+                             ColourFilterConfig(diagonal_span=0))
+    assert plain == []  # by the box's share alone neither passes
+    kept = filter_by_colour(frame, [across, corner], colours)
+    assert [m.box for m in kept] == [across] and kept[0].ratio >= 0.35
+
+
 def test_lightness_counts_less_than_hue():
     frame = np.zeros((10, 20, 3), np.uint8)
     frame[:, :10] = (240, 135, 25)   # lit orange
