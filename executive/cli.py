@@ -86,7 +86,8 @@ def _cmd_dataset(args: argparse.Namespace) -> int:
     from sim_world.dataset import DatasetConfig, render_dataset
 
     try:
-        config = DatasetConfig(per_class=args.per_class, seed=args.seed, size_px=args.size)
+        config = DatasetConfig(per_class=args.per_class, seed=args.seed, size_px=args.size,
+                               framing=args.framing)
     except ValueError as e:
         raise UsageError(f"imagine dataset: {e}") from e
     out = Path(args.out)
@@ -353,6 +354,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--per-class", type=int, default=300, help="images per class")
     p.add_argument("--size", type=int, default=64, help="image side in pixels")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--framing", choices=("sphere", "projected"), default="sphere",
+                   help="sphere: the bounding sphere spans 45-85%% of the frame (the shipped "
+                   "TI-GAN's data); projected: the fruit's picture does, so bananas are "
+                   "framed as large as oranges")
     p.set_defaults(run=_cmd_dataset)
 
     p = sub.add_parser("train", help="train a text-to-image GAN")

@@ -163,6 +163,9 @@ def heldout_caption_set(draws: int = 3) -> list[str]:
     return [c for captions in captions_by_class(draws=draws).values() for c in captions]
 
 
+FRAMINGS = ("sphere", "projected")
+
+
 @dataclass(frozen=True)
 class DatasetConfig:
     """How to render the set.
@@ -174,6 +177,10 @@ class DatasetConfig:
         supersample: Render at this multiple of the size, then downsample.
         seed: The one seed.
         classes: Training classes to render (default: all of ``TRAINING_CLASSES``).
+        framing: ``"sphere"``: the fruit's bounding sphere spans 45-85 % of the frame (the
+            shipped TI-GAN's data; a banana, long and thin, is a small fleck in most views);
+            ``"projected"``: the longer side of the fruit's picture does, from whatever side
+            it is seen (:func:`frame_fruit`; bananas as large as oranges).
     """
 
     per_class: int = 300
@@ -182,8 +189,11 @@ class DatasetConfig:
     supersample: int = 2
     seed: int = 0
     classes: tuple[str, ...] = tuple(TRAINING_CLASSES)
+    framing: str = "sphere"
 
     def __post_init__(self) -> None:
+        if self.framing not in FRAMINGS:
+            raise ValueError(f"framing {self.framing!r}: allowed {', '.join(FRAMINGS)}")
         if self.per_class < 1 or self.views_per_instance < 1:
             raise ValueError("per_class and views_per_instance must be at least 1")
         if not 16 <= self.size_px <= 512:
@@ -191,6 +201,11 @@ class DatasetConfig:
         unknown = [c for c in self.classes if c not in TRAINING_CLASSES]
         if unknown:
             raise ValueError(f"unknown classes {unknown}; allowed: {', '.join(TRAINING_CLASSES)}")
+
+
+def _direction(elevation: float, azimuth: float) -> np.ndarray:
+    return np.array([math.cos(elevation) * math.cos(azimuth),
+                     math.cos(elevation) * math.sin(azimuth), math.sin(elevation)])
 
 
 def mesh_points(path: Path, most: int = 400) -> np.ndarray:
@@ -310,9 +325,12 @@ class FruitStudio:
         nominal = {"apple": 0.040, "orange": 0.042, "banana": 0.095}[kind]
         return max(asset.half_extents_m) / nominal
 
-    def shoot(self, rng: np.random.Generator, size_px: int, supersample: int = 2
-              ) -> np.ndarray:
-        """One photograph with random pose, framing, background and light: (H, W, 3) uint8."""
+    def shoot(self, rng: np.random.Generator, size_px: int, supersample: int = 2,
+              framing: str = "sphere") -> np.ndarray:
+        """One photograph with random pose, framing, background and light: (H, W, 3) uint8.
+
+        ``framing`` is how the fruit is framed (see :class:`DatasetConfig`).
+        """
         p = self._p
         assert self._body is not None, "place a fruit first"
         yaw = rng.uniform(-math.pi, math.pi)
@@ -325,16 +343,24 @@ class FruitStudio:
         p.changeVisualShape(self._wall, -1, rgbaColor=[*wall, 1])
         p.resetBasePositionAndOrientation(self._wall, [0, rng.uniform(0.3, 1.2), 0], [0, 0, 0, 1])
         fov = 40.0
-        elevation = math.radians(rng.uniform(10, 65))
-        azimuth = rng.uniform(-0.5, 0.5) - math.pi / 2
-        towards_eye = np.array([math.cos(elevation) * math.cos(azimuth),
-                                math.cos(elevation) * math.sin(azimuth), math.sin(elevation)])
-        c, s = math.cos(yaw), math.sin(yaw)
-        points = self._points @ np.array([[c, s, 0], [-s, c, 0], [0, 0, 1]])
-        points = points + np.array([0, 0, self._half[2]])
-        fill = rng.uniform(0.45, 0.85)  # share of the frame the fruit's longer side spans
-        eye, target = frame_fruit(points, towards_eye, fov, fill,
-                                  centre=rng.normal(0, 0.05, 2).clip(-0.1, 0.1))
+        if framing == "sphere":
+            # The draws in the order the shipped TI-GAN's data set was rendered with.
+            radius = max(self._half)
+            fill = rng.uniform(0.45, 0.85)  # share of the frame the bounding sphere spans
+            dist = radius / math.tan(math.radians(fov / 2) * fill)
+            elevation = math.radians(rng.uniform(10, 65))
+            azimuth = rng.uniform(-0.5, 0.5) - math.pi / 2
+            target = np.array([0, 0, self._half[2]]) + rng.normal(0, radius * 0.15, 3)
+            eye = target + dist * _direction(elevation, azimuth)
+        else:
+            elevation = math.radians(rng.uniform(10, 65))
+            azimuth = rng.uniform(-0.5, 0.5) - math.pi / 2
+            c, s = math.cos(yaw), math.sin(yaw)
+            points = self._points @ np.array([[c, s, 0], [-s, c, 0], [0, 0, 1]])
+            points = points + np.array([0, 0, self._half[2]])
+            fill = rng.uniform(0.45, 0.85)  # share of the frame the picture's longer side spans
+            eye, target = frame_fruit(points, _direction(elevation, azimuth), fov, fill,
+                                      centre=rng.normal(0, 0.05, 2).clip(-0.1, 0.1))
         view = p.computeViewMatrix(eye.tolist(), target.tolist(), [0, 0, 1])
         proj = p.computeProjectionMatrixFOV(fov, 1.0, 0.01, 10.0)
         az, el = rng.uniform(0, 2 * math.pi), rng.uniform(math.radians(30), math.radians(85))
@@ -375,7 +401,7 @@ def render_dataset(out_dir: Path, config: DatasetConfig | None = None,
                 if k % config.views_per_instance == 0:
                     seed = config.seed * 1_000_000 + class_index * 10_000 + k
                     size_ratio = studio.place(kind, variant, seed)
-                pixels = studio.shoot(rng, config.size_px, config.supersample)
+                pixels = studio.shoot(rng, config.size_px, config.supersample, config.framing)
                 rel = f"images/{done:05d}.png"
                 Image.fromarray(pixels).save(out_dir / rel)
                 attrs = attributes_for(kind, variant, size_ratio, rng)

@@ -89,6 +89,14 @@ def test_render_a_small_set_in_the_documented_format(tmp_path):
                                                                         "green banana"]
 
 
+def test_a_projected_framing_set_says_so_and_an_unknown_framing_is_refused(tmp_path):
+    config = DatasetConfig(per_class=1, classes=("green banana",), framing="projected")
+    assert render_dataset(tmp_path, config) == 1
+    assert json.loads((tmp_path / "dataset.json").read_text())["config"]["framing"] == "projected"
+    with pytest.raises(ValueError, match="allowed sphere, projected"):
+        DatasetConfig(framing="tight")
+
+
 def test_bad_dataset_folders_say_what_is_wrong(tmp_path):
     with pytest.raises(DatasetError, match=r"no captions\.jsonl"):
         load_captioned_images(tmp_path)
