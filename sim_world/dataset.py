@@ -215,6 +215,13 @@ def mesh_points(path: Path, most: int = 400) -> np.ndarray:
     return points[:: max(1, len(points) // most)]
 
 
+def _camera_axes(forward: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Image right and up of a camera looking along unit ``forward``, world z up."""
+    right = np.cross(forward, [0.0, 0.0, 1.0])
+    right /= np.linalg.norm(right)
+    return right, np.cross(right, forward)
+
+
 def projected_box(points: np.ndarray, eye: np.ndarray, target: np.ndarray, fov_deg: float
                   ) -> tuple[np.ndarray, float, float]:
     """Where ``points`` fall in a square pinhole view of ``fov_deg``.
@@ -224,9 +231,7 @@ def projected_box(points: np.ndarray, eye: np.ndarray, target: np.ndarray, fov_d
     that bound it (metres along the view).
     """
     forward = (target - eye) / np.linalg.norm(target - eye)
-    right = np.cross(forward, [0.0, 0.0, 1.0])
-    right /= np.linalg.norm(right)
-    up = np.cross(right, forward)
+    right, up = _camera_axes(forward)
     rel = points - eye
     depth = rel @ forward
     scale = 2 * math.tan(math.radians(fov_deg) / 2)
@@ -253,16 +258,14 @@ def frame_fruit(points: np.ndarray, towards_eye: np.ndarray, fov_deg: float, fil
     target = points.mean(axis=0)
     radius = float(np.linalg.norm(points - target, axis=1).max())
     dist = radius / math.tan(math.radians(fov_deg) / 2 * fill)
+    axes = np.stack(_camera_axes(-towards_eye))
     for _ in range(iterations):
         eye = target + dist * towards_eye
         middle, side, depth = projected_box(points, eye, target, fov_deg)
-        right = np.cross(-towards_eye, [0.0, 0.0, 1.0])
-        right /= np.linalg.norm(right)
-        up = np.cross(right, -towards_eye)
         # A frame unit at the depth of the box's bounding points, in metres: move the camera
         # sideways so that the box lands on ``centre``, and along the view to scale it.
         metres = depth * 2 * math.tan(math.radians(fov_deg) / 2)
-        target = target + (middle - centre) @ np.stack([right, up]) * metres
+        target = target + (middle - centre) @ axes * metres
         dist -= depth * (1 - side / fill)
     return target + dist * towards_eye, target
 
