@@ -284,7 +284,8 @@ class FruitStudio:
         self._floor = self._quad(4.0, (0.0, 0.0, 0.0), horizontal=True)
         self._wall = self._quad(4.0, (0.0, 0.6, 0.0), horizontal=False)
         self._body: int | None = None
-        self._points = np.zeros((1, 3))
+        self._mesh_path: Path | None = None
+        self._points: np.ndarray | None = None  # read when a projected framing needs it
         self._textures: dict[Path, int] = {}
 
     def close(self) -> None:
@@ -319,7 +320,7 @@ class FruitStudio:
         asset = fruit_asset(kind, variant, instance_seed, self._cache_dir)
         vis = self._p.createVisualShape(pybullet.GEOM_MESH, fileName=str(asset.mesh_path))
         self._half = asset.half_extents_m
-        self._points = mesh_points(asset.mesh_path)
+        self._mesh_path, self._points = asset.mesh_path, None
         self._body = int(self._p.createMultiBody(0, -1, vis, [0, 0, asset.half_extents_m[2]]))
         tex = self._textures.get(asset.texture_path)
         if tex is None:
@@ -359,6 +360,9 @@ class FruitStudio:
             elevation = math.radians(rng.uniform(10, 65))
             azimuth = rng.uniform(-0.5, 0.5) - math.pi / 2
             c, s = math.cos(yaw), math.sin(yaw)
+            if self._points is None:
+                assert self._mesh_path is not None
+                self._points = mesh_points(self._mesh_path)
             points = self._points @ np.array([[c, s, 0], [-s, c, 0], [0, 0, 1]])
             points = points + np.array([0, 0, self._half[2]])
             fill = rng.uniform(0.45, 0.85)  # share of the frame the picture's longer side spans
