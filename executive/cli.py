@@ -83,17 +83,19 @@ def _progress_bar(description: str):  # type: ignore[no-untyped-def]
 
 
 def _cmd_dataset(args: argparse.Namespace) -> int:
-    from sim_world.dataset import DatasetConfig, render_dataset
+    from sim_world.dataset import RECOLOURED_CLASSES, DatasetConfig, render_dataset
 
     try:
         config = DatasetConfig(per_class=args.per_class, seed=args.seed, size_px=args.size,
-                               framing=args.framing)
+                               framing=args.framing, recoloured=args.recoloured)
     except ValueError as e:
         raise UsageError(f"imagine dataset: {e}") from e
     out = Path(args.out)
     bar, label = _progress_bar("rendering")
     with bar:
-        task = bar.add_task(label, total=config.per_class * len(config.classes), status="")
+        total = (config.per_class * len(config.classes)
+                 + config.recoloured * len(RECOLOURED_CLASSES))
+        task = bar.add_task(label, total=total, status="")
         count = render_dataset(out, config, lambda done, total: bar.update(task, completed=done))
     print(f"{count} images and captions in {out}")
     return EXIT_OK
@@ -358,6 +360,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="sphere: the bounding sphere spans 45-85%% of the frame (the shipped "
                    "TI-GAN's data); projected: the fruit's picture does, so bananas are "
                    "framed as large as oranges")
+    p.add_argument("--recoloured", type=int, default=0, metavar="N",
+                   help="also N images of each recoloured class (fresh fruit in colours the "
+                   "world never gives their kind, e.g. a blue apple; never a held-out pair), "
+                   "so that colour words are learned apart from kinds (default: 0, none)")
     p.set_defaults(run=_cmd_dataset)
 
     p = sub.add_parser("train", help="train a text-to-image GAN")

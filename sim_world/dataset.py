@@ -21,17 +21,19 @@ from __future__ import annotations
 
 import json
 import math
+import os
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import pybullet
+from numpy.typing import NDArray
 from PIL import Image
 from pybullet_utils import bullet_client
 
 from sim_world._quiet import quiet_c_output
-from sim_world.fruit import fruit_asset
+from sim_world.fruit import STEM_BAND, fruit_asset
 
 Progress = Callable[[int, int], None]
 
@@ -48,6 +50,34 @@ TRAINING_CLASSES: dict[str, tuple[str, str]] = {
 }
 HELD_OUT: tuple[tuple[str, str], ...] = (("orange", "greenish"), ("banana", "reddish"),
                                          ("apple", "yellow"))
+
+# Recoloured fruit (an option of the data set, off by default): a fresh fruit of one kind with
+# its peel turned to a colour the world never gives that kind, captioned with that colour, so
+# that the generator sees colour words act on any kind's shape instead of each colour being
+# tied to one kind. No pair comes near a held-out one (no green or yellow orange, no red or
+# pink banana, no yellow apple): those stay the test of imagination.
+RECOLOURS: dict[str, tuple[float, tuple[str, ...]]] = {
+    # colour: (target hue in degrees, words for it)
+    "red": (0.0, ("red", "bright red", "deep red", "crimson")),
+    "blue": (220.0, ("blue", "bright blue", "deep blue", "pale blue")),
+    "purple": (280.0, ("purple", "violet", "deep purple", "plum purple")),
+    "pink": (330.0, ("pink", "bright pink", "rosy pink", "hot pink")),
+    "teal": (175.0, ("teal", "turquoise", "cyan", "blue-green")),
+}
+RECOLOURED_CLASSES: dict[str, tuple[str, str]] = {
+    # class: (kind, colour); the fresh variant of the kind is recoloured
+    "blue apple": ("apple", "blue"),
+    "purple apple": ("apple", "purple"),
+    "pink apple": ("apple", "pink"),
+    "red orange": ("orange", "red"),
+    "blue orange": ("orange", "blue"),
+    "purple orange": ("orange", "purple"),
+    "pink orange": ("orange", "pink"),
+    "blue banana": ("banana", "blue"),
+    "purple banana": ("banana", "purple"),
+    "teal banana": ("banana", "teal"),
+}
+_FRESH_VARIANT = {"apple": "red", "orange": "fresh", "banana": "yellow"}
 
 # Words for each (kind, variant): colours, skin texture, freshness.
 _COLOURS = {
@@ -98,12 +128,16 @@ def _article(word: str) -> str:
 
 def attributes_for(kind: str, variant: str, size_ratio: float, rng: np.random.Generator
                    ) -> Attributes:
-    """Draw words for one image from its kind, variant and size (1.0 = nominal)."""
+    """Draw words for one image from its kind, variant and size (1.0 = nominal).
+
+    ``variant`` is one of the fruit generator's, or a colour of :data:`RECOLOURS`.
+    """
     freshness = "rotten" if variant == "rotten" else "fresh"
     textures = _ROTTEN_TEXTURES if freshness == "rotten" else _TEXTURES[kind]
     size = "small" if size_ratio < 0.95 else ("large" if size_ratio > 1.05 else "medium-sized")
     pick = lambda options: str(options[int(rng.integers(len(options)))])  # noqa: E731
-    return Attributes(kind, variant, pick(_COLOURS[(kind, variant)]), pick(textures),
+    colours = _COLOURS[(kind, variant)] if (kind, variant) in _COLOURS else RECOLOURS[variant][1]
+    return Attributes(kind, variant, pick(colours), pick(textures),
                       pick(_SHAPES[kind]), pick(_FRESH[freshness]), size)
 
 
@@ -181,6 +215,9 @@ class DatasetConfig:
             shipped TI-GAN's data; a banana, long and thin, is a small fleck in most views);
             ``"projected"``: the longer side of the fruit's picture does, from whatever side
             it is seen (:func:`frame_fruit`; bananas as large as oranges).
+        recoloured: Images of each of :data:`RECOLOURED_CLASSES`, rendered after the
+            training classes from their own random stream (0: none; the training classes'
+            images are the same either way).
     """
 
     per_class: int = 300
@@ -190,12 +227,16 @@ class DatasetConfig:
     seed: int = 0
     classes: tuple[str, ...] = tuple(TRAINING_CLASSES)
     framing: str = "sphere"
+    recoloured: int = 0
 
     def __post_init__(self) -> None:
         if self.framing not in FRAMINGS:
             raise ValueError(f"framing {self.framing!r}: allowed {', '.join(FRAMINGS)}")
         if self.per_class < 1 or self.views_per_instance < 1:
             raise ValueError("per_class and views_per_instance must be at least 1")
+        if self.recoloured < 0:
+            raise ValueError(f"recoloured {self.recoloured}: give 0 (none) or more images "
+                             "per recoloured class")
         if not 16 <= self.size_px <= 512:
             raise ValueError(f"size_px {self.size_px}: allowed 16..512")
         unknown = [c for c in self.classes if c not in TRAINING_CLASSES]
@@ -270,6 +311,25 @@ def frame_fruit(points: np.ndarray, towards_eye: np.ndarray, fov_deg: float, fil
     return target + dist * towards_eye, target
 
 
+def recoloured_texture(texture: NDArray[np.uint8], hue_deg: float) -> NDArray[np.uint8]:
+    """A fruit texture atlas with its peel turned to ``hue_deg``; the stem band kept.
+
+    Every peel texel's hue moves by the same angle, from the peel's median hue to the target,
+    so that streaks, spots and shading keep their variation; saturation and value are kept.
+    """
+    band = int(texture.shape[0] * STEM_BAND)
+    hsv = np.asarray(Image.fromarray(texture[band:]).convert("HSV")).copy()
+    hue = hsv[..., 0].astype(np.int64)
+    # Median of a circular quantity: shift so that the peel's mode is far from the wrap.
+    mode = int(np.bincount(hue.ravel(), minlength=256).argmax())
+    median = (int(np.median((hue - mode + 128) % 256)) + mode - 128) % 256
+    shift = round(hue_deg / 360.0 * 256) - median
+    hsv[..., 0] = ((hue + shift) % 256).astype(np.uint8)
+    out = texture.copy()
+    out[band:] = np.asarray(Image.fromarray(hsv, mode="HSV").convert("RGB"))
+    return out
+
+
 class FruitStudio:
     """A tiny pybullet scene that photographs one fruit at a time on a random background.
 
@@ -313,18 +373,30 @@ class FruitStudio:
                                         normals=[normal] * 4, uvs=[[0, 0], [1, 0], [1, 1], [0, 1]])
         return int(self._p.createMultiBody(0, -1, vis, list(pos)))
 
-    def place(self, kind: str, variant: str, instance_seed: int) -> float:
-        """Put a new fruit instance on the floor; returns its size relative to nominal."""
+    def place(self, kind: str, variant: str, instance_seed: int,
+              hue_deg: float | None = None) -> float:
+        """Put a new fruit instance on the floor; returns its size relative to nominal.
+
+        ``hue_deg``: turn the peel to this hue (:func:`recoloured_texture`); None: as made.
+        """
         if self._body is not None:
             self._p.removeBody(self._body)
         asset = fruit_asset(kind, variant, instance_seed, self._cache_dir)
+        texture_path = asset.texture_path
+        if hue_deg is not None:
+            texture_path = texture_path.with_name(f"texture-hue{round(hue_deg) % 360:03d}.png")
+            if not texture_path.exists():
+                texture = np.asarray(Image.open(asset.texture_path).convert("RGB"))
+                tmp = texture_path.with_name(f".{texture_path.name}.{os.getpid()}.tmp.png")
+                Image.fromarray(recoloured_texture(texture, hue_deg)).save(tmp)
+                tmp.replace(texture_path)
         vis = self._p.createVisualShape(pybullet.GEOM_MESH, fileName=str(asset.mesh_path))
         self._half = asset.half_extents_m
         self._mesh_path, self._points = asset.mesh_path, None
         self._body = int(self._p.createMultiBody(0, -1, vis, [0, 0, asset.half_extents_m[2]]))
-        tex = self._textures.get(asset.texture_path)
+        tex = self._textures.get(texture_path)
         if tex is None:
-            tex = self._textures[asset.texture_path] = self._p.loadTexture(str(asset.texture_path))
+            tex = self._textures[texture_path] = self._p.loadTexture(str(texture_path))
         self._p.changeVisualShape(self._body, -1, textureUniqueId=tex, rgbaColor=[1, 1, 1, 1])
         nominal = {"apple": 0.040, "orange": 0.042, "banana": 0.095}[kind]
         return max(asset.half_extents_m) / nominal
@@ -388,6 +460,32 @@ class FruitStudio:
         return np.asarray(img)
 
 
+@dataclass(frozen=True)
+class _ClassPlan:
+    """One class to render: what to place, how many images, and the seed of its instances."""
+
+    name: str
+    kind: str
+    variant: str  # the fruit generator's
+    words: str  # the caption words' variant (a RECOLOURS colour for a recoloured class)
+    count: int
+    seed_base: int
+    hue_deg: float | None = None
+
+
+def _plans(config: DatasetConfig) -> tuple[list[_ClassPlan], list[_ClassPlan]]:
+    """The training classes and the recoloured ones, in rendering order."""
+    base = config.seed * 1_000_000
+    chosen = [(name, TRAINING_CLASSES[name]) for name in config.classes]
+    training = [_ClassPlan(name, kind, variant, variant, config.per_class, base + i * 10_000)
+                for i, (name, (kind, variant)) in enumerate(chosen)]
+    recoloured = [_ClassPlan(name, kind, _FRESH_VARIANT[kind], colour, config.recoloured,
+                             base + (100 + i) * 10_000, RECOLOURS[colour][0])
+                  for i, (name, (kind, colour)) in enumerate(RECOLOURED_CLASSES.items())
+                  if config.recoloured]
+    return training, recoloured
+
+
 def render_dataset(out_dir: Path, config: DatasetConfig | None = None,
                    progress: Progress | None = None, cache_dir: Path | None = None) -> int:
     """Render the training set into ``out_dir``; returns the number of images.
@@ -397,29 +495,35 @@ def render_dataset(out_dir: Path, config: DatasetConfig | None = None,
     config = config or DatasetConfig()
     images = out_dir / "images"
     images.mkdir(parents=True, exist_ok=True)
-    rng = np.random.default_rng([config.seed, 303])
-    total = config.per_class * len(config.classes)
+    training, recoloured = _plans(config)
+    total = sum(plan.count for plan in training + recoloured)
     done = 0
     with FruitStudio(cache_dir) as studio, (out_dir / "captions.jsonl").open("w") as lines:
-        for class_index, name in enumerate(config.classes):
-            kind, variant = TRAINING_CLASSES[name]
-            size_ratio = 1.0
-            for k in range(config.per_class):
-                if k % config.views_per_instance == 0:
-                    seed = config.seed * 1_000_000 + class_index * 10_000 + k
-                    size_ratio = studio.place(kind, variant, seed)
-                pixels = studio.shoot(rng, config.size_px, config.supersample, config.framing)
-                rel = f"images/{done:05d}.png"
-                Image.fromarray(pixels).save(out_dir / rel)
-                attrs = attributes_for(kind, variant, size_ratio, rng)
-                lines.write(json.dumps({"path": rel, "captions": captions_for(attrs),
-                                        "class": name, "attributes": attrs.as_dict()}) + "\n")
-                lines.flush()
-                done += 1
-                if progress is not None:
-                    progress(done, total)
+        # Recoloured classes last, from their own stream: the training classes are the same
+        # images with or without them.
+        for plans, stream in ((training, 303), (recoloured, 304)):
+            rng = np.random.default_rng([config.seed, stream])
+            for plan in plans:
+                size_ratio = 1.0
+                for k in range(plan.count):
+                    if k % config.views_per_instance == 0:
+                        size_ratio = studio.place(plan.kind, plan.variant, plan.seed_base + k,
+                                                  plan.hue_deg)
+                    pixels = studio.shoot(rng, config.size_px, config.supersample,
+                                          config.framing)
+                    rel = f"images/{done:05d}.png"
+                    Image.fromarray(pixels).save(out_dir / rel)
+                    attrs = attributes_for(plan.kind, plan.words, size_ratio, rng)
+                    lines.write(json.dumps({"path": rel, "captions": captions_for(attrs),
+                                            "class": plan.name,
+                                            "attributes": attrs.as_dict()}) + "\n")
+                    lines.flush()
+                    done += 1
+                    if progress is not None:
+                        progress(done, total)
     meta = {"generator": "robot-can-imagine sim_world.dataset", "images": done,
             "config": {**config.__dict__, "classes": list(config.classes)},
+            "recoloured_classes": [plan.name for plan in recoloured],
             "held_out": [list(h) for h in HELD_OUT]}
     (out_dir / "dataset.json").write_text(json.dumps(meta, indent=2))
     return done

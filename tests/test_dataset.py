@@ -8,6 +8,8 @@ from perception.errors import DatasetError
 from perception.gan_training import load_captioned_images
 from sim_world.dataset import (
     HELD_OUT,
+    RECOLOURED_CLASSES,
+    RECOLOURS,
     TRAINING_CLASSES,
     DatasetConfig,
     attributes_for,
@@ -16,8 +18,10 @@ from sim_world.dataset import (
     heldout_captions,
     mesh_points,
     projected_box,
+    recoloured_texture,
     render_dataset,
 )
+from sim_world.fruit import STEM_BAND
 
 
 def test_training_classes_are_the_papers_six_plus_greens_and_hold_out_the_test_variants():
@@ -95,6 +99,69 @@ def test_a_projected_framing_set_says_so_and_an_unknown_framing_is_refused(tmp_p
     assert json.loads((tmp_path / "dataset.json").read_text())["config"]["framing"] == "projected"
     with pytest.raises(ValueError, match="allowed sphere, projected"):
         DatasetConfig(framing="tight")
+
+
+# Hues (degrees) of the held-out pairs' telling colours: the greenish orange's tinge, the
+# reddish banana's and the yellow apple's peel (sim_world.fruit's base colours).
+_HELD_OUT_HUES = {("orange", "greenish"): 77.0, ("banana", "reddish"): 2.0,
+                  ("apple", "yellow"): 48.0}
+
+
+def _hue_gap(a: float, b: float) -> float:
+    return abs((a - b + 180.0) % 360.0 - 180.0)
+
+
+def test_recoloured_classes_stay_far_from_the_held_out_pairs():
+    assert set(_HELD_OUT_HUES) == set(HELD_OUT)
+    for name, (kind, colour) in RECOLOURED_CLASSES.items():
+        hue, words = RECOLOURS[colour]
+        assert name not in TRAINING_CLASSES and kind in name and colour in name
+        for (held_kind, variant), held_hue in _HELD_OUT_HUES.items():
+            if held_kind == kind:
+                assert _hue_gap(hue, held_hue) >= 60.0, (name, variant)
+                banned = {"orange": "green", "banana": "red", "apple": "yellow"}[kind]
+                assert not any(banned in w for w in words), (name, words)
+
+
+def test_recolouring_turns_the_peel_and_keeps_the_stem_band_and_shading():
+    rng = np.random.default_rng(0)
+    texture = np.zeros((256, 64, 3), np.uint8)
+    texture[...] = (200, 120, 20)  # orange
+    texture[100:, :32] = (100, 60, 10)  # a darker patch of the same hue
+    texture += rng.integers(0, 6, texture.shape).astype(np.uint8)
+    out = recoloured_texture(texture, 220.0)
+    band = int(256 * STEM_BAND)
+    assert np.array_equal(out[:band], texture[:band])
+    hsv_in = np.asarray(Image.fromarray(texture[band:]).convert("HSV")).astype(float)
+    hsv_out = np.asarray(Image.fromarray(out[band:]).convert("HSV")).astype(float)
+    assert np.median(hsv_out[..., 0]) * 360 / 256 == pytest.approx(220.0, abs=3.0)
+    assert np.abs(hsv_out[..., 1:] - hsv_in[..., 1:]).mean() < 4.0
+    r, g, b = out[band:, 40].mean(axis=0)
+    assert b > r and b > g  # blue
+    assert out[200, 0].sum() < out[200, 40].sum()  # the dark patch stays darker
+
+
+def test_recoloured_images_come_after_the_same_training_images(tmp_path):
+    plain, mixed = tmp_path / "plain", tmp_path / "mixed"
+    classes = ("fresh orange",)
+    assert render_dataset(plain, DatasetConfig(per_class=1, classes=classes)) == 1
+    config = DatasetConfig(per_class=1, classes=classes, recoloured=1)
+    assert render_dataset(mixed, config) == 1 + len(RECOLOURED_CLASSES)
+    assert np.array_equal(np.asarray(Image.open(plain / "images/00000.png")),
+                          np.asarray(Image.open(mixed / "images/00000.png")))
+    rows = [json.loads(line) for line in (mixed / "captions.jsonl").read_text().splitlines()]
+    assert [r["class"] for r in rows] == ["fresh orange", *RECOLOURED_CLASSES]
+    for row in rows[1:]:
+        kind, colour = RECOLOURED_CLASSES[row["class"]]
+        assert row["attributes"]["colour"] in RECOLOURS[colour][1]
+        assert all(kind in c for c in row["captions"])
+    blue = np.asarray(Image.open(mixed / rows[1 + list(RECOLOURED_CLASSES).index(
+        "blue orange")]["path"])).reshape(-1, 3).astype(int)
+    assert (blue[:, 2] - blue[:, 0] > 60).mean() > 0.1  # a blue fruit in the picture
+    meta = json.loads((mixed / "dataset.json").read_text())
+    assert meta["recoloured_classes"] == list(RECOLOURED_CLASSES)
+    with pytest.raises(ValueError, match="recoloured -1"):
+        DatasetConfig(recoloured=-1)
 
 
 def test_bad_dataset_folders_say_what_is_wrong(tmp_path):
