@@ -10,7 +10,10 @@ similarity alone hardly tells the described fruit's box from the other boxes tha
 colour filter (ROC AUC 0.55 on seeds 100-103: the GAN's 64x64 pictures and the crops share
 colour and roundness, and little else the CNN weighs). Two changes made it useful:
 - both sides are compared with their backgrounds painted neutral (the object's pixels from
-  k-means, as for the dominant colours), which took the deep similarity to 0.66;
+  k-means, as for the dominant colours), which took the deep similarity to 0.66; both are
+  also cut to the object and set in a square at its own aspect
+  (:func:`perception.similarity.framed_on_neutral`), so that a banana is neither a fleck in
+  the GAN's picture nor stretched three-fold by the network's square input from its box;
 - the colour distributions of the two objects are compared (Bhattacharyya coefficient of
   Lab histograms), 0.82 alone.
 The score is the geometric mean of the two: a box must both carry the imagined object's
@@ -43,7 +46,7 @@ from perception.proposals import (
     filter_by_colour,
     propose_boxes,
 )
-from perception.similarity import DeepSimilarity, on_neutral
+from perception.similarity import DeepSimilarity, framed_on_neutral
 
 
 @dataclass(frozen=True)
@@ -173,7 +176,7 @@ class Imagined:
         if len(images) == 0:
             raise ValueError("no imagined image to search for")
         masks = [object_mask(image)[0] for image in images]
-        features = similarity.features([on_neutral(im, m) for im, m in
+        features = similarity.features([framed_on_neutral(im, m) for im, m in
                                         zip(images, masks, strict=True)])
         histograms = np.stack([lab_histogram(im, m) for im, m in
                                zip(images, masks, strict=True)])
@@ -183,7 +186,7 @@ class Imagined:
         """Geometric mean of the deep similarity and the colour agreement of each crop."""
         masks = [object_mask(crop)[0] for crop in crops]
         deep = self.similarity.similarity_to_features(
-            self.features, [on_neutral(c, m) for c, m in zip(crops, masks, strict=True)])
+            self.features, [framed_on_neutral(c, m) for c, m in zip(crops, masks, strict=True)])
         out = []
         for crop, mask, sim in zip(crops, masks, deep, strict=True):
             hist = lab_histogram(crop, mask)

@@ -57,6 +57,30 @@ def on_neutral(image: NDArray[np.uint8], mask: NDArray[np.bool_]) -> NDArray[np.
     return out
 
 
+def framed_on_neutral(image: NDArray[np.uint8], mask: NDArray[np.bool_], margin: float = 0.15
+                      ) -> NDArray[np.uint8]:
+    """The object on neutral ground, in a square at its own aspect.
+
+    The square's side is the mask box's longer side plus ``margin`` of it on each side.
+    The network's input is square: a crop resized to it as it is stretches a banana's
+    29 x 10 box three-fold across, while a GAN picture frames the same banana as a small
+    fleck in a 64 x 64 square. Framed alike, both show the fruit's own shape at one scale.
+    An empty mask gives the image on neutral ground, uncut.
+    """
+    out = on_neutral(image, mask)
+    ys, xs = np.nonzero(mask)
+    if ys.size == 0:
+        return out
+    y0, y1, x0, x1 = int(ys.min()), int(ys.max()) + 1, int(xs.min()), int(xs.max()) + 1
+    h, w = y1 - y0, x1 - x0
+    side = round(max(h, w) * (1 + 2 * margin))
+    square = np.empty((side, side, 3), np.uint8)
+    square[...] = NEUTRAL_RGB
+    top, left = (side - h) // 2, (side - w) // 2
+    square[top:top + h, left:left + w] = out[y0:y1, x0:x1]
+    return square
+
+
 class DeepSimilarity:
     """EfficientNet-Lite0 feature cosine; build once per process (loading takes ~0.5 s).
 

@@ -6,7 +6,7 @@ import pytest
 
 from perception.errors import CheckpointError
 from perception.proposals import Box
-from perception.similarity import DeepSimilarity
+from perception.similarity import NEUTRAL_RGB, DeepSimilarity, framed_on_neutral
 from perception.tracker import Tracker
 
 
@@ -63,6 +63,22 @@ def _scene(x):
     cv2.circle(frame, (x, 120), 18, (235, 130, 20), -1)
     cv2.circle(frame, (x - 6, 114), 5, (250, 180, 90), -1)  # a highlight to lock onto
     return frame
+
+
+def test_an_object_is_framed_in_a_square_at_its_own_aspect_on_neutral_ground():
+    image = np.full((64, 64, 3), (10, 200, 30), np.uint8)
+    mask = np.zeros((64, 64), bool)
+    mask[40:50, 5:35] = True  # a 30 x 10 banana-like bar, off centre
+    image[mask] = (230, 200, 40)
+    out = framed_on_neutral(image, mask, margin=0.15)
+    assert out.shape == (39, 39, 3)  # 30 px and 15 % of it on each side
+    fruit = np.all(out == (230, 200, 40), axis=2)
+    ys, xs = np.nonzero(fruit)
+    assert fruit.sum() == 300 and (xs.max() - xs.min() + 1, ys.max() - ys.min() + 1) == (30, 10)
+    assert abs((xs.min() + xs.max()) / 2 - 19) <= 1 and abs((ys.min() + ys.max()) / 2 - 19) <= 1
+    assert np.all(out[~fruit] == NEUTRAL_RGB)
+    empty = framed_on_neutral(image, np.zeros((64, 64), bool))
+    assert empty.shape == image.shape and np.all(empty == NEUTRAL_RGB)
 
 
 def test_the_tracker_follows_a_moving_fruit_and_reports_it_lost():
