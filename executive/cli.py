@@ -356,10 +356,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--per-class", type=int, default=300, help="images per class")
     p.add_argument("--size", type=int, default=64, help="image side in pixels")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--framing", choices=("sphere", "projected"), default="sphere",
+    p.add_argument("--framing", choices=("sphere", "projected", "elongated"), default="sphere",
                    help="sphere: the bounding sphere spans 45-85%% of the frame (the shipped "
                    "TI-GAN's data); projected: the fruit's picture does, so bananas are "
-                   "framed as large as oranges")
+                   "framed as large as oranges; elongated: projected for bananas, sphere for "
+                   "round fruit")
     p.add_argument("--recoloured", type=int, default=0, metavar="N",
                    help="also N images of each recoloured class (fresh fruit in colours the "
                    "world never gives their kind, e.g. a blue apple; never a held-out pair), "

@@ -197,7 +197,10 @@ def heldout_caption_set(draws: int = 3) -> list[str]:
     return [c for captions in captions_by_class(draws=draws).values() for c in captions]
 
 
-FRAMINGS = ("sphere", "projected")
+FRAMINGS = ("sphere", "projected", "elongated")
+ELONGATED = 2.0
+"""A fruit whose longest half extent is this many times its shortest is framed by its picture
+under the ``"elongated"`` framing (every banana; no apple or orange comes near)."""
 
 
 @dataclass(frozen=True)
@@ -214,7 +217,9 @@ class DatasetConfig:
         framing: ``"sphere"``: the fruit's bounding sphere spans 45-85 % of the frame (the
             shipped TI-GAN's data; a banana, long and thin, is a small fleck in most views);
             ``"projected"``: the longer side of the fruit's picture does, from whatever side
-            it is seen (:func:`frame_fruit`; bananas as large as oranges).
+            it is seen (:func:`frame_fruit`; bananas as large as oranges);
+            ``"elongated"``: projected for long fruit (:data:`ELONGATED`: bananas), sphere
+            for round fruit.
         recoloured: Images of each of :data:`RECOLOURED_CLASSES`, rendered after the
             training classes from their own random stream (0: none; the training classes'
             images are the same either way).
@@ -419,6 +424,8 @@ class FruitStudio:
         p.changeVisualShape(self._wall, -1, rgbaColor=[*wall, 1])
         p.resetBasePositionAndOrientation(self._wall, [0, rng.uniform(0.3, 1.2), 0], [0, 0, 0, 1])
         fov = 40.0
+        if framing == "elongated":
+            framing = "projected" if max(self._half) >= ELONGATED * min(self._half) else "sphere"
         if framing == "sphere":
             # The draws in the order the shipped TI-GAN's data set was rendered with.
             radius = max(self._half)

@@ -164,6 +164,20 @@ def test_recoloured_images_come_after_the_same_training_images(tmp_path):
         DatasetConfig(recoloured=-1)
 
 
+def test_the_elongated_framing_frames_bananas_by_their_picture_and_round_fruit_by_sphere(
+        tmp_path):
+    def image(cls, framing):
+        out = tmp_path / f"{cls}-{framing}".replace(" ", "-")
+        render_dataset(out, DatasetConfig(per_class=1, classes=(cls,), framing=framing))
+        return np.asarray(Image.open(out / "images/00000.png"))
+
+    for cls, same_as, not_as in (("fresh banana", "projected", "sphere"),
+                                 ("fresh apple", "sphere", "projected")):
+        elongated = image(cls, "elongated")
+        assert np.array_equal(elongated, image(cls, same_as)), cls
+        assert not np.array_equal(elongated, image(cls, not_as)), cls
+
+
 def test_bad_dataset_folders_say_what_is_wrong(tmp_path):
     with pytest.raises(DatasetError, match=r"no captions\.jsonl"):
         load_captioned_images(tmp_path)
