@@ -83,7 +83,7 @@ def _progress_bar(description: str):  # type: ignore[no-untyped-def]
 
 
 def _cmd_dataset(args: argparse.Namespace) -> int:
-    from sim_world.dataset import RECOLOURED_CLASSES, DatasetConfig, render_dataset
+    from sim_world.dataset import DatasetConfig, render_dataset
 
     try:
         config = DatasetConfig(per_class=args.per_class, seed=args.seed, size_px=args.size,
@@ -93,9 +93,7 @@ def _cmd_dataset(args: argparse.Namespace) -> int:
     out = Path(args.out)
     bar, label = _progress_bar("rendering")
     with bar:
-        total = (config.per_class * len(config.classes)
-                 + config.recoloured * len(RECOLOURED_CLASSES))
-        task = bar.add_task(label, total=total, status="")
+        task = bar.add_task(label, total=config.images, status="")
         count = render_dataset(out, config, lambda done, total: bar.update(task, completed=done))
     print(f"{count} images and captions in {out}")
     return EXIT_OK

@@ -21,19 +21,17 @@ from __future__ import annotations
 
 import json
 import math
-import os
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import pybullet
-from numpy.typing import NDArray
 from PIL import Image
 from pybullet_utils import bullet_client
 
 from sim_world._quiet import quiet_c_output
-from sim_world.fruit import STEM_BAND, fruit_asset
+from sim_world.fruit import fruit_asset, recoloured_texture_file
 
 Progress = Callable[[int, int], None]
 
@@ -248,6 +246,11 @@ class DatasetConfig:
         if unknown:
             raise ValueError(f"unknown classes {unknown}; allowed: {', '.join(TRAINING_CLASSES)}")
 
+    @property
+    def images(self) -> int:
+        """How many images the set holds."""
+        return self.per_class * len(self.classes) + self.recoloured * len(RECOLOURED_CLASSES)
+
 
 def _direction(elevation: float, azimuth: float) -> np.ndarray:
     return np.array([math.cos(elevation) * math.cos(azimuth),
@@ -316,25 +319,6 @@ def frame_fruit(points: np.ndarray, towards_eye: np.ndarray, fov_deg: float, fil
     return target + dist * towards_eye, target
 
 
-def recoloured_texture(texture: NDArray[np.uint8], hue_deg: float) -> NDArray[np.uint8]:
-    """A fruit texture atlas with its peel turned to ``hue_deg``; the stem band kept.
-
-    Every peel texel's hue moves by the same angle, from the peel's median hue to the target,
-    so that streaks, spots and shading keep their variation; saturation and value are kept.
-    """
-    band = int(texture.shape[0] * STEM_BAND)
-    hsv = np.asarray(Image.fromarray(texture[band:]).convert("HSV")).copy()
-    hue = hsv[..., 0].astype(np.int64)
-    # Median of a circular quantity: shift so that the peel's mode is far from the wrap.
-    mode = int(np.bincount(hue.ravel(), minlength=256).argmax())
-    median = (int(np.median((hue - mode + 128) % 256)) + mode - 128) % 256
-    shift = round(hue_deg / 360.0 * 256) - median
-    hsv[..., 0] = ((hue + shift) % 256).astype(np.uint8)
-    out = texture.copy()
-    out[band:] = np.asarray(Image.fromarray(hsv, mode="HSV").convert("RGB"))
-    return out
-
-
 class FruitStudio:
     """A tiny pybullet scene that photographs one fruit at a time on a random background.
 
@@ -382,19 +366,14 @@ class FruitStudio:
               hue_deg: float | None = None) -> float:
         """Put a new fruit instance on the floor; returns its size relative to nominal.
 
-        ``hue_deg``: turn the peel to this hue (:func:`recoloured_texture`); None: as made.
+        ``hue_deg``: turn the peel to this hue (:func:`sim_world.fruit.recoloured_texture`);
+        None: as made.
         """
         if self._body is not None:
             self._p.removeBody(self._body)
         asset = fruit_asset(kind, variant, instance_seed, self._cache_dir)
-        texture_path = asset.texture_path
-        if hue_deg is not None:
-            texture_path = texture_path.with_name(f"texture-hue{round(hue_deg) % 360:03d}.png")
-            if not texture_path.exists():
-                texture = np.asarray(Image.open(asset.texture_path).convert("RGB"))
-                tmp = texture_path.with_name(f".{texture_path.name}.{os.getpid()}.tmp.png")
-                Image.fromarray(recoloured_texture(texture, hue_deg)).save(tmp)
-                tmp.replace(texture_path)
+        texture_path = (asset.texture_path if hue_deg is None
+                        else recoloured_texture_file(asset, hue_deg))
         vis = self._p.createVisualShape(pybullet.GEOM_MESH, fileName=str(asset.mesh_path))
         self._half = asset.half_extents_m
         self._mesh_path, self._points = asset.mesh_path, None
@@ -503,7 +482,7 @@ def render_dataset(out_dir: Path, config: DatasetConfig | None = None,
     images = out_dir / "images"
     images.mkdir(parents=True, exist_ok=True)
     training, recoloured = _plans(config)
-    total = sum(plan.count for plan in training + recoloured)
+    total = config.images
     done = 0
     with FruitStudio(cache_dir) as studio, (out_dir / "captions.jsonl").open("w") as lines:
         # Recoloured classes last, from their own stream: the training classes are the same

@@ -149,6 +149,36 @@ def fruit_asset(
     )
 
 
+def recoloured_texture(texture: NDArray[np.uint8], hue_deg: float) -> NDArray[np.uint8]:
+    """A fruit texture atlas with its peel turned to ``hue_deg``; the stem band kept.
+
+    Every peel texel's hue moves by the same angle, from the peel's median hue to the target,
+    so that streaks, spots and shading keep their variation; saturation and value are kept.
+    """
+    band = int(texture.shape[0] * STEM_BAND)
+    hsv = np.asarray(Image.fromarray(texture[band:]).convert("HSV")).copy()
+    hue = hsv[..., 0].astype(np.int64)
+    # Median of a circular quantity: shift so that the peel's mode is far from the wrap.
+    mode = int(np.bincount(hue.ravel(), minlength=256).argmax())
+    median = (int(np.median((hue - mode + 128) % 256)) + mode - 128) % 256
+    shift = round(hue_deg / 360.0 * 256) - median
+    hsv[..., 0] = ((hue + shift) % 256).astype(np.uint8)
+    out = texture.copy()
+    out[band:] = np.asarray(Image.fromarray(hsv, mode="HSV").convert("RGB"))
+    return out
+
+
+def recoloured_texture_file(asset: FruitAsset, hue_deg: float) -> Path:
+    """The asset's texture turned to ``hue_deg`` (:func:`recoloured_texture`), cached beside it."""
+    path = asset.texture_path.with_name(f"texture-hue{round(hue_deg) % 360:03d}.png")
+    if not path.exists():
+        texture = np.asarray(Image.open(asset.texture_path).convert("RGB"))
+        tmp = _private_tmp(path, ".png")
+        Image.fromarray(recoloured_texture(texture, hue_deg)).save(tmp)
+        tmp.replace(path)
+    return path
+
+
 def nominal_footprint_radius_m(kind: str) -> float:
     """An upper bound on any instance's footprint radius, for placement checks."""
     return {"apple": 0.06, "orange": 0.065, "banana": 0.12}[kind]

@@ -18,10 +18,9 @@ from sim_world.dataset import (
     heldout_captions,
     mesh_points,
     projected_box,
-    recoloured_texture,
     render_dataset,
 )
-from sim_world.fruit import STEM_BAND
+from sim_world.fruit import STEM_BAND, recoloured_texture
 
 
 def test_training_classes_are_the_papers_six_plus_greens_and_hold_out_the_test_variants():
@@ -146,7 +145,7 @@ def test_recoloured_images_come_after_the_same_training_images(tmp_path):
     classes = ("fresh orange",)
     assert render_dataset(plain, DatasetConfig(per_class=1, classes=classes)) == 1
     config = DatasetConfig(per_class=1, classes=classes, recoloured=1)
-    assert render_dataset(mixed, config) == 1 + len(RECOLOURED_CLASSES)
+    assert render_dataset(mixed, config) == config.images == 1 + len(RECOLOURED_CLASSES)
     assert np.array_equal(np.asarray(Image.open(plain / "images/00000.png")),
                           np.asarray(Image.open(mixed / "images/00000.png")))
     rows = [json.loads(line) for line in (mixed / "captions.jsonl").read_text().splitlines()]
