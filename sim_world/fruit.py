@@ -132,9 +132,7 @@ def fruit_asset(
         texture = _paint(kind, variant, np.random.default_rng([instance_seed, 17, *key.encode()]))
         folder.mkdir(parents=True, exist_ok=True)
         _atomic_write_text(mesh_path, _obj_text(vertices, uvs, faces))
-        tmp = _private_tmp(texture_path, ".png")
-        Image.fromarray(texture).save(tmp)
-        tmp.replace(texture_path)
+        _atomic_save_png(texture_path, texture)
     body = texture[int(TEXTURE_PX * STEM_BAND) :]
     mean = tuple(float(c) for c in body.reshape(-1, 3).mean(axis=0) / 255.0)
     return FruitAsset(
@@ -173,9 +171,7 @@ def recoloured_texture_file(asset: FruitAsset, hue_deg: float) -> Path:
     path = asset.texture_path.with_name(f"texture-hue{round(hue_deg) % 360:03d}.png")
     if not path.exists():
         texture = np.asarray(Image.open(asset.texture_path).convert("RGB"))
-        tmp = _private_tmp(path, ".png")
-        Image.fromarray(recoloured_texture(texture, hue_deg)).save(tmp)
-        tmp.replace(path)
+        _atomic_save_png(path, recoloured_texture(texture, hue_deg))
     return path
 
 
@@ -351,6 +347,12 @@ def _private_tmp(path: Path, suffix: str = ".tmp") -> Path:
 def _atomic_write_text(path: Path, text: str) -> None:
     tmp = _private_tmp(path)
     tmp.write_text(text)
+    tmp.replace(path)
+
+
+def _atomic_save_png(path: Path, pixels: NDArray[np.uint8]) -> None:
+    tmp = _private_tmp(path, ".png")
+    Image.fromarray(pixels).save(tmp)
     tmp.replace(path)
 
 
