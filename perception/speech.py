@@ -18,6 +18,7 @@ import wave
 from collections.abc import Iterable, Mapping
 from math import gcd
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -40,6 +41,8 @@ SAMPLE_RATE_HZ = 16000
 PAD_S = 0.5
 CHUNK_BYTES = 4096
 WEIGHT_ME = 4
+SLOW_FRAME_RATE = 120
+"""Frames per second of the fallback decoder (the model's own rate is 100)."""
 SILENCE_RMS = 1e-3
 """Below this RMS (full scale 1.0) a clip holds no speech."""
 
@@ -52,12 +55,37 @@ EXTRA_PRONUNCIATIONS = {
 ("banAHna": without it a British voice's banana fell into silence or became an apple)."""
 
 
+COMPOUNDS = tuple(p for p in (*REQUESTS, *POLITENESS) if len(words_of(p)) > 1)
+"""Phrases decoded as one dictionary word ("bring_me", "could_you"): their pronunciations
+joined, so the search cannot end a word inside them. Measured on 40 benchmark clips and 40
+development clips: word accuracy 0.937 -> 0.945 and 0.937 -> 0.948 ("give me" was heard as
+"get me" in every voice before)."""
+
+
 class AudioError(ValueError):
     """Audio that cannot be transcribed; the message says what is wrong with it."""
 
 
-def _alternatives(phrases: Iterable[str]) -> str:
-    return " | ".join(sorted({" ".join(words_of(p)) for p in phrases if words_of(p)}))
+def _alternatives(phrases: Iterable[str], joiner: str = " ") -> str:
+    return " | ".join(sorted({joiner.join(words_of(p)) for p in phrases if words_of(p)}))
+
+
+def compound_words(text: str) -> str:
+    """``text`` with every phrase of :data:`COMPOUNDS` written as the grammar's one word."""
+    words = words_of(text)
+    out: list[str] = []
+    i = 0
+    while i < len(words):
+        for phrase in COMPOUNDS:
+            n = len(words_of(phrase))
+            if words[i:i + n] == words_of(phrase):
+                out.append("_".join(words[i:i + n]))
+                i += n
+                break
+        else:
+            out.append(words[i])
+            i += 1
+    return " ".join(out)
 
 
 def command_grammar(rooms: Iterable[str]) -> str:
@@ -71,10 +99,10 @@ def command_grammar(rooms: Iterable[str]) -> str:
     rules = [
         "#JSGF V1.0;",
         "grammar robot_command;",
-        f"<polite> = {_alternatives(POLITENESS)};",
+        f"<polite> = {_alternatives(POLITENESS, '_')};",
         # "bring me an orange" was heard as "bring the orange": prefer the "... me" forms.
-        "<request> = " + " | ".join(f"/{WEIGHT_ME if r.endswith(' me') else 1}/ {r}"
-                                    for r in _alternatives(REQUESTS).split(" | ")) + ";",
+        "<request> = " + " | ".join(f"/{WEIGHT_ME if r.endswith('_me') else 1}/ {r}"
+                                    for r in _alternatives(REQUESTS, "_").split(" | ")) + ";",
         f"<article> = {_alternatives(ARTICLES)};",
         f"<fresh> = {_alternatives(FRESHNESS)};",
         f"<size> = {_alternatives(SIZES)};",
@@ -144,26 +172,46 @@ class Transcriber:
     """
 
     def __init__(self, rooms: Iterable[str] | Mapping[str, str]) -> None:
+        self.grammar = command_grammar(list(rooms))
+        self._decoder = self._make_decoder()
+        self._initial_cmn = self._decoder.get_cmn(False)
+        self._slow: tuple[Any, str] | None = None
+
+    def _make_decoder(self, **config: Any) -> Any:
         from pocketsphinx import Decoder
 
-        self.grammar = command_grammar(list(rooms))
-        self._decoder = Decoder(lm=None, samprate=SAMPLE_RATE_HZ, loglevel="FATAL")
+        decoder = Decoder(lm=None, samprate=SAMPLE_RATE_HZ, loglevel="FATAL", **config)
         for word, phones in EXTRA_PRONUNCIATIONS.items():
-            if self._decoder.lookup_word(word) is None:
-                self._decoder.add_word(word, phones, True)
-        self._decoder.add_jsgf_string("command", self.grammar)
-        self._decoder.activate_search("command")
-        self._initial_cmn = self._decoder.get_cmn(False)
+            if decoder.lookup_word(word) is None:
+                decoder.add_word(word, phones, False)
+        for phrase in COMPOUNDS:
+            phones = " ".join(decoder.lookup_word(w) for w in words_of(phrase))
+            decoder.add_word("_".join(words_of(phrase)), phones, False)
+        decoder.add_jsgf_string("command", self.grammar)
+        decoder.activate_search("command")
+        return decoder
 
-    def _decode(self, data: bytes) -> str:
-        self._decoder.start_utt()
+    @staticmethod
+    def _decode(decoder: Any, data: bytes) -> str:
+        decoder.start_utt()
         # Fed as a stream, in chunks: given the whole clip at once (full_utt) the decoder
         # dropped the first and last words of every synthesised command here.
         for i in range(0, len(data), CHUNK_BYTES):
-            self._decoder.process_raw(data[i:i + CHUNK_BYTES], False, False)
-        self._decoder.end_utt()
-        hyp = self._decoder.hyp()
+            decoder.process_raw(data[i:i + CHUNK_BYTES], False, False)
+        decoder.end_utt()
+        hyp = decoder.hyp()
         return "" if hyp is None else str(hyp.hypstr)
+
+    @classmethod
+    def _two_pass(cls, decoder: Any, initial_cmn: str, data: bytes) -> str:
+        decoder.set_cmn(initial_cmn)
+        cls._decode(decoder, data)
+        decoder.set_cmn(decoder.get_cmn(True))
+        return cls._decode(decoder, data)
+
+    def grammatical(self, text: str) -> bool:
+        """Whether ``text`` is a whole sentence of the grammar (not a best partial path)."""
+        return bool(text) and bool(self._decoder.get_fsg().accept(compound_words(text)))
 
     def transcribe_samples(self, samples: np.ndarray) -> str:
         """Text of 16 kHz mono int16 samples ('' if nothing in the grammar matched).
@@ -172,12 +220,25 @@ class Transcriber:
         it (word accuracy 0.85 with one pass, 0.93 with two, on 28 synthesised commands).
         Each clip starts from the model's initial mean, so results do not depend on the
         clips decoded before it.
+
+        When the search ends outside the grammar (the decoder then returns its best
+        partial path: in fast speech the last room word was lost, "... from the"), the clip
+        is decoded again at :data:`SLOW_FRAME_RATE` frames a second, which gives each
+        phone more frames than its three-state model's minimum, and that text is kept if
+        it is a whole sentence. It changes only clips that were wrong; measured, it mended
+        all three such clips of 80 (benchmark 0.945 -> 0.953, development set 0.948 ->
+        0.951).
         """
         data = np.ascontiguousarray(samples, dtype=np.int16).tobytes()
-        self._decoder.set_cmn(self._initial_cmn)
-        self._decode(data)
-        self._decoder.set_cmn(self._decoder.get_cmn(True))
-        return self._decode(data)
+        text = self._two_pass(self._decoder, self._initial_cmn, data)
+        if not self.grammatical(text):
+            if self._slow is None:
+                slow = self._make_decoder(frate=SLOW_FRAME_RATE)
+                self._slow = slow, slow.get_cmn(False)
+            again = self._two_pass(*self._slow, data)
+            if self.grammatical(again):
+                text = again
+        return text.replace("_", " ")
 
     def transcribe(self, path: Path) -> str:
         """Text of a WAV file.

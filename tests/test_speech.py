@@ -1,5 +1,6 @@
 """Speech to text: the grammar, WAV reading and its errors, and synthesised commands."""
 
+import re
 import shutil
 import subprocess
 import wave
@@ -8,7 +9,15 @@ import numpy as np
 import pytest
 
 from perception.command import parse_command, words_of
-from perception.speech import SAMPLE_RATE_HZ, AudioError, Transcriber, command_grammar, read_wav
+from perception.speech import (
+    COMPOUNDS,
+    SAMPLE_RATE_HZ,
+    AudioError,
+    Transcriber,
+    command_grammar,
+    compound_words,
+    read_wav,
+)
 from sim_world.house import DEFAULT_HOUSE
 
 ROOMS = DEFAULT_HOUSE.room_aliases
@@ -38,7 +47,7 @@ def transcriber():
 
 def test_the_grammar_names_every_room_and_object():
     grammar = command_grammar(ROOMS)
-    for name in [*ROOMS, "apple", "banana", "orange", "greenish tinge", "throw away"]:
+    for name in [*ROOMS, "apple", "banana", "orange", "greenish tinge", "throw_away"]:
         assert name in grammar
     assert grammar.startswith("#JSGF V1.0;")
 
@@ -46,9 +55,26 @@ def test_the_grammar_names_every_room_and_object():
 def test_every_grammar_word_has_a_pronunciation(transcriber):
     decoder = transcriber._decoder
     words = {w for line in transcriber.grammar.splitlines()[2:]
-             for w in words_of(line.split("=", 1)[1]) if w not in ("with",)}
+             for w in re.findall(r"[a-z][a-z_-]*", line.split("=", 1)[1].split("//")[0])}
     missing = [w for w in words if decoder.lookup_word(w) is None]
     assert missing == []
+    assert "bring_me" in words and "could_you" in words
+
+
+def test_compound_phrases_are_one_word_pronounced_as_their_words(transcriber):
+    assert compound_words("Could you bring me the apple, please") == \
+        "could_you bring_me the apple please"
+    assert compound_words("bring the apple") == "bring the apple"
+    decoder = transcriber._decoder
+    for phrase in COMPOUNDS:
+        joined = " ".join(decoder.lookup_word(w) for w in words_of(phrase))
+        assert decoder.lookup_word("_".join(words_of(phrase))) == joined
+
+
+def test_only_whole_sentences_of_the_grammar_are_grammatical(transcriber):
+    assert transcriber.grammatical("could you bring me the yellow banana in the hall please")
+    assert not transcriber.grammatical("get me a reddish banana from the")
+    assert not transcriber.grammatical("")
 
 
 def test_stereo_44k_is_mixed_down_resampled_and_padded(tmp_path):
@@ -83,6 +109,11 @@ def test_bad_audio_is_a_one_line_error(tmp_path, make, message):
     ("get me a fresh ripe orange from the kitchen", "en-us", 150),
     ("could you bring the yellow banana in the living room please", "en-gb", 130),
     ("fetch me a fresh red round apple from hall", "en-gb", 170),
+    # "give me" was heard as "get me" before the request phrases became one word each.
+    ("give me the fresh orange in the kitchen", "en-us", 150),
+    # The first search loses "bedroom" and ends outside the grammar; the slower frame
+    # rate's decode hears it.
+    ("get me a reddish banana from the bedroom", "en-gb", 170),
 ])
 def test_synthesised_commands_are_heard_and_parsed(transcriber, tmp_path, text, voice, rate):
     heard = transcriber.transcribe(_say(text, tmp_path / "c.wav", voice, rate))
