@@ -102,12 +102,14 @@ def _cmd_dataset(args: argparse.Namespace) -> int:
 def _cmd_train(args: argparse.Namespace) -> int:
     from perception.gan_models import GanSpec
     from perception.gan_training import TrainConfig, load_captioned_images, train
+    from perception.text_encoder import text_dim
 
     out = Path(args.out)
     if out.suffix != ".safetensors":
         raise UsageError(f"imagine train: --out {out} must end in .safetensors")
     try:
-        spec = GanSpec(model=args.model, width=args.width)
+        spec = GanSpec(model=args.model, width=args.width, text_code=args.text_code,
+                       text_dim=text_dim(args.text_code))
         config = TrainConfig(spec=spec, steps=args.steps, batch=args.batch, seed=args.seed,
                              bf16=not args.fp32, sample_every=args.sample_every,
                              checkpoint_every=args.sample_every, aux_weight=args.aux_weight,
@@ -382,6 +384,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--hard-negatives", type=float, default=0.5, help="share of the "
                    "discriminator's mismatched captions taken from the two classes whose "
                    "captions read most alike (0: any other class)")
+    p.add_argument("--text-code", choices=("sentence", "sentence+colour"), default="sentence",
+                   help="the generator's text input: the description's sentence embedding, "
+                   "or that and its colour words' embedding")
     p.add_argument("--keep-exports", action="store_true", help="keep every interval's "
                    "exported generator beside the samples (to choose one afterwards)")
     p.add_argument("--diffaugment", action="store_true", help="DiffAugment what the "

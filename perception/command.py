@@ -48,6 +48,11 @@ WITH_PHRASES = (
 )
 """What may follow "with" after the object word."""
 
+COLOUR_WORDS: tuple[str, ...] = tuple(w for w in (*TONES, *HUES, "sunny") if w != "orange")
+"""Words that say a colour, for the imagination's colour code ("sunny yellow" is a training
+caption's; "orange" is left out: in "an orange" and "an orange orange" alike it names the
+fruit, so a plain orange's colour comes from its kind)."""
+
 ATTRIBUTES: tuple[str, ...] = tuple(dict.fromkeys(
     w for group in (FRESHNESS, SIZES, TONES, HUES, SHAPES, WITH_PHRASES, ("and", "with"))
     for phrase in group for w in phrase.split()))

@@ -32,8 +32,10 @@ from itertools import pairwise
 import torch
 from torch import nn
 
+from perception.text_encoder import text_dim
+
 NOISE_DIM = 100
-TEXT_DIM = 384
+TEXT_DIM = text_dim("sentence")
 
 
 @dataclass(frozen=True)
@@ -44,7 +46,10 @@ class GanSpec:
         model: ``tigan`` or ``gancls``.
         width: Channel multiplier (1.0 is the paper's width).
         noise_dim: Noise vector size.
-        text_dim: Text embedding size.
+        text_dim: Text input size (384 per embedding of ``text_code``).
+        text_code: How a description becomes the text input
+            (:data:`perception.text_encoder.TEXT_CODES`; checkpoints from before it are
+            ``sentence``).
         ca_dim: Conditioning-augmentation code size (TI-GAN).
         spectral_norm: Spectrally normalise the discriminator's layers (SAGAN's
             stabiliser); without it the discriminator won outright within 250 steps here.
@@ -61,8 +66,12 @@ class GanSpec:
     ca_dim: int = 128
     spectral_norm: bool = True
     generator_norm: str = "group"
+    text_code: str = "sentence"
 
     def __post_init__(self) -> None:
+        if self.text_dim != text_dim(self.text_code):
+            raise ValueError(f"text_dim {self.text_dim} does not fit text code "
+                             f"{self.text_code!r} ({text_dim(self.text_code)})")
         if self.model not in MODELS:
             raise ValueError(f"unknown model {self.model!r}; allowed: {', '.join(MODELS)}")
         if not 0.0625 <= self.width <= 2.0:

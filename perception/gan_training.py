@@ -389,13 +389,14 @@ def load_generator(path: Path, expect: GanSpec | None = None) -> tuple[torch.nn.
     return generator, info
 
 
-def _embed_all(data: CaptionedImages) -> tuple[torch.Tensor, torch.Tensor]:
-    """(N, K, 384) caption embeddings (captions repeated up to K) and (N,) caption counts."""
-    from perception.text_encoder import shared_encoder
+def _embed_all(data: CaptionedImages, code: str = "sentence"
+               ) -> tuple[torch.Tensor, torch.Tensor]:
+    """(N, K, D) caption codes (captions repeated up to K) and (N,) caption counts."""
+    from perception.text_encoder import shared_encoder, text_codes
 
     k = max(len(c) for c in data.captions)
     flat = [c for caps in data.captions for c in caps]
-    vectors = shared_encoder().encode(flat)
+    vectors = text_codes(shared_encoder(), flat, code)
     out = np.zeros((len(data.captions), k, vectors.shape[1]), dtype=np.float32)
     pos = 0
     counts = []
@@ -507,7 +508,7 @@ def train(data: CaptionedImages, out: Path, config: TrainConfig,
     average = copy.deepcopy(generator) if config.ema_decay > 0 else None
     if average is not None and resume is not None and saved_average:
         average.load_state_dict(saved_average)
-    embeddings, counts = _embed_all(data)
+    embeddings, counts = _embed_all(data, config.spec.text_code)
     class_index = {name: i for i, name in enumerate(data.class_names)}
     labels = np.array([class_index[c] for c in data.classes])
     mismatches = MismatchSampler(labels, embeddings, counts, config.hard_negatives)

@@ -18,7 +18,7 @@ from numpy.typing import NDArray
 from perception.errors import CheckpointError
 from perception.gan_models import GanSpec, spec_of
 from perception.gan_training import load_generator
-from perception.text_encoder import TextEncoder
+from perception.text_encoder import TextEncoder, text_codes
 
 SHIPPED_CHECKPOINT = "tigan.safetensors"
 
@@ -83,7 +83,7 @@ class Imaginer:
             from perception.text_encoder import shared_encoder
 
             self._encoder = shared_encoder()
-        return torch.from_numpy(self._encoder.encode(texts))
+        return torch.from_numpy(text_codes(self._encoder, texts, self.spec.text_code))
 
     def imagine(self, text: str, n: int, rng: np.random.Generator) -> list[NDArray[np.uint8]]:
         """``n`` pictures of ``text``: (64, 64, 3) uint8 RGB each.

@@ -16,6 +16,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 EMBEDDING_DIM = 384
+TEXT_CODES = {"sentence": 1, "sentence+colour": 2}
+"""How a description becomes the generator's text input, and how many embeddings wide it is:
+``sentence``: the description's embedding; ``sentence+colour``: that, then the embedding of
+its colour words alone (:func:`colour_words`; zeros when it names none). MiniLM separates
+kinds far more than colours (DESIGN.md), so in one sentence embedding a colour word never
+seen with a kind ("an orange with a greenish tinge") moves the vector little; the second part
+carries the colour words on their own, where "greenish" lies near "green"."""
 
 
 class TextEncoderError(RuntimeError):
@@ -62,3 +69,37 @@ class TextEncoder:
 def shared_encoder() -> TextEncoder:
     """The process-wide encoder (loading MiniLM takes seconds; do it once)."""
     return TextEncoder()
+
+
+def colour_words(text: str) -> str:
+    """The words of ``text`` that say a colour, in order.
+
+    "a fresh red round apple" -> "red"; "an orange with a greenish tinge" -> "greenish";
+    "a fresh orange" -> "" (see :data:`perception.command.COLOUR_WORDS`).
+    """
+    from perception.command import COLOUR_WORDS, words_of
+
+    return " ".join(w for w in words_of(text) if w in COLOUR_WORDS)
+
+
+def text_dim(code: str) -> int:
+    """Width of the generator's text input for a text code (see :data:`TEXT_CODES`)."""
+    if code not in TEXT_CODES:
+        raise ValueError(f"unknown text code {code!r}; allowed: {', '.join(TEXT_CODES)}")
+    return EMBEDDING_DIM * TEXT_CODES[code]
+
+
+def text_codes(encoder: TextEncoder, texts: Sequence[str], code: str) -> NDArray[np.float32]:
+    """(N, text_dim(code)) float32: the generator's text input for each text."""
+    width = text_dim(code)
+    sentences = encoder.encode(texts)
+    if code == "sentence":
+        return sentences
+    colours = np.zeros((len(texts), EMBEDDING_DIM), dtype=np.float32)
+    phrases = [colour_words(t) for t in texts]
+    said = [i for i, phrase in enumerate(phrases) if phrase]
+    if said:
+        colours[said] = encoder.encode([phrases[i] for i in said])
+    out = np.concatenate([sentences, colours], axis=1)
+    assert out.shape[1] == width
+    return out

@@ -61,6 +61,18 @@ def test_training_exports_a_loadable_generator_with_its_story(tiny_data, tmp_pat
     assert read_checkpoint_info(state)["steps"] == 2
 
 
+def test_a_colour_coded_generator_is_trained_on_its_captions_colour_words(tiny_data, tmp_path):
+    from perception.text_encoder import text_dim
+
+    spec = GanSpec("tigan", width=0.0625, text_code="sentence+colour",
+                   text_dim=text_dim("sentence+colour"))
+    out = tmp_path / "c.safetensors"
+    train(tiny_data, out, dataclasses.replace(_config(1), spec=spec))
+    generator, info = load_generator(out)
+    assert info["spec"]["text_code"] == "sentence+colour"
+    assert generator.ca.fc.in_features == text_dim("sentence+colour")
+
+
 def test_training_resumes_where_it_stopped(tiny_data, tmp_path):
     out = tmp_path / "g.safetensors"
     train(tiny_data, out, _config(2))

@@ -110,3 +110,37 @@ def test_dominant_colours_leave_the_background_out():
     top = dominant_colours(img)[0]
     assert hue_name(top.hue_deg, top.saturation) == "red" and top.share > 0.8
     assert grid([img, img, img], columns=2).shape == (128, 128, 3)
+
+
+def test_colour_words_are_the_description_s_colours_and_never_the_fruit():
+    from perception.text_encoder import colour_words
+
+    assert colour_words("an orange with a greenish tinge") == "greenish"
+    assert colour_words("a fresh ripe orange") == ""
+    assert colour_words("a vivid orange orange with pitted skin") == "vivid"
+    assert colour_words("A crisp, sunny yellow banana") == "sunny yellow"
+
+
+def test_the_colour_code_is_the_sentence_then_its_colour_words(tmp_path):
+    from perception.text_encoder import EMBEDDING_DIM, shared_encoder, text_codes, text_dim
+
+    encoder = shared_encoder()
+    texts = ["an orange with a greenish tinge", "a fresh orange"]
+    codes = text_codes(encoder, texts, "sentence+colour")
+    assert codes.shape == (2, 2 * EMBEDDING_DIM) == (2, text_dim("sentence+colour"))
+    np.testing.assert_array_equal(codes[:, :EMBEDDING_DIM], encoder.encode(texts))
+    np.testing.assert_array_equal(codes[0, EMBEDDING_DIM:], encoder.encode(["greenish"])[0])
+    assert not codes[1, EMBEDDING_DIM:].any()  # no colour word: zeros
+    np.testing.assert_array_equal(text_codes(encoder, texts, "sentence"), encoder.encode(texts))
+    with pytest.raises(ValueError, match="does not fit text code 'sentence\\+colour'"):
+        GanSpec("tigan", width=0.125, text_code="sentence+colour")
+    # A checkpoint says its text code, and the imaginer feeds it that.
+    spec = GanSpec("tigan", width=0.125, text_code="sentence+colour",
+                   text_dim=text_dim("sentence+colour"))
+    g, _ = build(spec)
+    g.eval()
+    path = tmp_path / "colour.safetensors"
+    export_generator(path, g, {"spec": spec.__dict__, "steps": 0})
+    imaginer = Imaginer(path)
+    assert imaginer.spec.text_code == "sentence+colour"
+    assert imaginer.imagine("a green apple", 2, np.random.default_rng(0))[0].shape == (64, 64, 3)
