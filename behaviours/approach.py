@@ -6,7 +6,14 @@ Phases, one per tick:
 2. align: turn towards the side the box is on until its centre is within ``align_px`` of
    the frame's centre column;
 3. approach: drive straight (steering gently on the tracked box) until the laser straight
-   ahead reads the safe distance.
+   ahead reads the safe distance;
+4. detour, when what the laser stopped at cannot be the tracked object: the box is too
+   small for even the smallest fruit at that range (``blocked_margin_m`` of range apart: a
+   banana on the floor in front of an orange two metres on). The robot turns
+   ``detour_deg`` towards the side the laser shows clearer, drives ``detour_m``, turns back
+   to its heading, drives on past the obstacle, faces the object's nearest possible place
+   on its old line, re-acquires the object by matching, then aligns and approaches again;
+   once (``detours``), after which a stop counts as before.
 If the track is lost close up (the fruit drops out of view under the camera), the laser
 carries the last stretch; otherwise the behaviour re-acquires the object by matching the next
 frames around the last box; after ``reacquire_frames`` frames without it, it FAILS and marks
@@ -16,8 +23,10 @@ take the same box again.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
+import numpy as np
 from py_trees.common import Access, Status
 
 from behaviours import keys
@@ -45,6 +54,15 @@ class ApproachConfig:
         implausible_frames: Frames in a row whose tracked box the laser shows to be of a
             size the object cannot have (``match.size``) before the track counts as lost
             (a tracker that slid onto a wall or a doorway).
+        smallest_m: The smallest fruit's largest side: a box of ``s`` pixels is of an
+            object at least ``smallest_m * fx / s`` away.
+        blocked_margin_m: The stop is at an obstacle, not the object, when the object is
+            at least this much further than the laser's range ahead.
+        detour_deg: How far the detour turns off the heading.
+        detour_m: How far the detour drives out.
+        pass_m: How far beyond the obstacle's range the detour drives along, before it
+            turns to face the object's nearest possible place on the old line.
+        detours: Detours per approach.
         match: Settings of the re-acquisition match.
     """
 
@@ -57,6 +75,12 @@ class ApproachConfig:
     blind_m: float = 0.6
     reacquire_frames: int = 10
     implausible_frames: int = 3
+    smallest_m: float = 0.06
+    blocked_margin_m: float = 0.5
+    detour_deg: float = 60.0
+    detour_m: float = 0.45
+    pass_m: float = 0.3
+    detours: int = 1
     match: MatchConfig = field(default_factory=MatchConfig)
 
 
@@ -76,6 +100,8 @@ class AlignAndApproach(_RobotBehaviour):
 
     Blackboard variables:
         /search/match [r], /sensors/camera [r], /sensors/scan [r]
+        /sensors/odometry [r]: the detour's headings and distances (smooth over a few
+            metres, where the localiser's estimate may jump).
         /imagination/reference [r]
         /sensors/camera_request [w]: a plain frame every tick.
         /search/rejected [w]: the match's place, appended when the object was lost.
@@ -85,7 +111,7 @@ class AlignAndApproach(_RobotBehaviour):
                  name: str = "AlignAndApproach") -> None:
         super().__init__(name)
         self.config = config or ApproachConfig()
-        for key in (keys.MATCH, keys.CAMERA, keys.SCAN, keys.REFERENCE):
+        for key in (keys.MATCH, keys.CAMERA, keys.SCAN, keys.REFERENCE, keys.ODOMETRY):
             self.bb.register_key(key, access=Access.READ)
         self.bb.register_key(keys.CAMERA_REQUEST, access=Access.WRITE)
         self.bb.register_key(keys.REJECTED, access=Access.WRITE)
@@ -96,6 +122,9 @@ class AlignAndApproach(_RobotBehaviour):
         self.box: Box | None = None
         self.missing = 0
         self.implausible = 0
+        self.detoured = 0
+        self.legs: list[tuple[str, float | tuple[float, float]]] = []
+        self.leg_from: tuple[float, float] | None = None
 
     def initialise(self) -> None:
         """Take the match; the tracker starts on the next plain frame."""
@@ -107,11 +136,14 @@ class AlignAndApproach(_RobotBehaviour):
         self.phase = "start"
         self.missing = 0
         self.implausible = 0
+        self.detoured = 0
 
-    def _reacquire(self, frame) -> Box | None:  # type: ignore[no-untyped-def]
+    def _reacquire(self, frame, laser: bool = True  # type: ignore[no-untyped-def]
+                   ) -> Box | None:
+        """The good match nearest the last box (with the laser's size check, if ``laser``)."""
         reference = self.bb.get(keys.REFERENCE)
-        candidates = score_frame(frame.rgb, reference, self.config.match,
-                                 extents_in(frame, self.bb.get(keys.SCAN)))
+        extents = extents_in(frame, self.bb.get(keys.SCAN)) if laser else None
+        candidates = score_frame(frame.rgb, reference, self.config.match, extents)
         threshold = threshold_of(reference, self.config.match)
         good = [c for c in candidates if c.score >= threshold]
         if not good:
@@ -128,6 +160,8 @@ class AlignAndApproach(_RobotBehaviour):
             self.feedback_message = "no match to approach"
             return Status.FAILURE
         self.bb.set(keys.CAMERA_REQUEST, 1.0)
+        if self.phase == "detour":
+            return self._detour()
         frame = self.bb.get(keys.CAMERA)
         if frame is None:
             self._robot.drive(0.0, 0.0)
@@ -183,12 +217,94 @@ class AlignAndApproach(_RobotBehaviour):
                 return Status.RUNNING
         if ahead <= c.safe_distance_m:
             self._robot.drive(0.0, 0.0)
+            if self.detoured < c.detours and self._blocked(frame, box, ahead):
+                return Status.RUNNING
             self.feedback_message = f"stopped {ahead:.2f} m from the object"
             return Status.SUCCESS
         w = -max(-c.turn_radps, min(c.turn_radps, c.steer_gain * offset_px))
         self._robot.drive(c.speed_mps, w)
         self.feedback_message = f"approaching, laser {ahead:.2f} m, {offset_px:+.0f} px"
         return Status.RUNNING
+
+    def _blocked(self, frame, box: Box, ahead_m: float) -> bool:  # type: ignore[no-untyped-def]
+        """Whether the object in ``box`` is well beyond what the laser stopped at.
+
+        The tracker's box is widened to its smallest side (16 px), so the object's size is
+        taken from the match in this frame nearest the tracked box, when one lies in it
+        (without the laser's size check, which measures the object at the obstacle's range).
+        """
+        found = self._reacquire(frame, laser=False)
+        x, y = found.centre if found is not None else (-1.0, -1.0)
+        inside = box.x <= x <= box.x + box.w and box.y <= y <= box.y + box.h
+        side = max(found.w, found.h) if found is not None and inside else max(box.w, box.h)
+        beyond = self.config.smallest_m * frame.intrinsics.fx_px / side
+        if beyond - ahead_m < self.config.blocked_margin_m:
+            return False
+        self._start_detour(ahead_m, beyond)
+        return True
+
+    def _start_detour(self, ahead_m: float, beyond_m: float) -> None:
+        """Plan the way round.
+
+        Out to the clearer side, along past the obstacle, then face the object's nearest
+        possible place on the old line of approach.
+        """
+        c = self.config
+        scan = self.bb.get(keys.SCAN)
+        # The clearer side: the larger of the nearest returns 20-90 degrees left and right.
+        clear = []
+        for sign in (1.0, -1.0):
+            off = scan.angles_rad * sign
+            sector = (off >= math.radians(20.0)) & (off <= math.pi / 2)
+            clear.append(float(np.min(scan.ranges_m[sector], initial=scan.range_max_m)))
+        side = 1.0 if clear[0] >= clear[1] else -1.0
+        x, y, yaw = self._odometry()
+        reach = max(beyond_m, ahead_m + c.blocked_margin_m)
+        self.legs = [("turn", yaw + side * math.radians(c.detour_deg)), ("drive", c.detour_m),
+                     ("turn", yaw), ("drive", ahead_m + c.pass_m),
+                     ("face", (x + reach * math.cos(yaw), y + reach * math.sin(yaw)))]
+        self.leg_from = None
+        self.detoured += 1
+        self.phase = "detour"
+        way = "left" if side > 0 else "right"
+        self.feedback_message = (f"blocked {ahead_m:.2f} m ahead, the object is {beyond_m:.1f} m "
+                                 f"or more away: detour to the {way}")
+
+    def _detour(self) -> Status:
+        """One tick of the detour's legs; then re-acquire the object and align again."""
+        c = self.config
+        x, y, yaw = self._odometry()
+        while self.legs:
+            kind, goal = self.legs[0]
+            if kind == "drive":
+                assert isinstance(goal, float)
+                if self.leg_from is None:
+                    self.leg_from = (x, y)
+                done = math.dist((x, y), self.leg_from)
+                if done < goal and self.bb.get(keys.SCAN).ahead_m() > 1.5 * c.safe_distance_m:
+                    self._robot.drive(c.speed_mps, 0.0)
+                    self.feedback_message = f"detour, {done:.2f} of {goal:.2f} m"
+                    return Status.RUNNING
+                self.leg_from = None
+            else:
+                heading = (goal if isinstance(goal, float)
+                           else math.atan2(goal[1] - y, goal[0] - x))
+                error = math.remainder(heading - yaw, math.tau)
+                if abs(error) > math.radians(3.0):
+                    self._robot.drive(0.0, max(-c.turn_radps, min(c.turn_radps, 2.0 * error)))
+                    self.feedback_message = f"detour, turning {math.degrees(error):+.0f} deg"
+                    return Status.RUNNING
+            self._robot.drive(0.0, 0.0)
+            self.legs.pop(0)
+        # Look for the object afresh: the tracker's template is of the old view.
+        self.phase = "align"
+        self.tracking = False
+        self.feedback_message = "detour done, looking for the object"
+        return Status.RUNNING
+
+    def _odometry(self) -> tuple[float, float, float]:
+        odo = self.bb.get(keys.ODOMETRY)
+        return float(odo.x_m), float(odo.y_m), float(odo.yaw_rad)
 
     def _reject(self) -> None:
         match: Match | None = self.bb.get(keys.MATCH)

@@ -62,7 +62,7 @@ def _orange_at(robot, radius_m=OBJECT_RADIUS_M):
 
 def _blackboard():
     bb = py_trees.blackboard.Client(name="test")
-    for key in (keys.POSE, keys.REFERENCE, keys.SIMILARITY, keys.SCAN,
+    for key in (keys.POSE, keys.ODOMETRY, keys.REFERENCE, keys.SIMILARITY, keys.SCAN,
                 keys.CAMERA, keys.MATCH, keys.TIME_S, keys.PATH, keys.PLANNER, keys.REJECTED):
         bb.register_key(key, access=Access.WRITE)
     disc = np.full((64, 64, 3), (200, 200, 205), np.uint8)
@@ -78,6 +78,7 @@ def _blackboard():
 def _tick(behaviour, robot, bb, camera=None):
     """One control period: sensors to the blackboard, tick, advance the fake."""
     bb.set(keys.POSE, np.array([robot.x, robot.y, robot.yaw]))
+    bb.set(keys.ODOMETRY, robot.odometry())
     bb.set(keys.SCAN, robot.scan())
     bb.set(keys.TIME_S, robot.t)
     if camera is not None:
@@ -294,6 +295,49 @@ def test_align_turns_towards_the_box_then_stops_at_the_safe_distance(side):
     assert abs(math.remainder(robot.yaw, math.tau)) < math.radians(6)
     assert 0.2 <= OBJECT_XY[0] - robot.x - 0.05 <= 0.32
     assert robot.commands[-1] == (0.0, 0.0)
+
+
+def test_an_obstacle_in_front_of_the_object_is_driven_round_not_taken_for_it():
+    # A small orange 3 m ahead; something low on the floor 0.8 m ahead, in the laser's plane
+    # and not in the picture. The laser stops the approach at it, where the orange's box is
+    # a few pixels: that is not the orange, so the robot goes round and on to the orange.
+    obstacle = (0.8, 0.0, 0.05)
+    robot = FakeRobot(objects=(OBJECT, obstacle))
+    robot.frames = _orange_at(robot, radius_m=0.06)
+    bb = _blackboard()
+    first = robot.camera().rgb
+    ys, xs = np.nonzero(first[..., 0] > 200)
+    bb.set(keys.MATCH, Match(Candidate(Box(int(xs.min()), int(ys.min()), int(np.ptp(xs)) + 1,
+                                           int(np.ptp(ys)) + 1), 0.9, 0.9), 1.0, 0.0, 320, 240))
+    approach = AlignAndApproach(ApproachConfig(safe_distance_m=0.3))
+    messages = []
+    approach.setup(robot=robot)
+    camera = Camera2BB()
+    camera.setup(robot=robot)
+    for _ in range(1500):
+        _tick(approach, robot, bb, camera)
+        messages.append(approach.feedback_message)
+        if approach.status in (Status.SUCCESS, Status.FAILURE):
+            break
+    assert approach.status == Status.SUCCESS
+    assert any(m.startswith("blocked 0.") and "detour to the" in m for m in messages)
+    assert math.dist((robot.x, robot.y), OBJECT_XY) < OBJECT_RADIUS_M + 0.45
+    assert robot.commands[-1] == (0.0, 0.0)
+
+
+def test_a_stop_at_the_object_itself_is_no_obstacle():
+    # The same stop distance with the orange's box as large as an orange there: no detour.
+    robot = FakeRobot(ahead_m=lambda x: OBJECT_XY[0] - x - 0.05, objects=(OBJECT,))
+    robot.frames = _orange_at(robot)
+    bb = _blackboard()
+    first = robot.camera().rgb
+    ys, xs = np.nonzero(first[..., 0] > 200)
+    bb.set(keys.MATCH, Match(Candidate(Box(int(xs.min()), int(ys.min()), int(np.ptp(xs)) + 1,
+                                           int(np.ptp(ys)) + 1), 0.9, 0.9), 1.0, 0.0, 320, 240))
+    approach = AlignAndApproach(ApproachConfig(safe_distance_m=0.3))
+    statuses = _run(approach, robot, bb, 400)
+    assert statuses[-1] == Status.SUCCESS and approach.detoured == 0
+    assert 0.2 <= OBJECT_XY[0] - robot.x - 0.05 <= 0.32
 
 
 def test_a_magnified_box_maps_back_about_the_centre():
