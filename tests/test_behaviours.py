@@ -88,6 +88,13 @@ def _tick(behaviour, robot, bb, camera=None):
     return behaviour.status
 
 
+def _match_the_orange_in_view(robot, bb):
+    """The search's match: the orange disc's box in the robot's current frame."""
+    ys, xs = np.nonzero(robot.camera().rgb[..., 0] > 200)
+    box = Box(int(xs.min()), int(ys.min()), int(np.ptp(xs)) + 1, int(np.ptp(ys)) + 1)
+    bb.set(keys.MATCH, Match(Candidate(box, 0.9, 0.9), 1.0, 0.0, 320, 240))
+
+
 def _run(behaviour, robot, bb, ticks):
     """Set up and tick until it ends (or ``ticks`` run out); the statuses it went through."""
     behaviour.setup(robot=robot)
@@ -283,10 +290,7 @@ def test_align_turns_towards_the_box_then_stops_at_the_safe_distance(side):
     robot.frames = _orange_at(robot)
     robot.yaw = side * math.radians(15)  # object to the right (+1) or left (-1)
     bb = _blackboard()
-    first = robot.camera().rgb
-    ys, xs = np.nonzero(first[..., 0] > 200)
-    bb.set(keys.MATCH, Match(Candidate(Box(int(xs.min()), int(ys.min()), int(np.ptp(xs)) + 1,
-                                           int(np.ptp(ys)) + 1), 0.9, 0.9), 1.0, 0.0, 320, 240))
+    _match_the_orange_in_view(robot, bb)
     approach = AlignAndApproach(ApproachConfig(safe_distance_m=0.3))
     statuses = _run(approach, robot, bb, 400)
     assert statuses[-1] == Status.SUCCESS
@@ -305,10 +309,7 @@ def test_an_obstacle_in_front_of_the_object_is_driven_round_not_taken_for_it():
     robot = FakeRobot(objects=(OBJECT, obstacle))
     robot.frames = _orange_at(robot, radius_m=0.06)
     bb = _blackboard()
-    first = robot.camera().rgb
-    ys, xs = np.nonzero(first[..., 0] > 200)
-    bb.set(keys.MATCH, Match(Candidate(Box(int(xs.min()), int(ys.min()), int(np.ptp(xs)) + 1,
-                                           int(np.ptp(ys)) + 1), 0.9, 0.9), 1.0, 0.0, 320, 240))
+    _match_the_orange_in_view(robot, bb)
     approach = AlignAndApproach(ApproachConfig(safe_distance_m=0.3))
     messages = []
     approach.setup(robot=robot)
@@ -330,10 +331,7 @@ def test_a_stop_at_the_object_itself_is_no_obstacle():
     robot = FakeRobot(ahead_m=lambda x: OBJECT_XY[0] - x - 0.05, objects=(OBJECT,))
     robot.frames = _orange_at(robot)
     bb = _blackboard()
-    first = robot.camera().rgb
-    ys, xs = np.nonzero(first[..., 0] > 200)
-    bb.set(keys.MATCH, Match(Candidate(Box(int(xs.min()), int(ys.min()), int(np.ptp(xs)) + 1,
-                                           int(np.ptp(ys)) + 1), 0.9, 0.9), 1.0, 0.0, 320, 240))
+    _match_the_orange_in_view(robot, bb)
     approach = AlignAndApproach(ApproachConfig(safe_distance_m=0.3))
     statuses = _run(approach, robot, bb, 400)
     assert statuses[-1] == Status.SUCCESS and approach.detoured == 0
