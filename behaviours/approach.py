@@ -230,14 +230,21 @@ class AlignAndApproach(_RobotBehaviour):
         """Whether the object in ``box`` is well beyond what the laser stopped at.
 
         The tracker's box is widened to its smallest side (16 px), so the object's size is
-        taken from the match in this frame nearest the tracked box, when one lies in it
-        (without the laser's size check, which measures the object at the obstacle's range).
+        taken from the match in this frame nearest the tracked box (without the laser's
+        size check, which measures the object at the obstacle's range). Without such a match
+        inside the tracked box, or with the box at the frame's edge (a fruit passing out of
+        view under the camera is cut, not small), nothing says it is blocked.
         """
+        h, w = frame.rgb.shape[:2]
+        if box.x <= 1 or box.y <= 1 or box.x + box.w >= w - 1 or box.y + box.h >= h - 1:
+            return False
         found = self._reacquire(frame, laser=False)
-        x, y = found.centre if found is not None else (-1.0, -1.0)
-        inside = box.x <= x <= box.x + box.w and box.y <= y <= box.y + box.h
-        side = max(found.w, found.h) if found is not None and inside else max(box.w, box.h)
-        beyond = self.config.smallest_m * frame.intrinsics.fx_px / side
+        if found is None:
+            return False
+        x, y = found.centre
+        if not (box.x <= x <= box.x + box.w and box.y <= y <= box.y + box.h):
+            return False
+        beyond = self.config.smallest_m * frame.intrinsics.fx_px / max(found.w, found.h)
         if beyond - ahead_m < self.config.blocked_margin_m:
             return False
         self._start_detour(ahead_m, beyond)
