@@ -217,7 +217,9 @@ class AlignAndApproach(_RobotBehaviour):
                 return Status.RUNNING
         if ahead <= c.safe_distance_m:
             self._robot.drive(0.0, 0.0)
-            if self.detoured < c.detours and self._blocked(frame, box, ahead):
+            beyond = self._object_beyond(frame, box) if self.detoured < c.detours else None
+            if beyond is not None and beyond - ahead >= c.blocked_margin_m:
+                self._start_detour(ahead, beyond)
                 return Status.RUNNING
             self.feedback_message = f"stopped {ahead:.2f} m from the object"
             return Status.SUCCESS
@@ -226,29 +228,25 @@ class AlignAndApproach(_RobotBehaviour):
         self.feedback_message = f"approaching, laser {ahead:.2f} m, {offset_px:+.0f} px"
         return Status.RUNNING
 
-    def _blocked(self, frame, box: Box, ahead_m: float) -> bool:  # type: ignore[no-untyped-def]
-        """Whether the object in ``box`` is well beyond what the laser stopped at.
+    def _object_beyond(self, frame, box: Box) -> float | None:  # type: ignore[no-untyped-def]
+        """The least range the object in ``box`` can be at, from its size in pixels.
 
         The tracker's box is widened to its smallest side (16 px), so the object's size is
         taken from the match in this frame nearest the tracked box (without the laser's
-        size check, which measures the object at the obstacle's range). Without such a match
-        inside the tracked box, or with the box at the frame's edge (a fruit passing out of
-        view under the camera is cut, not small), nothing says it is blocked.
+        size check, which measures the object at the obstacle's range). None without such
+        a match inside the tracked box, or with the box at the frame's edge (a fruit passing
+        out of view under the camera is cut, not small).
         """
         h, w = frame.rgb.shape[:2]
         if box.x <= 1 or box.y <= 1 or box.x + box.w >= w - 1 or box.y + box.h >= h - 1:
-            return False
+            return None
         found = self._reacquire(frame, laser=False)
         if found is None:
-            return False
+            return None
         x, y = found.centre
         if not (box.x <= x <= box.x + box.w and box.y <= y <= box.y + box.h):
-            return False
-        beyond = self.config.smallest_m * frame.intrinsics.fx_px / max(found.w, found.h)
-        if beyond - ahead_m < self.config.blocked_margin_m:
-            return False
-        self._start_detour(ahead_m, beyond)
-        return True
+            return None
+        return self.config.smallest_m * frame.intrinsics.fx_px / max(found.w, found.h)
 
     def _start_detour(self, ahead_m: float, beyond_m: float) -> None:
         """Plan the way round.
