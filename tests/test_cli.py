@@ -87,3 +87,20 @@ def test_map_writes_yaml_pgm_and_a_preview(tmp_path, capsys):
 def test_map_wants_a_yaml_path(tmp_path, capsys):
     assert main(["map", "--out", str(tmp_path / "house.pgm")]) == 2
     assert "must name a .yaml file" in capsys.readouterr().err
+
+
+def test_the_cli_offers_every_text_code_and_framing():
+    # The parser names them as literals (the CLI imports the models and the simulator
+    # lazily); they must stay the modules' own lists.
+    from executive.cli import build_parser
+    from perception.text_encoder import TEXT_CODES
+    from sim_world.dataset import FRAMINGS
+
+    choices = {}
+    for action in build_parser()._subparsers._group_actions[0].choices.values():
+        for option in action._actions:
+            for flag in ("--text-code", "--framing"):
+                if flag in option.option_strings:
+                    choices[flag] = tuple(option.choices)
+    assert choices["--text-code"] == tuple(TEXT_CODES)
+    assert set(choices["--framing"]) == set(FRAMINGS)
