@@ -43,8 +43,9 @@ def check_description(text: str) -> str:
 CA_SCALE = 0.5
 """How far the text code strays from the caption's mean when imagining (1: StackGAN's draw).
 
-With the shipped checkpoint (3000 steps, moving average) 0.5 against 1.0: validation
-(benchmarks/select_generator.py's captions) 0.854 against 0.810, kind 0.992 against 0.950;
+With an earlier shipped checkpoint (3000 steps, moving average, before the colour code) 0.5
+against 1.0: validation (benchmarks/select_generator.py's captions) 0.854 against 0.810, kind
+0.992 against 0.950;
 held-out phrasings 0.694 at both, kind 0.984 against 0.939. It was chosen with the previous
 checkpoint: on 576 pictures of held-out phrasings (one noise sequence) the share given the
 caption's class was 0.696 at 1.0, 0.717 at 0.7, 0.703
