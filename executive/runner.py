@@ -103,13 +103,32 @@ def _summarise(value: Any) -> Any:
     return type(value).__name__
 
 
+def chosen_object(rows: list[dict[str, float]]) -> int | None:
+    """The fruit the robot stopped at: the one it faces most directly, if any is in reach.
+
+    In reach: within ``REACHED_M`` (robot centre to fruit centre, in the plane) and
+    ``FACING_RAD`` of the robot's heading. Not the nearest of those: a robot pointed straight
+    at an apple 0.45 m ahead stopped at the apple, though a banana lies 0.29 m away 27 degrees
+    to its side (a hall-apple run, fresh seed 223, was scored at the banana by the nearest
+    fruit rule).
+
+    Args:
+        rows: Per fruit, ``distance_m`` and ``bearing_deg`` (from the robot's heading).
+
+    Returns:
+        The index into ``rows``, or None when no fruit is within reach and in front.
+    """
+    near = [i for i, r in enumerate(rows) if r["distance_m"] <= REACHED_M
+            and abs(math.radians(r["bearing_deg"])) <= FACING_RAD]
+    return min(near, key=lambda i: abs(rows[i]["bearing_deg"])) if near else None
+
+
 def score_against_ground_truth(world: World, expected: int | None
                                ) -> tuple[bool | None, int | None, list[dict[str, float]]]:
     """(target_reached, chosen_object, per-object distance and bearing) from ground truth.
 
-    The chosen object is the nearest fruit within ``REACHED_M`` (robot centre to fruit
-    centre, in the plane) that the robot faces within ``FACING_RAD``; the target is reached
-    when it is the expected one. With no object expected, target_reached is None.
+    The chosen object is :func:`chosen_object`'s; the target is reached when it is the
+    expected one. With no object expected, target_reached is None.
     """
     x, y, yaw = world.robot_pose()
     rows = []
@@ -118,9 +137,7 @@ def score_against_ground_truth(world: World, expected: int | None
         rows.append({"distance_m": round(math.hypot(dx, dy), 3),
                      "bearing_deg": round(math.degrees(math.remainder(math.atan2(dy, dx) - yaw,
                                                                       math.tau)), 1)})
-    near = [i for i, r in enumerate(rows) if r["distance_m"] <= REACHED_M
-            and abs(math.radians(r["bearing_deg"])) <= FACING_RAD]
-    chosen = min(near, key=lambda i: rows[i]["distance_m"]) if near else None
+    chosen = chosen_object(rows)
     reached = None if expected is None or expected < 0 else chosen == expected
     return reached, chosen, rows
 

@@ -16,6 +16,7 @@ from executive.evaluate import (
     shipped_suites,
 )
 from executive.report import confusion, metrics, roc, success, write_report
+from executive.runner import chosen_object
 from tests.evaluation_jobs import behave
 
 
@@ -65,6 +66,19 @@ def _row(suite, expected, outcome, reached, chosen, detector="imagination", **ex
                expected_target=expected, wall_time_s=10.0, sim_time_s=100.0,
                GoToRoom_sim_s=14.0, Search_sim_s=60.0, AlignAndApproach_sim_s=8.0, **extra)
     return row
+
+
+def test_the_robot_stopped_at_the_fruit_it_faces_most_directly_within_reach():
+    def fruit(distance_m, bearing_deg):
+        return {"distance_m": distance_m, "bearing_deg": bearing_deg}
+
+    # The apple straight ahead, a nearer banana to the side (fresh seed 223 of hall-apple).
+    assert chosen_object([fruit(0.45, 0.0), fruit(0.29, 27.2), fruit(0.94, -12.5)]) == 0
+    assert chosen_object([fruit(0.29, 27.2), fruit(0.45, -3.0)]) == 1
+    # Out of reach or not in front: not chosen.
+    assert chosen_object([fruit(0.51, 0.0), fruit(0.30, 31.0)]) is None
+    assert chosen_object([fruit(0.40, -29.0)]) == 0
+    assert chosen_object([]) is None
 
 
 def test_the_paper_s_table_3_cells():
