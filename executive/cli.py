@@ -266,7 +266,8 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
         raise UsageError(f"imagine evaluate: --workers {args.workers}: need 1 or more")
     detectors = DETECTORS if args.detector == "both" else (args.detector,)
     options = EvaluateOptions(tuple(args.suites), Path(args.out), seeds=args.seeds,
-                              workers=args.workers, detectors=detectors, backend=args.backend,
+                              seed_offset=args.seed_offset, workers=args.workers,
+                              detectors=detectors, backend=args.backend,
                               address=args.address, timeout_s=args.timeout_s,
                               threshold=args.threshold, first_match=args.first_match,
                               gancls=Path(args.gan_scores) if args.gan_scores else None,
@@ -416,6 +417,8 @@ def build_parser() -> argparse.ArgumentParser:
                         "scenario files, or files")
     p.add_argument("--seeds", type=int, default=1, help="seeds per scenario (the file's "
                    "and the ones after it)")
+    p.add_argument("--seed-offset", type=int, default=0, metavar="N",
+                   help="add N to every scenario's seed (seeds the suites' tuning never saw)")
     p.add_argument("--workers", type=int, help="worker processes (default: the cores)")
     p.add_argument("--detector", choices=("imagination", "closed-set", "both"),
                    default="both", help="which robot runs (default: both, side by side)")

@@ -95,10 +95,12 @@ def resolve(items: Sequence[str]) -> list[tuple[str, Path]]:
 
 
 def plan(items: Sequence[str], seeds: int, detectors: Sequence[str], out_dir: Path,
-         threshold: float | None = None, first_match: bool = False) -> list[RunSpec]:
+         threshold: float | None = None, first_match: bool = False,
+         seed_offset: int = 0) -> list[RunSpec]:
     """Every run of the evaluation, scenario files checked first (a bad one fails early).
 
-    Each scenario runs under its file's seed and the ``seeds - 1`` seeds after it.
+    Each scenario runs under its file's seed plus ``seed_offset`` and the ``seeds - 1``
+    seeds after it. An offset gives seeds that choosing settings on the suites never saw.
     """
     from sim_world.scenario import load_scenario
 
@@ -110,8 +112,12 @@ def plan(items: Sequence[str], seeds: int, detectors: Sequence[str], out_dir: Pa
     runs = []
     for suite, path in resolve(items):
         scenario = load_scenario(path)
+        if scenario.seed + seed_offset < 0:
+            raise EvaluationError(f"--seed-offset {seed_offset}: {path}'s seed {scenario.seed} "
+                                  "would become negative; give an offset of "
+                                  f"{-scenario.seed} or more")
         for k in range(seeds):
-            seed = scenario.seed + k
+            seed = scenario.seed + seed_offset + k
             for detector in detectors:
                 name = f"{suite}/{path.stem}-s{seed}-{detector}"
                 runs.append(RunSpec(suite, path, seed, detector, out_dir / "runs" / name,
@@ -356,6 +362,7 @@ class EvaluateOptions:
         items: Suites, folders or scenario files.
         out_dir: Where results, report and run folders go.
         seeds: Seeds per scenario.
+        seed_offset: Added to every scenario file's seed (see :func:`plan`).
         workers: Worker processes (default: the number of cores).
         detectors: Which detectors run.
         backend: ``process`` or ``ray``.
@@ -371,6 +378,7 @@ class EvaluateOptions:
     items: tuple[str, ...]
     out_dir: Path
     seeds: int = 1
+    seed_offset: int = 0
     workers: int | None = None
     detectors: tuple[str, ...] = DETECTORS
     backend: str = "process"
@@ -385,7 +393,7 @@ class EvaluateOptions:
 def plan_of(options: EvaluateOptions) -> list[RunSpec]:
     """The runs of an evaluation (checks its input; see :func:`plan`)."""
     return plan(options.items, options.seeds, options.detectors, options.out_dir,
-                options.threshold, options.first_match)
+                options.threshold, options.first_match, options.seed_offset)
 
 
 def evaluate(options: EvaluateOptions,

@@ -31,6 +31,11 @@ def test_the_shipped_suites_resolve_and_plan():
     assert {r.threshold for r in runs if r.detector == "closed-set"} == {None}
     seeds = sorted({r.seed for r in runs if r.path.stem == "greenish-orange"})
     assert seeds[1] == seeds[0] + 1
+    shifted = plan(["disambiguation"], seeds=2, detectors=("imagination",), out_dir=Path("out"),
+                   seed_offset=20)
+    assert sorted({r.seed for r in shifted if r.path.stem == "greenish-orange"}) == [
+        s + 20 for s in seeds]
+    assert all(f"-s{r.seed}-" in r.out_dir.name for r in shifted)
 
 
 def test_bad_evaluation_input_is_refused(tmp_path):
@@ -42,6 +47,8 @@ def test_bad_evaluation_input_is_refused(tmp_path):
         plan(["absent"], 0, ("imagination",), tmp_path)
     with pytest.raises(EvaluationError, match="detector 'yolo'"):
         plan(["absent"], 1, ("yolo",), tmp_path)
+    with pytest.raises(EvaluationError, match="would become negative"):
+        plan(["absent"], 1, ("imagination",), tmp_path, seed_offset=-10_000)
 
 
 def _spec(tmp_path, what):
