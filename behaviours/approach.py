@@ -9,7 +9,9 @@ Phases, one per tick:
    ahead reads the safe distance;
 4. detour, when what the laser stopped at cannot be the tracked object: the box is too
    small for even the smallest fruit at that range (``blocked_margin_m`` of range apart: a
-   banana on the floor in front of an orange two metres on). The robot turns
+   banana on the floor in front of an orange two metres on), or the laser through the
+   middle of the box reads further than straight ahead (``laser_margin_m`` apart: a
+   wardrobe's corner beside the line to an apple behind it). The robot turns
    ``detour_deg`` towards the side the laser shows clearer, drives ``detour_m``, turns back
    to its heading, drives on past the obstacle, faces the object's nearest possible place
    on its old line, re-acquires the object by matching, then aligns and approaches again;
@@ -32,9 +34,11 @@ from py_trees.common import Access, Status
 from behaviours import keys
 from behaviours.search import Match, extents_in
 from behaviours.sensors import _RobotBehaviour
+from perception.geometry import Extent, range_through
 from perception.matcher import MatchConfig, score_frame, threshold_of
 from perception.proposals import Box
 from perception.tracker import Tracker
+from sim_world.interface import Frame
 
 
 @dataclass(frozen=True)
@@ -56,8 +60,12 @@ class ApproachConfig:
             (a tracker that slid onto a wall or a doorway).
         smallest_m: The smallest fruit's largest side: a box of ``s`` pixels is of an
             object at least ``smallest_m * fx / s`` away.
-        blocked_margin_m: The stop is at an obstacle, not the object, when the object is
-            at least this much further than the laser's range ahead.
+        blocked_margin_m: The stop is at an obstacle, not the object, when the object's
+            size in pixels puts it at least this much further than the laser's range ahead.
+        laser_margin_m: The stop is at an obstacle, not the object, when the laser through
+            the middle of the object's box reads at least this much further than ahead
+            (the beams are precise to a centimetre; a fruit's front and its sides differ
+            by a few).
         detour_deg: How far the detour turns off the heading.
         detour_m: How far the detour drives out.
         pass_m: How far beyond the obstacle's range the detour drives along, before it
@@ -77,6 +85,7 @@ class ApproachConfig:
     implausible_frames: int = 3
     smallest_m: float = 0.06
     blocked_margin_m: float = 0.5
+    laser_margin_m: float = 0.15
     detour_deg: float = 60.0
     detour_m: float = 0.45
     pass_m: float = 0.3
@@ -217,8 +226,9 @@ class AlignAndApproach(_RobotBehaviour):
                 return Status.RUNNING
         if ahead <= c.safe_distance_m:
             self._robot.drive(0.0, 0.0)
-            beyond = self._object_beyond(frame, box) if self.detoured < c.detours else None
-            if beyond is not None and beyond - ahead >= c.blocked_margin_m:
+            beyond = (self._object_beyond(frame, box, ahead) if self.detoured < c.detours
+                      else None)
+            if beyond is not None:
                 self._start_detour(ahead, beyond)
                 return Status.RUNNING
             self.feedback_message = f"stopped {ahead:.2f} m from the object"
@@ -228,25 +238,45 @@ class AlignAndApproach(_RobotBehaviour):
         self.feedback_message = f"approaching, laser {ahead:.2f} m, {offset_px:+.0f} px"
         return Status.RUNNING
 
-    def _object_beyond(self, frame, box: Box) -> float | None:  # type: ignore[no-untyped-def]
-        """The least range the object in ``box`` can be at, from its size in pixels.
+    def _object_beyond(self, frame: Frame, box: Box, ahead_m: float) -> float | None:
+        """How far the object in ``box`` is, if what the laser stopped at cannot be it.
 
-        The tracker's box is widened to its smallest side (16 px), so the object's size is
-        taken from the match in this frame nearest the tracked box (without the laser's
-        size check, which measures the object at the obstacle's range). None without such
-        a match inside the tracked box, or with the box at the frame's edge (a fruit passing
-        out of view under the camera is cut, not small).
+        Two tests. Its size in pixels: the tracker's box is widened to its smallest side
+        (16 px), so the object's size is taken from the match in this frame nearest the
+        tracked box (without the laser's size check, which measures the object at the
+        obstacle's range); even the smallest fruit of that size is ``blocked_margin_m``
+        beyond the stop. Not with the box at the frame's edge: a fruit passing out of view
+        under the camera is cut, not small. And the laser's range through the middle of
+        the tracked box, where the box is of a fruit's size at that range: it reads
+        ``laser_margin_m`` beyond the stop when an obstacle beside the line of approach (a
+        wardrobe's corner) stops the robot by the beams straight ahead while the beams
+        through the object's box pass it. The larger estimate of those that pass; None
+        when neither does.
         """
+        c = self.config
+        k = frame.intrinsics
         h, w = frame.rgb.shape[:2]
-        if box.x <= 1 or box.y <= 1 or box.x + box.w >= w - 1 or box.y + box.h >= h - 1:
-            return None
+        estimates = []
         found = self._reacquire(frame, laser=False)
-        if found is None:
-            return None
-        x, y = found.centre
-        if not (box.x <= x <= box.x + box.w and box.y <= y <= box.y + box.h):
-            return None
-        return self.config.smallest_m * frame.intrinsics.fx_px / max(found.w, found.h)
+        if found is not None:
+            x, y = found.centre
+            if not (box.x <= x <= box.x + box.w and box.y <= y <= box.y + box.h):
+                found = None
+        at_edge = box.x <= 1 or box.y <= 1 or box.x + box.w >= w - 1 or box.y + box.h >= h - 1
+        if found is not None and not at_edge:
+            least = c.smallest_m * k.fx_px / max(found.w, found.h)
+            if least - ahead_m >= c.blocked_margin_m:
+                estimates.append(least)
+        sized = found or box
+        scan = self.bb.get(keys.SCAN)
+        through = range_through(sized, k.fx_px, k.cx_px, scan.angles_rad, scan.ranges_m)
+        if through is not None and through - ahead_m >= c.laser_margin_m:
+            extent = Extent(through, sized.w * through / k.fx_px, sized.h * through / k.fy_px)
+            # A box cut by the frame's edge is smaller than its object, not larger.
+            if c.match.size.admits(extent) or (
+                    at_edge and max(extent.width_m, extent.height_m) <= c.match.size.max_m):
+                estimates.append(through)
+        return max(estimates, default=None)
 
     def _start_detour(self, ahead_m: float, beyond_m: float) -> None:
         """Plan the way round.
@@ -264,7 +294,7 @@ class AlignAndApproach(_RobotBehaviour):
             clear.append(float(np.min(scan.ranges_m[sector], initial=scan.range_max_m)))
         side = 1.0 if clear[0] >= clear[1] else -1.0
         x, y, yaw = self._odometry()
-        reach = max(beyond_m, ahead_m + c.blocked_margin_m)
+        reach = max(beyond_m, ahead_m + c.laser_margin_m)
         self.legs = [("turn", yaw + side * math.radians(c.detour_deg)), ("drive", c.detour_m),
                      ("turn", yaw), ("drive", ahead_m + c.pass_m),
                      ("face", (x + reach * math.cos(yaw), y + reach * math.sin(yaw)))]

@@ -139,7 +139,7 @@ def _plots(folder: Path, rows: list[dict[str, Any]], probes: list[dict[str, Any]
         _, fpr, tpr, area = roc([p for p in probes if p["detector"] == d])
         if fpr:
             ax.plot(fpr, tpr, label=f"{d} (area {area:.2f})")
-    ax.plot([0, 1], [0, 1], ":", color="grey")
+    ax.plot([0, 1], [0, 1], ":", color="grey", label="chance")
     ax.set_xlabel("false positive rate")
     ax.set_ylabel("true positive rate")
     ax.legend(loc="lower right")

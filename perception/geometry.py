@@ -96,6 +96,29 @@ def box_extent(box: Box, fx_px: float, fy_px: float, cx_px: float,
     return Extent(reach, box.w * depth / fx_px, box.h * depth / fy_px)
 
 
+def range_through(box: Box, fx_px: float, cx_px: float, angles_rad: NDArray[np.float64],
+                  ranges_m: NDArray[np.float32], share: float = 0.5) -> float | None:
+    """How far what the middle of a box shows is: the median range of the beams through it.
+
+    Unlike :func:`box_extent`'s nearest return, a beam grazing an obstacle at the box's
+    side does not decide: the beams through the middle ``share`` of the box's bearings do
+    (the one nearest its centre when none falls there). None when no beam is within the
+    box's bearings.
+    """
+    left = math.atan2(cx_px - box.x, fx_px)
+    right = math.atan2(cx_px - (box.x + box.w), fx_px)
+    if len(angles_rad) == 0:
+        return None
+    step = float(np.min(np.abs(np.diff(angles_rad)))) if len(angles_rad) > 1 else 0.0
+    if not ((angles_rad >= right - step / 2) & (angles_rad <= left + step / 2)).any():
+        return None
+    centre, half = 0.5 * (left + right), 0.5 * share * (left - right)
+    middle = np.abs(angles_rad - centre) <= half
+    if not middle.any():
+        middle = np.abs(angles_rad - centre) == np.min(np.abs(angles_rad - centre))
+    return float(np.median(ranges_m[middle]))
+
+
 def box_bearing(box: Box, fx_px: float, cx_px: float) -> float:
     """Bearing of a box's centre from the camera's axis (radians, positive to the left)."""
     return math.atan2(cx_px - (box.x + 0.5 * box.w), fx_px)

@@ -46,11 +46,11 @@ class StubSimilarity:
         return np.array(out, np.float32)
 
 
-def _orange_at(robot, radius_m=OBJECT_RADIUS_M):
-    """Frames with an orange disc where the object at OBJECT_XY would appear, if in view."""
+def _orange_at(robot, radius_m=OBJECT_RADIUS_M, xy=OBJECT_XY):
+    """Frames with an orange disc where an object at ``xy`` would appear, if in view."""
     def render(yaw, zoom):
         frame = np.full((240, 320, 3), (120, 120, 125), np.uint8)
-        dx, dy = OBJECT_XY[0] - robot.x, OBJECT_XY[1] - robot.y
+        dx, dy = xy[0] - robot.x, xy[1] - robot.y
         bearing = math.remainder(math.atan2(dy, dx) - yaw, math.tau)
         if abs(bearing) < math.radians(38) / zoom:
             u = int(160 - FX * zoom * math.tan(bearing))
@@ -324,6 +324,30 @@ def test_an_obstacle_in_front_of_the_object_is_driven_round_not_taken_for_it():
     assert any(m.startswith("blocked 0.") and "detour to the" in m for m in messages)
     assert math.dist((robot.x, robot.y), OBJECT_XY) < OBJECT_RADIUS_M + 0.45
     assert robot.commands[-1] == (0.0, 0.0)
+
+
+def test_an_obstacle_beside_the_line_of_approach_is_driven_round():
+    # An orange 1.4 m ahead, large enough in pixels that its size alone allows it to be
+    # at the stop; a post's corner just right of the line 0.55 m on stops the laser's
+    # beams straight ahead while the beams through the orange's box pass it.
+    near = (1.4, 0.0, OBJECT_RADIUS_M)
+    robot = FakeRobot(objects=(near, (0.55, -0.05, 0.03)))
+    robot.frames = _orange_at(robot, xy=near[:2])
+    bb = _blackboard()
+    _match_the_orange_in_view(robot, bb)
+    approach = AlignAndApproach(ApproachConfig(safe_distance_m=0.3))
+    messages = []
+    approach.setup(robot=robot)
+    camera = Camera2BB()
+    camera.setup(robot=robot)
+    for _ in range(1500):
+        _tick(approach, robot, bb, camera)
+        messages.append(approach.feedback_message)
+        if approach.status in (Status.SUCCESS, Status.FAILURE):
+            break
+    assert approach.status == Status.SUCCESS
+    assert any(m.startswith("blocked 0.") and "detour to the left" in m for m in messages)
+    assert math.dist((robot.x, robot.y), near[:2]) < OBJECT_RADIUS_M + 0.45
 
 
 def test_a_stop_at_the_object_itself_is_no_obstacle():

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from perception.colours import histogram_agreement, lab_histogram, object_mask
-from perception.geometry import Extent, SizePrior, box_extent, box_position
+from perception.geometry import Extent, SizePrior, box_extent, box_position, range_through
 from perception.matcher import Imagined, MatchConfig, score_frame
 from perception.proposals import Box
 from perception.similarity import DeepSimilarity
@@ -59,6 +59,23 @@ def test_no_beam_in_the_bearings_gives_no_extent():
     narrow = np.radians(np.arange(-10, 11, dtype=np.float64))
     assert box_extent(Box(0, 0, 10, 10), FX, FX, 160.0, narrow,
                       np.full(len(narrow), 2.0, np.float32)) is None
+
+
+def test_the_range_through_a_box_is_its_middle_beams_not_a_grazing_one():
+    # A 40 px box about the centre column spans about +-6 degrees: the fruit 1.2 m away
+    # fills its middle; an obstacle's corner 0.3 m away grazes its right side.
+    box = Box(140, 100, 40, 40)
+    scan = _scan(5.0, [(-3, 3, 1.2), (-7, -5, 0.3)])
+    assert box_extent(box, FX, FX, 160.0, ANGLES, scan).range_m == pytest.approx(0.3)
+    assert range_through(box, FX, 160.0, ANGLES, scan) == pytest.approx(1.2)
+    # A box narrower than a beam's spacing takes the beam nearest its centre.
+    u = 160 - FX * math.tan(math.radians(10.4))
+    thin = Box(round(u) - 1, 100, 2, 10)
+    assert range_through(thin, FX, 160.0, ANGLES, _scan(5.0, [(10, 10, 2.0)])) \
+        == pytest.approx(2.0)
+    narrow = np.radians(np.arange(-10, 11, dtype=np.float64))
+    assert range_through(Box(0, 0, 10, 10), FX, 160.0, narrow,
+                         np.full(len(narrow), 2.0, np.float32)) is None
 
 
 def test_the_size_prior():
