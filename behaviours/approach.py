@@ -2,7 +2,8 @@
 
 Phases, one per tick:
 1. start: the match's box is carried into a plain (zoom 1) frame (a magnified box scales
-   about the image centre by 1/zoom) and the tracker starts on it;
+   about the image centre by 1/zoom) and the tracker starts on it, on the first plain frame
+   rendered after a magnified match (not the magnified frame the search left);
 2. align: turn towards the side the box is on until its centre is within ``align_px`` of
    the frame's centre column;
 3. approach: drive straight (steering gently on the tracked box) until the laser straight
@@ -134,12 +135,18 @@ class AlignAndApproach(_RobotBehaviour):
         self.detoured = 0
         self.legs: list[tuple[str, float | tuple[float, float]]] = []
         self.leg_from: tuple[float, float] | None = None
+        self.magnified_until_s: float | None = None
 
     def initialise(self) -> None:
         """Take the match; the tracker starts on the next plain frame."""
         match: Match | None = self.bb.get(keys.MATCH)
         self.box = None if match is None else unzoom(match.candidate.box, match.zoom,
                                                      match.width_px, match.height_px)
+        # A magnified match's own frame is still on the blackboard in the tick the search
+        # succeeds; the box is in plain-frame coordinates now, so the tracker waits for a
+        # plain frame rendered after it.
+        self.magnified_until_s = (match.stamp_s if match is not None and match.zoom != 1.0
+                                  else None)
         self.tracker = Tracker()
         self.tracking = False
         self.phase = "start"
@@ -175,6 +182,11 @@ class AlignAndApproach(_RobotBehaviour):
         if frame is None:
             self._robot.drive(0.0, 0.0)
             self.feedback_message = "waiting for a frame"
+            return Status.RUNNING
+        if self.phase == "start" and self.magnified_until_s is not None \
+                and frame.stamp_s <= self.magnified_until_s:
+            self._robot.drive(0.0, 0.0)
+            self.feedback_message = "waiting for a plain frame"
             return Status.RUNNING
         if self.phase == "start":
             self.tracker.start(frame.rgb, self._clip(self.box, frame.rgb))

@@ -55,7 +55,7 @@ def _orange_at(robot, radius_m=OBJECT_RADIUS_M, xy=OBJECT_XY):
         if abs(bearing) < math.radians(38) / zoom:
             u = int(160 - FX * zoom * math.tan(bearing))
             radius = int(min(40, FX * radius_m / max(0.3, math.hypot(dx, dy))) * zoom)
-            cv2.circle(frame, (u, 150), radius, (235, 130, 20), -1)
+            cv2.circle(frame, (u, round(120 + 30 * zoom)), radius, (235, 130, 20), -1)
         return frame
     return render
 
@@ -360,6 +360,32 @@ def test_a_stop_at_the_object_itself_is_no_obstacle():
     statuses = _run(approach, robot, bb, 400)
     assert statuses[-1] == Status.SUCCESS and approach.detoured == 0
     assert 0.2 <= OBJECT_XY[0] - robot.x - 0.05 <= 0.32
+
+
+def test_a_magnified_match_is_tracked_from_the_first_plain_frame():
+    # The search's magnified frame is still on the blackboard in the tick the approach
+    # starts; the box carried to plain coordinates must not start the tracker on it.
+    robot = FakeRobot(ahead_m=lambda x: OBJECT_XY[0] - x - 0.05, objects=(OBJECT,))
+    robot.frames = _orange_at(robot)
+    robot.yaw = math.radians(4)
+    bb = _blackboard()
+    zoomed = robot.camera(zoom=2.0)
+    ys, xs = np.nonzero(zoomed.rgb[..., 0] > 200)
+    box = Box(int(xs.min()), int(ys.min()), int(np.ptp(xs)) + 1, int(np.ptp(ys)) + 1)
+    camera = Camera2BB()
+    camera.setup(robot=robot)
+    bb.set(keys.MATCH, Match(Candidate(box, 0.9, 0.9), 2.0, zoomed.stamp_s, 320, 240))
+    bb.set(keys.CAMERA, zoomed)
+    approach = AlignAndApproach(ApproachConfig(safe_distance_m=0.3))
+    approach.setup(robot=robot)
+    approach.tick_once()  # the tick the search succeeded in, its frame still there
+    robot.step()
+    assert approach.tracker.box is None and approach.phase == "start"
+    _tick(approach, robot, bb, camera)
+    plain = robot.camera().rgb
+    ys, xs = np.nonzero(plain[..., 0] > 200)
+    x, y = approach.tracker.box.centre
+    assert abs(x - xs.mean()) < 3 and abs(y - ys.mean()) < 3
 
 
 def test_a_magnified_box_maps_back_about_the_centre():
