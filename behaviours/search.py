@@ -107,7 +107,11 @@ class RotateScan(_RobotBehaviour):
             view (the proposals' edges move with every pixel).
 
     Blackboard variables:
-        /sensors/camera [r], /sensors/scan [r], /localisation/pose [r]
+        /sensors/camera [r], /sensors/scan [r], /localisation/pose [r]: the pose places
+            matches in the map.
+        /sensors/odometry [r]: the turn's angle and the best match's heading (the
+            localiser's heading can jump while turning in place, which counted as turning:
+            turns ended after a few frames).
         /imagination/reference [r]: what boxes are scored against.
         /sensors/camera_request [w]: a frame at this zoom, every tick.
         /search/candidates [w]: the last frame's scored boxes.
@@ -133,7 +137,7 @@ class RotateScan(_RobotBehaviour):
         self.ticks = 0
         self.angular_radps = angular_radps
         self.config = config or MatchConfig()
-        for key in (keys.CAMERA, keys.SCAN, keys.POSE, keys.REFERENCE):
+        for key in (keys.CAMERA, keys.SCAN, keys.POSE, keys.ODOMETRY, keys.REFERENCE):
             self.bb.register_key(key, access=Access.READ)
         for key in (keys.CAMERA_REQUEST, keys.CANDIDATES, keys.MATCH, keys.ROTATIONS,
                     keys.REJECTED):
@@ -145,6 +149,10 @@ class RotateScan(_RobotBehaviour):
         self.turned_rad = 0.0
         self.last_yaw: float | None = None
         self.frames = 0
+        # Frames are scored once this behaviour has asked for one: in the tick it starts,
+        # the blackboard may still hold the frame another one asked for (the plain turn's,
+        # when the magnified turn starts), at another zoom than the match would record.
+        self.asked = False
 
     def initialise(self) -> None:
         """Start a turn from the current heading."""
@@ -154,6 +162,7 @@ class RotateScan(_RobotBehaviour):
         self.ticks = 0
         self.best = None
         self.confirming = 0
+        self.asked = False
         self.bb.set(keys.MATCH, None)
 
     def _accept(self, match: Candidate, frame: Frame) -> Status:
@@ -208,13 +217,13 @@ class RotateScan(_RobotBehaviour):
 
     def update(self) -> Status:
         """RUNNING while turning; SUCCESS on a match; FAILURE after a full turn without one."""
-        yaw = self._pose()[2]
+        yaw = float(self.bb.get(keys.ODOMETRY).yaw_rad)
         if self.best is not None and self.turned_rad >= math.tau:
             return self._return_to_best(yaw, *self.best)
         if self.last_yaw is not None:
             self.turned_rad += abs(math.remainder(yaw - self.last_yaw, math.tau))
         self.last_yaw = yaw
-        frame = self.bb.get(keys.CAMERA)
+        frame = self.bb.get(keys.CAMERA) if self.asked else None
         if frame is not None:
             self.frames += 1
             match = self._score(frame)
@@ -234,6 +243,7 @@ class RotateScan(_RobotBehaviour):
             return Status.FAILURE
         if self.ticks % self.frame_every == 0:
             self.bb.set(keys.CAMERA_REQUEST, self.zoom)
+            self.asked = True
         self.ticks += 1
         self._robot.drive(0.0, self.angular_radps)
         best = self.bb.get(keys.CANDIDATES)

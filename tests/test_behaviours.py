@@ -144,6 +144,54 @@ def test_rotate_scan_stops_on_the_tick_a_frame_matches():
     assert robot.commands[-1] == (0.0, 0.0)
 
 
+def test_a_turn_scores_only_the_frames_it_asked_for():
+    # The magnified turn starts in the tick the plain one ended, whose plain frame is still
+    # on the blackboard: matched there, the box would be recorded as a magnified one.
+    robot = FakeRobot(objects=(OBJECT,))
+    robot.frames = _orange_at(robot)
+    bb = _blackboard()
+    camera = Camera2BB()
+    camera.setup(robot=robot)
+    plain = robot.camera()
+    bb.set(keys.CAMERA, plain)
+    bb.set(keys.POSE, np.array([robot.x, robot.y, robot.yaw]))
+    bb.set(keys.ODOMETRY, robot.odometry())
+    bb.set(keys.SCAN, robot.scan())
+    scan = RotateScan(2.0, 0.5, MatchConfig(threshold=0.5), whole_turn=False)
+    scan.setup(robot=robot)
+    scan.tick_once()
+    assert scan.status == Status.RUNNING
+    robot.step()
+    statuses = [_tick(scan, robot, bb, camera) for _ in range(100)
+                if scan.status != Status.SUCCESS]
+    assert statuses[-1] == Status.SUCCESS
+    match = bb.get(keys.MATCH)
+    _, xs = np.nonzero(plain.rgb[..., 0] > 200)
+    assert match.zoom == 2.0 and match.candidate.box.w > 1.6 * (np.ptp(xs) + 1)
+
+
+def test_a_turn_is_measured_on_the_odometry_not_the_jumping_localiser():
+    # The localiser's heading jumps by 2.5 rad and back while the robot turns in place;
+    # counted as turning, that ended turns after a few frames.
+    robot = FakeRobot()
+    bb = _blackboard()
+    scan, camera = _rotate_scan(robot, bb, whole_turn=True)
+    turned = 0.0
+    for tick in range(400):
+        jump = 2.5 if 20 <= tick < 30 else 0.0
+        bb.set(keys.POSE, np.array([robot.x, robot.y, robot.yaw + jump]))
+        bb.set(keys.ODOMETRY, robot.odometry())
+        bb.set(keys.SCAN, robot.scan())
+        camera.tick_once()
+        scan.tick_once()
+        turned += abs(robot.w) * robot.dt_s
+        robot.step()
+        if scan.status == Status.FAILURE:
+            break
+    assert scan.status == Status.FAILURE
+    assert turned == pytest.approx(2 * math.pi, abs=0.1)
+
+
 WEAK, STRONG = 0.1, 0.2
 
 
