@@ -87,7 +87,8 @@ def _cmd_dataset(args: argparse.Namespace) -> int:
 
     try:
         config = DatasetConfig(per_class=args.per_class, seed=args.seed, size_px=args.size,
-                               framing=args.framing, recoloured=args.recoloured)
+                               framing=args.framing, recoloured=args.recoloured,
+                               tinged=args.tinged)
     except ValueError as e:
         raise UsageError(f"imagine dataset: {e}") from e
     out = Path(args.out)
@@ -366,6 +367,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="also N images of each recoloured class (fresh fruit in colours the "
                    "world never gives their kind, e.g. a blue apple; never a held-out pair), "
                    "so that colour words are learned apart from kinds (default: 0, none)")
+    p.add_argument("--tinged", type=int, default=0, metavar="N",
+                   help="also N images of each tinged class (a banana with a greenish tinge, "
+                   "an orange with a reddish tinge: a tinge word on a kind other than its "
+                   "held-out one), labelled with their kind's fresh class (default: 0, none)")
     p.set_defaults(run=_cmd_dataset)
 
     p = sub.add_parser("train", help="train a text-to-image GAN")

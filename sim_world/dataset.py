@@ -77,6 +77,22 @@ RECOLOURED_CLASSES: dict[str, tuple[str, str]] = {
 }
 _FRESH_VARIANT = {"apple": "red", "orange": "fresh", "banana": "yellow"}
 
+# Tinged fruit (an option of the data set, off by default): a fresh fruit whose peel is turned
+# part of the way towards another colour and captioned with that colour as a tinge or a
+# blend, so that the generator sees what "greenish" and "reddish" do to a kind's own colour
+# rather than only whole-peel colours. Each tinge word is shown on a kind other than its
+# held-out one ("greenish" on bananas, "reddish" on oranges), and no peel comes within 60
+# degrees of hue of a held-out pair of its kind. The images are labelled with their kind's
+# fresh class (the discriminator's class head tells kinds and freshness; the tinge is in the
+# words), so a training state of the eight classes resumes on them.
+TINGED_CLASSES: dict[str, tuple[str, float]] = {
+    # tinged class: (kind, peel hue in degrees; the fresh peel's is about 53 for bananas, 31
+    # for oranges)
+    "greenish banana": ("banana", 68.0),
+    "reddish orange": ("orange", 14.0),
+}
+_FRESH_CLASS = {"apple": "fresh apple", "orange": "fresh orange", "banana": "fresh banana"}
+
 # Words for each (kind, variant): colours, skin texture, freshness.
 _COLOURS = {
     ("apple", "red"): ("red", "bright red", "deep red", "crimson"),
@@ -91,6 +107,11 @@ _COLOURS = {
     ("banana", "green"): ("green", "unripe green", "light green", "bright green"),
     ("banana", "reddish"): ("red", "reddish", "dark red", "maroon"),
     ("banana", "rotten"): ("brown", "brown and black", "dark brown", "yellow and brown"),
+    # tinged classes (TINGED_CLASSES)
+    ("banana", "greenish"): ("yellow with a greenish tinge", "greenish yellow",
+                             "yellow and green", "green and yellow"),
+    ("orange", "reddish"): ("orange with a reddish tinge", "reddish orange", "red and orange",
+                            "orange and red"),
 }
 _TEXTURES = {
     "apple": ("smooth skin", "shiny skin", "glossy skin", "a short stem"),
@@ -221,6 +242,8 @@ class DatasetConfig:
         recoloured: Images of each of :data:`RECOLOURED_CLASSES`, rendered after the
             training classes from their own random stream (0: none; the training classes'
             images are the same either way).
+        tinged: Images of each of :data:`TINGED_CLASSES`, rendered last from their own
+            stream (0: none).
     """
 
     per_class: int = 300
@@ -231,15 +254,16 @@ class DatasetConfig:
     classes: tuple[str, ...] = tuple(TRAINING_CLASSES)
     framing: str = "sphere"
     recoloured: int = 0
+    tinged: int = 0
 
     def __post_init__(self) -> None:
         if self.framing not in FRAMINGS:
             raise ValueError(f"framing {self.framing!r}: allowed {', '.join(FRAMINGS)}")
         if self.per_class < 1 or self.views_per_instance < 1:
             raise ValueError("per_class and views_per_instance must be at least 1")
-        if self.recoloured < 0:
-            raise ValueError(f"recoloured {self.recoloured}: give 0 (none) or more images "
-                             "per recoloured class")
+        if self.recoloured < 0 or self.tinged < 0:
+            raise ValueError(f"recoloured {self.recoloured}, tinged {self.tinged}: give 0 "
+                             "(none) or more images per recoloured or tinged class")
         if not 16 <= self.size_px <= 512:
             raise ValueError(f"size_px {self.size_px}: allowed 16..512")
         unknown = [c for c in self.classes if c not in TRAINING_CLASSES]
@@ -249,7 +273,8 @@ class DatasetConfig:
     @property
     def images(self) -> int:
         """How many images the set holds."""
-        return self.per_class * len(self.classes) + self.recoloured * len(RECOLOURED_CLASSES)
+        return (self.per_class * len(self.classes) + self.recoloured * len(RECOLOURED_CLASSES)
+                + self.tinged * len(TINGED_CLASSES))
 
 
 def _direction(elevation: float, azimuth: float) -> np.ndarray:
@@ -459,8 +484,9 @@ class _ClassPlan:
     hue_deg: float | None = None
 
 
-def _plans(config: DatasetConfig) -> tuple[list[_ClassPlan], list[_ClassPlan]]:
-    """The training classes and the recoloured ones, in rendering order."""
+def _plans(config: DatasetConfig
+           ) -> tuple[list[_ClassPlan], list[_ClassPlan], list[_ClassPlan]]:
+    """The training classes, the recoloured ones and the tinged ones, in rendering order."""
     base = config.seed * 1_000_000
     chosen = [(name, TRAINING_CLASSES[name]) for name in config.classes]
     training = [_ClassPlan(name, kind, variant, variant, config.per_class, base + i * 10_000)
@@ -469,7 +495,11 @@ def _plans(config: DatasetConfig) -> tuple[list[_ClassPlan], list[_ClassPlan]]:
                              base + (100 + i) * 10_000, RECOLOURS[colour][0])
                   for i, (name, (kind, colour)) in enumerate(RECOLOURED_CLASSES.items())
                   if config.recoloured]
-    return training, recoloured
+    # A tinged image's class is its kind's fresh class; its words carry the tinge.
+    tinged = [_ClassPlan(_FRESH_CLASS[kind], kind, _FRESH_VARIANT[kind], name.split()[0],
+                         config.tinged, base + (200 + i) * 10_000, hue)
+              for i, (name, (kind, hue)) in enumerate(TINGED_CLASSES.items()) if config.tinged]
+    return training, recoloured, tinged
 
 
 def render_dataset(out_dir: Path, config: DatasetConfig | None = None,
@@ -481,13 +511,13 @@ def render_dataset(out_dir: Path, config: DatasetConfig | None = None,
     config = config or DatasetConfig()
     images = out_dir / "images"
     images.mkdir(parents=True, exist_ok=True)
-    training, recoloured = _plans(config)
+    training, recoloured, tinged = _plans(config)
     total = config.images
     done = 0
     with FruitStudio(cache_dir) as studio, (out_dir / "captions.jsonl").open("w") as lines:
         # Recoloured classes last, from their own stream: the training classes are the same
         # images with or without them.
-        for plans, stream in ((training, 303), (recoloured, 304)):
+        for plans, stream in ((training, 303), (recoloured, 304), (tinged, 305)):
             rng = np.random.default_rng([config.seed, stream])
             for plan in plans:
                 size_ratio = 1.0
@@ -510,6 +540,7 @@ def render_dataset(out_dir: Path, config: DatasetConfig | None = None,
     meta = {"generator": "robot-can-imagine sim_world.dataset", "images": done,
             "config": {**config.__dict__, "classes": list(config.classes)},
             "recoloured_classes": [plan.name for plan in recoloured],
+            "tinged_classes": list(TINGED_CLASSES) if tinged else [],
             "held_out": [list(h) for h in HELD_OUT]}
     (out_dir / "dataset.json").write_text(json.dumps(meta, indent=2))
     return done

@@ -10,6 +10,7 @@ from sim_world.dataset import (
     HELD_OUT,
     RECOLOURED_CLASSES,
     RECOLOURS,
+    TINGED_CLASSES,
     TRAINING_CLASSES,
     DatasetConfig,
     attributes_for,
@@ -122,6 +123,20 @@ def test_recoloured_classes_stay_far_from_the_held_out_pairs():
                 assert not any(banned in w for w in words), (name, words)
 
 
+def test_tinged_classes_stay_far_from_the_held_out_pairs_and_name_their_tinge():
+    for name, (kind, hue) in TINGED_CLASSES.items():
+        tinge = name.split()[0]
+        assert (kind, tinge) not in HELD_OUT and kind in name
+        for (held_kind, variant), held_hue in _HELD_OUT_HUES.items():
+            if held_kind == kind:
+                assert _hue_gap(hue, held_hue) >= 60.0, (name, variant)
+        words = {attributes_for(kind, tinge, 1.0, np.random.default_rng(k)).colour
+                 for k in range(40)}
+        banned = {"orange": "green", "banana": "red", "apple": "yellow"}[kind]
+        assert not any(banned in w for w in words)
+        assert any(tinge in w for w in words)
+
+
 def test_recolouring_turns_the_peel_and_keeps_the_stem_band_and_shading():
     rng = np.random.default_rng(0)
     texture = np.zeros((256, 64, 3), np.uint8)
@@ -161,6 +176,20 @@ def test_recoloured_images_come_after_the_same_training_images(tmp_path):
     assert meta["recoloured_classes"] == list(RECOLOURED_CLASSES)
     with pytest.raises(ValueError, match="recoloured -1"):
         DatasetConfig(recoloured=-1)
+
+
+def test_tinged_images_come_last_labelled_with_their_kinds_fresh_class(tmp_path):
+    config = DatasetConfig(per_class=1, classes=("fresh orange",), tinged=1)
+    assert render_dataset(tmp_path, config) == config.images == 1 + len(TINGED_CLASSES)
+    rows = [json.loads(line) for line in (tmp_path / "captions.jsonl").read_text().splitlines()]
+    assert [r["class"] for r in rows] == ["fresh orange", "fresh banana", "fresh orange"]
+    assert [r["attributes"]["variant"] for r in rows[1:]] == ["greenish", "reddish"]
+    assert json.loads((tmp_path / "dataset.json").read_text())["tinged_classes"] == list(
+        TINGED_CLASSES)
+    hue = np.asarray(Image.open(tmp_path / "images/00002.png").convert("HSV"))[..., 0]
+    plain = np.asarray(Image.open(tmp_path / "images/00000.png").convert("HSV"))[..., 0]
+    # The reddish orange's peel is redder (lower hue) than the plain orange's.
+    assert np.median(hue[24:40, 24:40]) < np.median(plain[24:40, 24:40])
 
 
 def test_the_elongated_framing_frames_bananas_by_their_picture_and_round_fruit_by_sphere(
