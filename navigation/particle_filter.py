@@ -14,7 +14,10 @@
   likelihood; while the short one falls under the long one, random particles are injected.
   They are drawn the way Mixture MCL's dual proposal draws them (Thrun, Fox, Burgard,
   Dellaert 2001): many uniform candidates, importance-resampled by how well they explain the
-  current scan, so that a kidnapped robot is found in a few updates rather than by chance.
+  current scan, so that a kidnapped robot is found in a few updates rather than by chance;
+  half of them are drawn about the current estimate instead, for the commoner case of a
+  robot pushed a little off its odometry (a bump), which look-alike places elsewhere in the
+  house would otherwise win.
 - Estimate: the weighted mean (circular for the heading) of the strongest cluster, with the
   covariance of that cluster.
 
@@ -89,6 +92,8 @@ class FilterConfig:
         resample_ess_share: Resample when the effective sample size falls under this share.
         alpha_slow: Long-term likelihood average rate (augmented MCL).
         alpha_fast: Short-term likelihood average rate (augmented MCL).
+        recovery_std: Spread (x m, y m, yaw rad) of the half of the injected particles drawn
+            about the current estimate; the other half are drawn where the scan fits.
         motion: Motion noise.
         sensor: Sensor model.
     """
@@ -98,6 +103,7 @@ class FilterConfig:
     resample_ess_share: float = 0.5
     alpha_slow: float = 0.002
     alpha_fast: float = 0.1
+    recovery_std: tuple[float, float, float] = (0.25, 0.25, 0.35)
     motion: MotionNoise = field(default_factory=MotionNoise)
     sensor: SensorModel = field(default_factory=SensorModel)
 
@@ -346,6 +352,7 @@ class ParticleFilter:
 
     def _resample(self, inject: float) -> None:
         n = len(self.particles)
+        centre = self.estimate()[0] if inject > 0 else None
         keep = systematic_resample(self.weights, self.rng)
         if n > self.config.particles and self._converged(keep):
             n = self.config.particles  # a converged global cloud shrinks to the usual size
@@ -354,9 +361,25 @@ class ParticleFilter:
         count = int(self.rng.binomial(n, min(inject, 0.5))) if inject > 0 else 0
         if count:
             slots = self.rng.choice(n, size=count, replace=False)
-            self.particles[slots] = self._scan_guided_poses(count)
+            # Half the new particles near the current estimate, half anywhere the scan fits:
+            # a robot pushed or slipping (a bump the odometry does not see) leaves the cloud
+            # a little off, and a fit that falls for that is mended near by, where look-alike
+            # places elsewhere in the house would otherwise take over the estimate.
+            local = count // 2
+            assert centre is not None
+            self.particles[slots[:local]] = self._poses_near(centre, local)
+            self.particles[slots[local:]] = self._scan_guided_poses(count - local)
         self.weights = np.full(n, 1.0 / n)
         self.resampled = True
+
+    def _poses_near(self, centre: NDArray[np.float64], count: int) -> NDArray[np.float64]:
+        """Poses scattered about ``centre`` (x, y, yaw) by ``recovery_std``."""
+        x, y, yaw = (float(v) for v in centre)
+        std = self.config.recovery_std
+        poses = np.column_stack([self.rng.normal(x, std[0], count),
+                                 self.rng.normal(y, std[1], count),
+                                 _wrap(self.rng.normal(yaw, std[2], count))])
+        return poses
 
     def _scan_guided_poses(self, count: int) -> NDArray[np.float64]:
         """Random poses drawn in proportion to how well they explain the last scan."""
