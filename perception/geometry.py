@@ -67,6 +67,16 @@ class SizePrior:
         return self.min_m <= side <= self.max_m
 
 
+def _bearings(box: Box, fx_px: float, cx_px: float, angles_rad: NDArray[np.float64]
+              ) -> tuple[float, float, NDArray[np.bool_]]:
+    """A box's left and right bearings and the beams within them (half a spacing wider)."""
+    left = math.atan2(cx_px - box.x, fx_px)
+    right = math.atan2(cx_px - (box.x + box.w), fx_px)
+    step = float(np.min(np.abs(np.diff(angles_rad)))) if len(angles_rad) > 1 else 0.0
+    inside = (angles_rad >= right - step / 2) & (angles_rad <= left + step / 2)
+    return left, right, inside
+
+
 def box_extent(box: Box, fx_px: float, fy_px: float, cx_px: float,
                angles_rad: NDArray[np.float64], ranges_m: NDArray[np.float32]
                ) -> Extent | None:
@@ -84,10 +94,7 @@ def box_extent(box: Box, fx_px: float, fy_px: float, cx_px: float,
         The extent, or None when no beam falls within the box's bearings (a box outside
         the laser's field).
     """
-    left = math.atan2(cx_px - box.x, fx_px)
-    right = math.atan2(cx_px - (box.x + box.w), fx_px)
-    step = float(np.min(np.abs(np.diff(angles_rad)))) if len(angles_rad) > 1 else 0.0
-    inside = (angles_rad >= right - step / 2) & (angles_rad <= left + step / 2)
+    left, right, inside = _bearings(box, fx_px, cx_px, angles_rad)
     if not inside.any():
         return None
     reach = float(np.min(ranges_m[inside]))
@@ -105,12 +112,8 @@ def range_through(box: Box, fx_px: float, cx_px: float, angles_rad: NDArray[np.f
     (the one nearest its centre when none falls there). None when no beam is within the
     box's bearings.
     """
-    left = math.atan2(cx_px - box.x, fx_px)
-    right = math.atan2(cx_px - (box.x + box.w), fx_px)
-    if len(angles_rad) == 0:
-        return None
-    step = float(np.min(np.abs(np.diff(angles_rad)))) if len(angles_rad) > 1 else 0.0
-    if not ((angles_rad >= right - step / 2) & (angles_rad <= left + step / 2)).any():
+    left, right, inside = _bearings(box, fx_px, cx_px, angles_rad)
+    if not inside.any():
         return None
     centre, half = 0.5 * (left + right), 0.5 * share * (left - right)
     middle = np.abs(angles_rad - centre) <= half
