@@ -349,6 +349,21 @@ def test_align_turns_towards_the_box_then_stops_at_the_safe_distance(side):
     assert robot.commands[-1] == (0.0, 0.0)
 
 
+def _approach_with_messages(robot, bb, ticks=1500):
+    """An approach (safe distance 0.3 m) ticked until it ends, and its feedback messages."""
+    approach = AlignAndApproach(ApproachConfig(safe_distance_m=0.3))
+    messages = []
+    approach.setup(robot=robot)
+    camera = Camera2BB()
+    camera.setup(robot=robot)
+    for _ in range(ticks):
+        _tick(approach, robot, bb, camera)
+        messages.append(approach.feedback_message)
+        if approach.status in (Status.SUCCESS, Status.FAILURE):
+            break
+    return approach, messages
+
+
 def test_an_obstacle_in_front_of_the_object_is_driven_round_not_taken_for_it():
     # A small orange 3 m ahead; something low on the floor 0.8 m ahead, in the laser's plane
     # and not in the picture. The laser stops the approach at it, where the orange's box is
@@ -358,16 +373,7 @@ def test_an_obstacle_in_front_of_the_object_is_driven_round_not_taken_for_it():
     robot.frames = _orange_at(robot, radius_m=0.06)
     bb = _blackboard()
     _match_the_orange_in_view(robot, bb)
-    approach = AlignAndApproach(ApproachConfig(safe_distance_m=0.3))
-    messages = []
-    approach.setup(robot=robot)
-    camera = Camera2BB()
-    camera.setup(robot=robot)
-    for _ in range(1500):
-        _tick(approach, robot, bb, camera)
-        messages.append(approach.feedback_message)
-        if approach.status in (Status.SUCCESS, Status.FAILURE):
-            break
+    approach, messages = _approach_with_messages(robot, bb)
     assert approach.status == Status.SUCCESS
     assert any(m.startswith("blocked 0.") and "detour to the" in m for m in messages)
     assert math.dist((robot.x, robot.y), OBJECT_XY) < OBJECT_RADIUS_M + 0.45
@@ -383,16 +389,7 @@ def test_an_obstacle_beside_the_line_of_approach_is_driven_round():
     robot.frames = _orange_at(robot, xy=near[:2])
     bb = _blackboard()
     _match_the_orange_in_view(robot, bb)
-    approach = AlignAndApproach(ApproachConfig(safe_distance_m=0.3))
-    messages = []
-    approach.setup(robot=robot)
-    camera = Camera2BB()
-    camera.setup(robot=robot)
-    for _ in range(1500):
-        _tick(approach, robot, bb, camera)
-        messages.append(approach.feedback_message)
-        if approach.status in (Status.SUCCESS, Status.FAILURE):
-            break
+    approach, messages = _approach_with_messages(robot, bb)
     assert approach.status == Status.SUCCESS
     assert any(m.startswith("blocked 0.") and "detour to the left" in m for m in messages)
     assert math.dist((robot.x, robot.y), near[:2]) < OBJECT_RADIUS_M + 0.45
