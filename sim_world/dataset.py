@@ -91,7 +91,9 @@ TINGED_CLASSES: dict[str, tuple[str, float]] = {
     "greenish banana": ("banana", 68.0),
     "reddish orange": ("orange", 14.0),
 }
-_FRESH_CLASS = {"apple": "fresh apple", "orange": "fresh orange", "banana": "fresh banana"}
+# Each kind's fresh training class (its fresh variant's), the tinged images' label.
+_FRESH_CLASS = {kind: name for name, (kind, variant) in TRAINING_CLASSES.items()
+                if variant == _FRESH_VARIANT[kind]}
 
 # Words for each (kind, variant): colours, skin texture, freshness.
 _COLOURS = {
