@@ -9,13 +9,14 @@ to come into view first, not the one that looks most like what was imagined. Wit
 ``whole_turn=False`` it stops on the first frame whose best box passes (the paper's Algorithm
 2, a shorter search). The magnified variant renders through the camera's optical zoom (see
 perception.magnify). A full turn without a match is a FAILURE, so a selector can move on to
-the magnified turn and then to the corner tour.
+the magnified turn and then to the corner tour. Boxes the laser places outside the commanded
+room (a fruit seen through a doorway) are not matched: the command asks for that room's.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 
 from py_trees.common import Access, Status
@@ -25,6 +26,7 @@ from behaviours.sensors import _RobotBehaviour
 from perception.geometry import Extent, box_bearing, box_extent, box_position
 from perception.matcher import Candidate, MatchConfig, best_match, score_frame, threshold_of
 from perception.proposals import Box
+from sim_world.house import Box2D
 from sim_world.interface import Frame, LaserScan
 
 
@@ -82,6 +84,17 @@ def extents_in(frame: Frame, scan: LaserScan | None) -> Callable[[Box], Extent |
     return extent
 
 
+ROOM_MARGIN_M = 0.3
+"""A box placed more than this beyond the commanded room's bounds (wall centre lines) is taken
+for an object in another room, seen through a doorway, and not matched. The range that places
+a box is the laser's through it, in the lidar's plane: for a fruit on a table top it is
+whatever stands below or behind the fruit, at most the room's wall; the margin covers the
+wall's half thickness and the localisation's error. The robot scans from points inside the
+room, so a pose estimate that is itself further than this outside it is a localiser that has
+lost the robot (green apple seed 325 jumped 1.3 m into the next room mid-turn): boxes are
+then not placed against the room at all."""
+
+
 def _near(point: tuple[float, float] | None, places: list[tuple[float, float]]) -> bool:
     return point is not None and any(math.dist(point, p) < REJECT_RADIUS_M for p in places)
 
@@ -105,6 +118,11 @@ class RotateScan(_RobotBehaviour):
             passed the threshold from within a few degrees of there moments before, and a
             score just over the threshold can fall just under it from a slightly different
             view (the proposals' edges move with every pixel).
+        rooms: Each room's bounds by its canonical name (the map's room dictionary). When
+            given, boxes placed over ``room_margin_m`` outside the commanded room are not
+            matched, unless the pose estimate is itself outside it: the command asks for
+            the object in that room.
+        room_margin_m: See :data:`ROOM_MARGIN_M`.
 
     Blackboard variables:
         /sensors/camera [r], /sensors/scan [r], /localisation/pose [r]: the pose places
@@ -116,6 +134,7 @@ class RotateScan(_RobotBehaviour):
         /sensors/camera_request [w]: a frame at this zoom, every tick.
         /search/candidates [w]: the last frame's scored boxes.
         /search/rejected [r]: places of lost matches; boxes there are not matched.
+        /mission/room [r]: the commanded room, whose bounds (``rooms``) a match lies in.
         /search/match [w]: the accepted match.
         /search/rotations [w]: turns completed.
     """
@@ -124,9 +143,13 @@ class RotateScan(_RobotBehaviour):
                  config: MatchConfig | None = None, frame_every: int = 3,
                  whole_turn: bool = True, heading_tolerance_rad: float = 0.03,
                  confirm_frames: int = 3, confirm_ratio: float = 0.9,
-                 name: str = "RotateScan") -> None:
+                 rooms: Mapping[str, Box2D] | None = None,
+                 room_margin_m: float = ROOM_MARGIN_M, name: str = "RotateScan") -> None:
         super().__init__(name)
         self.zoom = zoom
+        self.rooms = dict(rooms) if rooms is not None else None
+        self.room_margin_m = room_margin_m
+        self.elsewhere = 0  # boxes over the threshold placed outside the room, this turn
         self.whole_turn = whole_turn
         self.heading_tolerance_rad = heading_tolerance_rad
         self.confirm_frames = confirm_frames
@@ -137,7 +160,8 @@ class RotateScan(_RobotBehaviour):
         self.ticks = 0
         self.angular_radps = angular_radps
         self.config = config or MatchConfig()
-        for key in (keys.CAMERA, keys.SCAN, keys.POSE, keys.ODOMETRY, keys.REFERENCE):
+        for key in (keys.CAMERA, keys.SCAN, keys.POSE, keys.ODOMETRY, keys.REFERENCE,
+                    keys.ROOM):
             self.bb.register_key(key, access=Access.READ)
         for key in (keys.CAMERA_REQUEST, keys.CANDIDATES, keys.MATCH, keys.ROTATIONS,
                     keys.REJECTED):
@@ -163,6 +187,7 @@ class RotateScan(_RobotBehaviour):
         self.best = None
         self.confirming = 0
         self.asked = False
+        self.elsewhere = 0
         self.bb.set(keys.MATCH, None)
 
     def _accept(self, match: Candidate, frame: Frame) -> Status:
@@ -183,13 +208,36 @@ class RotateScan(_RobotBehaviour):
         reference = self.bb.get(keys.REFERENCE)
         candidates = score_frame(frame.rgb, reference, self.config,
                                  extents_in(frame, self.bb.get(keys.SCAN)))
+        threshold = share * threshold_of(reference, self.config)
         rejected = self.bb.get(keys.REJECTED)
-        if rejected:
-            pose = self._pose()
-            candidates = [c for c in candidates
-                          if not _near(position_of(c, frame, pose), rejected)]
+        bounds = self._room_bounds()
+        pose = self._pose()
+        if bounds is not None and bounds.distance_m(pose[0], pose[1]) > self.room_margin_m:
+            bounds = None  # the pose is not where a scan can be: see ROOM_MARGIN_M
+        if rejected or bounds is not None:
+            kept = []
+            for c in candidates:
+                point = position_of(c, frame, pose)
+                if _near(point, rejected):
+                    continue
+                if (bounds is not None and point is not None
+                        and bounds.distance_m(*point) > self.room_margin_m):
+                    self.elsewhere += c.score >= threshold
+                    continue
+                kept.append(c)
+            candidates = kept
         self.bb.set(keys.CANDIDATES, candidates)
-        return best_match(candidates, share * threshold_of(reference, self.config))
+        return best_match(candidates, threshold)
+
+    def _room_bounds(self) -> Box2D | None:
+        """The commanded room's bounds, if this scan knows the rooms."""
+        if self.rooms is None:
+            return None
+        room = self.bb.get(keys.ROOM)
+        if room not in self.rooms:
+            raise KeyError(f"RotateScan: the commanded room {room!r} is not one of "
+                           f"{', '.join(sorted(self.rooms))}")
+        return self.rooms[room]
 
     def _return_to_best(self, yaw: float, best_score: float, heading: float) -> Status:
         """Turn back to the best match's heading, then take it from a fresh frame."""
@@ -239,7 +287,9 @@ class RotateScan(_RobotBehaviour):
             self.bb.set(keys.ROTATIONS, int(self.bb.get(keys.ROTATIONS)) + 1)
             if self.best is not None:
                 return self._return_to_best(yaw, *self.best)
-            self.feedback_message = f"full turn, {self.frames} frames, no match"
+            elsewhere = (f" ({self.elsewhere} boxes over the threshold lay outside the "
+                         "room)" if self.elsewhere else "")
+            self.feedback_message = f"full turn, {self.frames} frames, no match{elsewhere}"
             return Status.FAILURE
         if self.ticks % self.frame_every == 0:
             self.bb.set(keys.CAMERA_REQUEST, self.zoom)

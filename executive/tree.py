@@ -129,12 +129,14 @@ def go_to(name: str, desired: GoalSource, config: TreeConfig, radius_m: float
                                      config.goal_retries)
 
 
-def rotations(suffix: str, config: TreeConfig) -> list[py_trees.behaviour.Behaviour]:
-    """The plain and the magnified turn, each with its timeout."""
+def rotations(layout: HouseLayout, suffix: str, config: TreeConfig
+              ) -> list[py_trees.behaviour.Behaviour]:
+    """The plain and the magnified turn, each with its timeout; both match in the room only."""
+    rooms = {room.name: room.bounds for room in layout.rooms}
     plain = RotateScan(1.0, config.scan_radps, config.match, whole_turn=config.whole_turn,
-                       name=f"RotateScan{suffix}")
+                       rooms=rooms, name=f"RotateScan{suffix}")
     magnified = RotateScan(config.magnify_zoom, config.scan_radps, config.match,
-                           whole_turn=config.whole_turn,
+                           whole_turn=config.whole_turn, rooms=rooms,
                            name=f"RotateScan x{config.magnify_zoom:g}{suffix}")
     return [SimTimeout(b, config.rotate_limit_s, name=f"Timeout {b.name}")
             for b in (plain, magnified)]
@@ -159,8 +161,9 @@ def corner_tour(layout: HouseLayout, config: TreeConfig, suffix: str = ""
         reach = py_trees.decorators.FailureIsSuccess(
             f"Reach corner {k + 1}{suffix}",
             go_to(f"GoToCorner{k + 1}{suffix}", desired, config, 0.2))
+        turns = rotations(layout, f" c{k + 1}{suffix}", config)
         scans = py_trees.composites.Selector(f"Scan corner {k + 1}{suffix}", memory=True,
-                                             children=rotations(f" c{k + 1}{suffix}", config))
+                                             children=turns)
         corners.append(py_trees.composites.Sequence(f"Corner {k + 1}{suffix}", memory=True,
                                                     children=[reach, scans]))
     return py_trees.composites.Selector(f"CornerTour{suffix}", memory=True, children=corners)
@@ -172,7 +175,7 @@ def search(layout: HouseLayout, config: TreeConfig, suffix: str = ""
     not_found = Declare(Outcome("not_found", "task done, no matched object in the room"),
                         Status.FAILURE, name=f"NotFound{suffix}")
     return py_trees.composites.Selector(f"Search{suffix}", memory=True, children=[
-        *rotations(suffix, config), corner_tour(layout, config, suffix), not_found])
+        *rotations(layout, suffix, config), corner_tour(layout, config, suffix), not_found])
 
 
 def approach(layout: HouseLayout, config: TreeConfig) -> py_trees.behaviour.Behaviour:

@@ -19,7 +19,7 @@ from executive.tree import TreeConfig, corner_order, create_root
 from perception.colours import lab_histogram, object_mask
 from perception.matcher import Candidate, Imagined, MatchConfig, imagined_colours
 from perception.proposals import Box
-from sim_world.house import DEFAULT_HOUSE
+from sim_world.house import DEFAULT_HOUSE, Box2D
 from tests.fakes import FakeRobot
 
 OBJECT_XY = (3.0, 0.0)
@@ -308,6 +308,29 @@ def test_a_match_knows_its_place_and_a_rejected_place_is_not_matched_again():
     statuses = [_tick(again, robot, bb, camera) for _ in range(200)
                 if again.status not in (Status.SUCCESS, Status.FAILURE)]
     assert statuses[-1] == Status.FAILURE and Status.SUCCESS not in statuses
+
+
+@pytest.mark.parametrize("commanded", ["study", "pantry", "hall"])
+def test_a_box_placed_outside_the_commanded_room_is_not_matched(commanded):
+    # The orange lies 0.5 m beyond the study's wall, in the pantry next door. The robot, at
+    # the origin, is in the study; a pose estimate in the hall is a lost localiser's, which
+    # cannot tell what is in the room.
+    rooms = {"study": Box2D(-2.0, -2.0, 2.5, 2.0), "pantry": Box2D(2.5, -2.0, 5.0, 2.0),
+             "hall": Box2D(-5.0, -2.0, -1.0, 2.0)}
+    robot = FakeRobot(objects=(OBJECT,))
+    robot.frames = _orange_at(robot)
+    robot.yaw = math.pi
+    bb = _blackboard()
+    bb.register_key(keys.ROOM, access=Access.WRITE)
+    bb.set(keys.ROOM, commanded)
+    scan = RotateScan(1.0, 0.5, MatchConfig(threshold=0.5), rooms=rooms)
+    statuses = _run(scan, robot, bb, 400)
+    if commanded in ("pantry", "hall"):
+        assert statuses[-1] == Status.SUCCESS
+        assert math.dist(bb.get(keys.MATCH).position_xy, OBJECT_XY) < 2 * OBJECT_RADIUS_M
+    else:
+        assert statuses[-1] == Status.FAILURE and Status.SUCCESS not in statuses
+        assert "lay outside the room" in scan.feedback_message
 
 
 def test_an_approach_that_loses_its_object_rejects_the_place():
