@@ -99,6 +99,8 @@ class Imagine(py_trees.behaviour.Behaviour):
 
     Args:
         count: Pictures to imagine.
+        pool: Pictures drawn, of which the ``count`` the description's colour words fit
+            best are kept (perception.imagination.keep_said_colours); None: ``count``.
 
     Blackboard variables:
         /mission/description [r]
@@ -107,9 +109,10 @@ class Imagine(py_trees.behaviour.Behaviour):
         /imagination/images [w], /imagination/colours [w], /imagination/reference [w]
     """
 
-    def __init__(self, count: int = 4, name: str = "Imagine") -> None:
+    def __init__(self, count: int = 4, pool: int | None = None, name: str = "Imagine") -> None:
         super().__init__(name)
         self.count = count
+        self.pool = pool
         self.rng = np.random.default_rng(0)
         self.bb = self.attach_blackboard_client(name=name)
         for key in (keys.DESCRIPTION, keys.IMAGINE, keys.SIMILARITY):
@@ -118,14 +121,18 @@ class Imagine(py_trees.behaviour.Behaviour):
             self.bb.register_key(key, access=Access.WRITE)
 
     def setup(self, **kwargs: Any) -> None:
-        """Take the mission's random generator (``rng=``), if given."""
+        """Take a stream of its own from the mission's random generator (``rng=``), if given.
+
+        Its own, so that how many pictures it draws (``pool``) does not move the draws of
+        the behaviours after it (Algorithm 1's goals).
+        """
         if "rng" in kwargs:
-            self.rng = kwargs["rng"]
+            self.rng = kwargs["rng"].spawn(1)[0]
 
     def update(self) -> Status:
         """SUCCESS with the pictures."""
         images = self.bb.get(keys.IMAGINE).imagine(self.bb.get(keys.DESCRIPTION), self.count,
-                                                   self.rng)
+                                                   self.rng, pool=self.pool)
         reference = Imagined.from_images(images, self.bb.get(keys.SIMILARITY))
         self.bb.set(keys.IMAGES, images)
         self.bb.set(keys.COLOURS, reference.colours)

@@ -158,12 +158,15 @@ def _cmd_picture(args: argparse.Namespace) -> int:
         raise UsageError(f"imagine picture: --out {out} must end in .png")
     if not 1 <= args.n <= 64:
         raise UsageError(f"imagine picture: -n {args.n}: allowed 1..64")
+    if args.pool is not None and not args.n <= args.pool <= 64:
+        raise UsageError(f"imagine picture: --pool {args.pool}: allowed {args.n}..64 (at "
+                         f"least the -n {args.n} pictures kept)")
     try:
         text = check_description(args.description)
     except DescriptionError as e:
         raise UsageError(f"imagine picture: {e}") from e
     imaginer = Imaginer(Path(args.checkpoint) if args.checkpoint else None)
-    images = imaginer.imagine(text, args.n, np.random.default_rng(args.seed))
+    images = imaginer.imagine(text, args.n, np.random.default_rng(args.seed), pool=args.pool)
     out.parent.mkdir(parents=True, exist_ok=True)
     picture = Image.fromarray(grid(images, columns=min(8, args.n)))
     picture.resize((picture.width * args.scale, picture.height * args.scale),
@@ -271,6 +274,7 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
                               detectors=detectors, backend=args.backend,
                               address=args.address, timeout_s=args.timeout_s,
                               threshold=args.threshold, first_match=args.first_match,
+                              imagine_pool=args.imagine_pool,
                               gancls=Path(args.gan_scores) if args.gan_scores else None,
                               data_dir=Path(args.data))
     if options.gancls is not None and not options.gancls.is_file():
@@ -350,6 +354,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, help="FILE.png")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--scale", type=int, default=2, help="pixel scale of the grid")
+    p.add_argument("--pool", type=int, metavar="N", help="draw N and keep the -n that the "
+                   "description's colour words fit best, as a mission does (default: keep "
+                   "every draw)")
     p.add_argument("--checkpoint", help="a generator .safetensors (default: the shipped TI-GAN)")
     p.set_defaults(run=_cmd_picture)
 
@@ -434,6 +441,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--threshold", type=float, help="the imagination robot's match threshold "
                    "(default: its own, 0.30)")
     p.add_argument("--first-match", action="store_true", help=FIRST_MATCH_HELP)
+    p.add_argument("--imagine-pool", type=int, metavar="N", help="the imagination robot "
+                   "draws N pictures and keeps the 4 its description's colour words fit best "
+                   "(4: keeps every draw; default: the tree's)")
     p.add_argument("--gan-scores", metavar="GANCLS", help="also score the shipped TI-GAN "
                    "against this GAN-CLS generator (the paper's Table 2)")
     p.add_argument("--data", default="runs/dataset", help="captioned renders for the GAN "

@@ -13,6 +13,7 @@ interrupted evaluation keeps what it finished.
 from __future__ import annotations
 
 import csv
+import dataclasses
 import json
 import math
 import multiprocessing
@@ -22,7 +23,10 @@ from collections.abc import Callable, Iterator, Sequence
 from dataclasses import asdict, dataclass
 from multiprocessing.connection import Connection, wait
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from executive.tree import TreeConfig
 
 DETECTORS = ("imagination", "closed-set")
 SUITES_DIR = Path(__file__).resolve().parents[1] / "sim_world" / "scenarios" / "suites"
@@ -54,6 +58,8 @@ class RunSpec:
         threshold: The imagination robot's match threshold (None: its default).
         first_match: Each search turn stops at its first match (the paper's Algorithm 2)
             instead of turning the whole way and going back to the best.
+        imagine_pool: Pictures the imagination robot draws to keep its four from (see
+            executive.tree.TreeConfig; None: the tree's default).
     """
 
     suite: str
@@ -63,6 +69,7 @@ class RunSpec:
     out_dir: Path
     threshold: float | None = None
     first_match: bool = False
+    imagine_pool: int | None = None
 
 
 def shipped_suites() -> list[str]:
@@ -96,7 +103,7 @@ def resolve(items: Sequence[str]) -> list[tuple[str, Path]]:
 
 def plan(items: Sequence[str], seeds: int, detectors: Sequence[str], out_dir: Path,
          threshold: float | None = None, first_match: bool = False,
-         seed_offset: int = 0) -> list[RunSpec]:
+         seed_offset: int = 0, imagine_pool: int | None = None) -> list[RunSpec]:
     """Every run of the evaluation, scenario files checked first (a bad one fails early).
 
     Each scenario runs under its file's seed plus ``seed_offset`` and the ``seeds - 1``
@@ -122,7 +129,7 @@ def plan(items: Sequence[str], seeds: int, detectors: Sequence[str], out_dir: Pa
                 name = f"{suite}/{path.stem}-s{seed}-{detector}"
                 runs.append(RunSpec(suite, path, seed, detector, out_dir / "runs" / name,
                                     threshold if detector == "imagination" else None,
-                                    first_match))
+                                    first_match, imagine_pool))
     return runs
 
 
@@ -136,6 +143,8 @@ def run_one(spec: RunSpec) -> tuple[dict[str, Any], dict[str, Any]]:
     scenario = load_scenario(spec.path).with_seed(spec.seed)
     tree = TreeConfig(detector=spec.detector, match=MatchConfig(threshold=spec.threshold),
                       whole_turn=not spec.first_match)
+    if spec.imagine_pool is not None:
+        tree = dataclasses.replace(tree, imagine_pool=spec.imagine_pool)
     summary = run_fetch(FetchOptions(scenario, spec.out_dir, snapshots="none", tree=tree),
                         echo=lambda _: None)
     placed = scenario.placed
@@ -159,15 +168,16 @@ def run_one(spec: RunSpec) -> tuple[dict[str, Any], dict[str, Any]]:
         "run_dir": str(spec.out_dir),
     }
     probe = {"suite": spec.suite, "scenario": spec.path.stem, "seed": spec.seed,
-             "detector": spec.detector, "boxes": detection_probe(scenario, spec.detector)}
+             "detector": spec.detector, "boxes": detection_probe(scenario, tree)}
     return row, probe
 
 
-def detection_probe(scenario: Any, detector: str) -> list[tuple[float, bool]]:
+def detection_probe(scenario: Any, tree: TreeConfig) -> list[tuple[float, bool]]:
     """(score, is the commanded fruit) of every scored box seen from the room's goal.
 
     The robot stands at the stored goal and looks in :data:`PROBE_HEADINGS` directions; the
-    boxes are scored as the search scores them (the same reference, the same filters), and
+    boxes are scored as the search of a tree of these settings (an
+    executive.tree.TreeConfig) scores them (the same reference, the same filters), and
     a box is the commanded fruit when it overlaps its ground-truth box with IoU 0.5 or more.
     """
     import numpy as np
@@ -180,6 +190,7 @@ def detection_probe(scenario: Any, detector: str) -> list[tuple[float, bool]]:
     from perception.proposals import Box
     from sim_world.world import World
 
+    detector = tree.detector
     services = load_services(scenario.layout, classifier=detector == "closed-set")
     command = parse_command(scenario.command_text or "", scenario.layout.room_aliases)
     reference: Reference
@@ -187,8 +198,9 @@ def detection_probe(scenario: Any, detector: str) -> list[tuple[float, bool]]:
         assert services.classifier is not None
         reference = ClosedSet(services.classifier, command.kind)
     else:
-        images = services.imaginer.imagine(command.description, 4,
-                                           np.random.default_rng([scenario.seed, 302]))
+        images = services.imaginer.imagine(command.description, tree.imagined,
+                                           np.random.default_rng([scenario.seed, 302]),
+                                           pool=tree.imagine_pool)
         reference = Imagined.from_images(images, services.similarity)
     room = scenario.layout.resolve_room(command.room)
     assert room is not None  # parse_command only returns the layout's rooms
@@ -370,6 +382,7 @@ class EvaluateOptions:
         timeout_s: Wall-clock limit of one run.
         threshold: The imagination robot's match threshold (None: its default).
         first_match: Search turns stop at their first match (see :class:`RunSpec`).
+        imagine_pool: Pictures the imagination robot draws (see :class:`RunSpec`).
         gancls: A GAN-CLS generator to score against the shipped TI-GAN (the paper's
             Table 2), or None to skip the GAN scores.
         data_dir: The captioned renders the GAN scores' real images come from.
@@ -386,6 +399,7 @@ class EvaluateOptions:
     timeout_s: float = 600.0
     threshold: float | None = None
     first_match: bool = False
+    imagine_pool: int | None = None
     gancls: Path | None = None
     data_dir: Path = Path("runs/dataset")
 
@@ -393,7 +407,8 @@ class EvaluateOptions:
 def plan_of(options: EvaluateOptions) -> list[RunSpec]:
     """The runs of an evaluation (checks its input; see :func:`plan`)."""
     return plan(options.items, options.seeds, options.detectors, options.out_dir,
-                options.threshold, options.first_match, options.seed_offset)
+                options.threshold, options.first_match, options.seed_offset,
+                options.imagine_pool)
 
 
 def evaluate(options: EvaluateOptions,

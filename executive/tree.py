@@ -44,6 +44,13 @@ from sim_world.house import HouseLayout, Room
 DETECTORS = ("imagination", "closed-set")
 
 
+IMAGINE_POOL = 32
+"""Pictures drawn per command, of which the four that the description's colour words fit best
+are kept. Measured in the evaluation's suites (README, Evaluation): against keeping the first
+four draws, the greenish orange was fetched in 5 of 6 runs instead of 2 of 6; 32 draws: see
+the README. It costs about a second once per command (a k-means object mask per draw)."""
+
+
 @dataclass(frozen=True)
 class TreeConfig:
     """Settings of the fetch tree (times are simulated seconds).
@@ -51,6 +58,9 @@ class TreeConfig:
     Attributes:
         control_hz: Tick rate.
         imagined: Pictures imagined per command.
+        imagine_pool: Pictures drawn, of which the ``imagined`` that the description's colour
+            words fit best are kept (perception.imagination.keep_said_colours); None: as
+            many as are kept. See :data:`IMAGINE_POOL`.
         scan_radps: Turn rate of the search rotations.
         whole_turn: Each rotation turns the whole way and goes back to its best match
             (False: stops at the first frame with a match, the paper's Algorithm 2).
@@ -68,6 +78,7 @@ class TreeConfig:
 
     control_hz: float = 10.0
     imagined: int = 4
+    imagine_pool: int | None = IMAGINE_POOL
     scan_radps: float = 0.5
     whole_turn: bool = True
     magnify_zoom: float = MAGNIFY_ZOOM
@@ -83,6 +94,9 @@ class TreeConfig:
     def __post_init__(self) -> None:
         if self.detector not in DETECTORS:
             raise ValueError(f"detector {self.detector!r}: allowed {', '.join(DETECTORS)}")
+        if self.imagine_pool is not None and not self.imagined <= self.imagine_pool <= 64:
+            raise ValueError(f"imagine_pool {self.imagine_pool}: allowed {self.imagined}..64 "
+                             f"(at least the {self.imagined} pictures kept)")
 
     @property
     def rotate_limit_s(self) -> float:
@@ -111,7 +125,7 @@ def sensors_branch() -> py_trees.behaviour.Behaviour:
 
 def understand(layout: HouseLayout, config: TreeConfig) -> py_trees.behaviour.Behaviour:
     """Transcribe (if audio), parse, imagine (or, for the closed-set baseline, pick the class)."""
-    reference = (Imagine(config.imagined) if config.detector == "imagination"
+    reference = (Imagine(config.imagined, config.imagine_pool) if config.detector == "imagination"
                  else ClosedSetClass())
     return py_trees.composites.Sequence("Understand", memory=True, children=[
         Transcribe(), ParseCommand(layout.room_aliases), reference])

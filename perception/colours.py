@@ -178,3 +178,31 @@ def hue_name(hue_deg: float, saturation: float, value: float = 1.0) -> str:
         if hue_deg < limit:
             return name
     return "red"
+
+
+WORD_HUES: dict[str, str] = {
+    "red": "red", "crimson": "red", "maroon": "red", "reddish": "red",
+    "green": "green", "lime": "green", "greenish": "green",
+    "yellow": "yellow", "golden": "yellow", "yellowish": "yellow", "sunny": "yellow",
+}
+"""The :func:`hue_name` a colour word of a description says. Words that say no single hue
+are left out: tones ("bright", "dark"), and "brown" and "black", which are dark shades of
+several hues rather than one."""
+
+
+def hue_names(image: NDArray[np.uint8]) -> NDArray[np.str_]:
+    """:func:`hue_name` of every pixel of an (H, W, 3) uint8 RGB image, as an (H, W) array."""
+    hsv = cv2.cvtColor(np.ascontiguousarray(image, dtype=np.float32) / 255.0, cv2.COLOR_RGB2HSV)
+    hue, sat, val = hsv[..., 0], hsv[..., 1], hsv[..., 2]  # degrees, 0..1, 0..1
+    names = np.full(hue.shape, "red", dtype="<U6")
+    for upper, lower, name in ((40, 15, "orange"), (70, 40, "yellow"), (160, 70, "green"),
+                               (260, 160, "blue"), (330, 260, "purple")):
+        names[(hue >= lower) & (hue < upper)] = name
+    names[(sat < 0.2) | (val < 0.2)] = "grey"
+    return names
+
+
+def named_share(image: NDArray[np.uint8], names: frozenset[str]) -> float:
+    """Share of the object's pixels (:func:`object_mask`) whose hue is one of ``names``."""
+    mask = object_mask(image)[0]
+    return float(np.isin(hue_names(image)[mask], list(names)).mean())

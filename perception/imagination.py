@@ -15,10 +15,11 @@ import numpy as np
 import torch
 from numpy.typing import NDArray
 
+from perception.colours import WORD_HUES, named_share
 from perception.errors import CheckpointError
 from perception.gan_models import GanSpec, spec_of
 from perception.gan_training import load_generator
-from perception.text_encoder import TextEncoder, text_codes
+from perception.text_encoder import TextEncoder, colour_words, text_codes
 
 SHIPPED_CHECKPOINT = "tigan.safetensors"
 
@@ -86,21 +87,34 @@ class Imaginer:
             self._encoder = shared_encoder()
         return torch.from_numpy(text_codes(self._encoder, texts, self.spec.text_code))
 
-    def imagine(self, text: str, n: int, rng: np.random.Generator) -> list[NDArray[np.uint8]]:
+    def imagine(self, text: str, n: int, rng: np.random.Generator, pool: int | None = None
+                ) -> list[NDArray[np.uint8]]:
         """``n`` pictures of ``text``: (64, 64, 3) uint8 RGB each.
 
         Args:
             text: The description, e.g. "a fresh ripe orange".
             n: How many pictures (1..64).
             rng: Source of the noise (and of the conditioning-augmentation draw).
+            pool: Draw this many (n..64) and keep the n that the description's colour words
+                fit best (:func:`keep_said_colours`); None or n: keep every draw. A
+                description that names no hue draws only n, the pictures it would without a
+                pool.
 
         Raises:
             DescriptionError: If the text is empty.
-            ValueError: If n is out of range.
+            ValueError: If n or pool is out of range.
         """
         text = check_description(text)
         if not 1 <= n <= 64:
             raise ValueError(f"n must be 1..64, got {n}")
+        pool = n if pool is None else pool
+        if not n <= pool <= 64:
+            raise ValueError(f"pool must be {n}..64 (at least the {n} pictures kept), got {pool}")
+        if not said_hues(text):
+            pool = n  # nothing to choose by: draw only what is kept
+        return keep_said_colours(self._draw(text, pool, rng), text, n)
+
+    def _draw(self, text: str, n: int, rng: np.random.Generator) -> list[NDArray[np.uint8]]:
         embedding = self._encode([text]).expand(n, -1)
         noise = torch.from_numpy(rng.standard_normal((n, self.spec.noise_dim)).astype(np.float32))
         seed = int(rng.integers(0, 2**31 - 1))
@@ -110,6 +124,45 @@ class Imaginer:
                                           ca_scale=self.ca_scale)
         pixels = ((images.float().clamp(-1, 1) + 1) * 127.5).round().byte()
         return [p.permute(1, 2, 0).numpy().copy() for p in pixels]
+
+
+def said_hues(text: str) -> frozenset[str]:
+    """The hue names (:func:`perception.colours.hue_name`) the description's colour words say.
+
+    "an orange with a greenish tinge" -> {"green"}; "a fresh ripe orange" -> {} (the fruit's
+    name is not a colour word, :data:`perception.command.COLOUR_WORDS`).
+    """
+    return frozenset(WORD_HUES[w] for w in colour_words(text).split() if w in WORD_HUES)
+
+
+SAID_SHARE = 0.5
+"""A draw with this share of its object in the hues the words name shows them; among such
+draws the generator's order stands. Without it the ranking goes on among draws that all show
+the hue, to the most extreme ones: in the evaluation with 32 draws and no such bound the
+bedroom's green apple (whose plain draws are 96 % green) went from 6 of 6 fetched to 4 of 6,
+with the greenest, darker pictures kept. A tinge need not cover half the fruit, so draws of
+a tinged description are still ranked all the way: the generator draws it at a third at
+most."""
+
+
+def keep_said_colours(images: list[NDArray[np.uint8]], text: str, n: int,
+                      enough: float = SAID_SHARE) -> list[NDArray[np.uint8]]:
+    """The ``n`` pictures whose objects carry most of the hues the description names.
+
+    A reranking of the generator's draws by how well they agree with the words, in the way
+    DALL-E keeps the draws CLIP ranks first; here the agreement is the share of the object's
+    pixels (:func:`perception.colours.named_share`) in a hue that a colour word of the
+    description names (:func:`said_hues`), counted up to ``enough`` (:data:`SAID_SHARE`).
+    The sentence embedding carries kinds far more than colours (DESIGN.md), so the words'
+    colours are checked on the picture itself. Draws tied on the share, and every draw of a
+    description that names no hue, keep their order, and the first ``n`` are kept.
+    """
+    hues = said_hues(text)
+    if not hues or len(images) <= n:
+        return images[:n]
+    shares = [min(enough, named_share(image, hues)) for image in images]
+    order = sorted(range(len(images)), key=lambda i: -shares[i])[:n]
+    return [images[i] for i in sorted(order)]
 
 
 def grid(images: list[NDArray[np.uint8]], columns: int = 8) -> NDArray[np.uint8]:
@@ -126,4 +179,5 @@ def grid(images: list[NDArray[np.uint8]], columns: int = 8) -> NDArray[np.uint8]
     return out
 
 
-__all__ = ["CheckpointError", "DescriptionError", "Imaginer", "grid", "shipped_checkpoint"]
+__all__ = ["CheckpointError", "DescriptionError", "Imaginer", "grid", "keep_said_colours",
+           "said_hues", "shipped_checkpoint"]

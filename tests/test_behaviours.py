@@ -507,6 +507,14 @@ def test_the_tree_has_every_phase_and_a_sensible_corner_order():
     assert sorted(tour) == sorted(room.corners_xy_m)
     assert math.dist(tour[0], room.goal_xy_m) == min(math.dist(c, room.goal_xy_m)
                                                      for c in room.corners_xy_m)
+    scans = [b for b in root.iterate() if isinstance(b, RotateScan)]
+    assert scans and all(s.rooms is not None and s.rooms["kitchen"] == room.bounds
+                         for s in scans)
+    imagine = next(b for b in create_root(DEFAULT_HOUSE, TreeConfig(imagine_pool=20)).iterate()
+                   if b.name == "Imagine")
+    assert (imagine.count, imagine.pool) == (4, 20)
+    with pytest.raises(ValueError, match=r"imagine_pool 3: allowed 4\.\.64"):
+        TreeConfig(imagine_pool=3)
 
 
 def test_conclude_names_the_timeout_that_ended_the_mission():

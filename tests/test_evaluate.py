@@ -25,8 +25,9 @@ def test_the_shipped_suites_resolve_and_plan():
     files = resolve(["standard", "absent"])
     assert {s for s, _ in files} == {"standard", "absent"} and len(files) == 8
     runs = plan(["disambiguation"], seeds=2, detectors=("imagination", "closed-set"),
-                out_dir=Path("out"), threshold=0.3)
+                out_dir=Path("out"), threshold=0.3, imagine_pool=16)
     assert len(runs) == 4 * 2 * 2
+    assert {r.imagine_pool for r in runs} == {16}
     assert {r.threshold for r in runs if r.detector == "imagination"} == {0.3}
     assert {r.threshold for r in runs if r.detector == "closed-set"} == {None}
     seeds = sorted({r.seed for r in runs if r.path.stem == "greenish-orange"})

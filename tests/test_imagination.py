@@ -5,11 +5,19 @@ import pytest
 from PIL import Image
 
 from executive.cli import main
-from perception.colours import dominant_colours, hue_name
+from perception.colours import dominant_colours, hue_name, named_share
 from perception.errors import CheckpointError
 from perception.gan_models import GanSpec, build
 from perception.gan_training import export_generator
-from perception.imagination import CA_SCALE, DescriptionError, Imaginer, grid, shipped_checkpoint
+from perception.imagination import (
+    CA_SCALE,
+    DescriptionError,
+    Imaginer,
+    grid,
+    keep_said_colours,
+    said_hues,
+    shipped_checkpoint,
+)
 
 
 @pytest.fixture(scope="module")
@@ -62,8 +70,8 @@ def test_a_checkpoint_of_another_width_is_refused(tiny_checkpoint):
 
 def test_picture_command_writes_a_grid(tiny_checkpoint, tmp_path, capsys):
     out = tmp_path / "grid.png"
-    code = main(["picture", "a ripe yellow banana", "-n", "4", "--scale", "1", "--checkpoint",
-                 str(tiny_checkpoint), "--out", str(out)])
+    code = main(["picture", "a ripe yellow banana", "-n", "4", "--pool", "8", "--scale", "1",
+                 "--checkpoint", str(tiny_checkpoint), "--out", str(out)])
     assert code == 0 and capsys.readouterr().out.strip() == str(out)
     assert Image.open(out).size == (4 * 64, 64)
 
@@ -72,6 +80,8 @@ def test_picture_command_writes_a_grid(tiny_checkpoint, tmp_path, capsys):
     (["picture", "  ", "--out", "x.png"], "the description is empty"),
     (["picture", "an apple", "--out", "x.jpg"], "must end in .png"),
     (["picture", "an apple", "-n", "0", "--out", "x.png"], "-n 0: allowed 1..64"),
+    (["picture", "an apple", "-n", "8", "--pool", "4", "--out", "x.png"],
+     "--pool 4: allowed 8..64"),
     (["picture", "an apple", "--checkpoint", "missing.safetensors", "--out", "x.png"],
      "no such checkpoint"),
 ])
@@ -144,3 +154,52 @@ def test_the_colour_code_is_the_sentence_then_its_colour_words(tmp_path):
     imaginer = Imaginer(path)
     assert imaginer.spec.text_code == "sentence+colour"
     assert imaginer.imagine("a green apple", 2, np.random.default_rng(0))[0].shape == (64, 64, 3)
+
+
+def _disc(rgb):
+    img = np.full((64, 64, 3), (200, 200, 205), dtype=np.uint8)
+    yy, xx = np.mgrid[:64, :64]
+    img[(yy - 32) ** 2 + (xx - 30) ** 2 < 14**2] = rgb
+    return img
+
+
+def test_the_draws_kept_are_those_the_colour_words_name():
+    orange, green, tinged = _disc((235, 130, 20)), _disc((90, 170, 40)), _disc((235, 130, 20))
+    tinged[20:32] = np.where(tinged[20:32] == (235, 130, 20), (110, 150, 30), tinged[20:32])
+    assert named_share(green, frozenset({"green"})) > 0.95
+    assert named_share(orange, frozenset({"green"})) == 0.0
+    assert 0.2 < named_share(tinged, frozenset({"green"})) < 0.6
+    assert said_hues("an orange with a greenish tinge") == {"green"}
+    assert said_hues("a fresh ripe orange") == frozenset()  # the fruit is no colour word
+    assert said_hues("a reddish fresh banana") == {"red"}
+    draws = [orange, tinged, orange, green]
+    kept = keep_said_colours(draws, "an orange with a greenish tinge", 2)
+    assert [id(k) for k in kept] == [id(tinged), id(green)]  # in the order they were drawn
+    # Without a colour word every draw is as good: the first n are kept.
+    kept = keep_said_colours(draws, "a fresh ripe orange", 2)
+    assert [id(k) for k in kept] == [id(orange), id(tinged)]
+    # Draws that show the named hue over half their object are as good as each other.
+    mostly = _disc((90, 170, 40))
+    mostly[36:48] = np.where(mostly[36:48] == (90, 170, 40), (235, 130, 20), mostly[36:48])
+    assert 0.5 < named_share(mostly, frozenset({"green"})) < 0.9
+    kept = keep_said_colours([orange, mostly, green], "a green apple", 1)
+    assert [id(k) for k in kept] == [id(mostly)]
+
+
+def test_a_pool_of_draws_is_checked_and_kept_from(tiny_checkpoint):
+    imaginer = Imaginer(tiny_checkpoint)
+    images = imaginer.imagine("a green apple", 2, np.random.default_rng(0), pool=8)
+    assert len(images) == 2 and images[0].shape == (64, 64, 3)
+    pool = imaginer.imagine("a green apple", 8, np.random.default_rng(0))
+    shares = sorted((named_share(p, frozenset({"green"})) for p in pool), reverse=True)
+    assert sorted(named_share(p, frozenset({"green"})) for p in images) == sorted(shares[:2])
+    with pytest.raises(ValueError, match=r"pool must be 2\.\.64"):
+        imaginer.imagine("a green apple", 2, np.random.default_rng(0), pool=1)
+
+
+def test_a_description_without_a_hue_draws_only_what_it_keeps(tiny_checkpoint):
+    imaginer = Imaginer(tiny_checkpoint)
+    pooled = imaginer.imagine("a fresh ripe orange", 2, np.random.default_rng(3), pool=16)
+    plain = imaginer.imagine("a fresh ripe orange", 2, np.random.default_rng(3))
+    for x, y in zip(pooled, plain, strict=True):
+        np.testing.assert_array_equal(x, y)
