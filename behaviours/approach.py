@@ -16,7 +16,13 @@ Phases, one per tick:
    ``detour_deg`` towards the side the laser shows clearer, drives ``detour_m``, turns back
    to its heading, drives on past the obstacle, faces the object's nearest possible place
    on its old line, re-acquires the object by matching, then aligns and approaches again;
-   once (``detours``), after which a stop counts as before.
+   once (``detours``), after which a stop counts as before;
+5. unstick, when the robot is stalled: the odometry says it drove ``stall_m`` while the laser
+   ahead came less than ``stall_share`` of that nearer (the wheels turn, the robot does not
+   move: its base is pressed against a fruit on the floor, below the laser's plane, which
+   neither the laser nor, that close, the camera sees). It backs off ``back_m`` and takes
+   the detour; stalled again with no detour left, it FAILS without rejecting the place, and
+   the tree's second search approaches the object afresh from where the robot is.
 If the track is lost close up (the fruit drops out of view under the camera), the laser
 carries the last stretch; otherwise the behaviour re-acquires the object by matching the next
 frames around the last box; after ``reacquire_frames`` frames without it, it FAILS and marks
@@ -72,6 +78,10 @@ class ApproachConfig:
         pass_m: How far beyond the obstacle's range the detour drives along, before it
             turns to face the object's nearest possible place on the old line.
         detours: Detours per approach.
+        stall_m: Odometry distance over which a stall is judged.
+        stall_share: Stalled when the laser ahead came less than this share of the
+            odometry's distance nearer.
+        back_m: How far a stalled robot backs off before its detour.
         match: Settings of the re-acquisition match.
     """
 
@@ -91,6 +101,9 @@ class ApproachConfig:
     detour_m: float = 0.45
     pass_m: float = 0.3
     detours: int = 1
+    stall_m: float = 0.3
+    stall_share: float = 0.3
+    back_m: float = 0.2
     match: MatchConfig = field(default_factory=MatchConfig)
 
 
@@ -136,6 +149,7 @@ class AlignAndApproach(_RobotBehaviour):
         self.legs: list[tuple[str, float | tuple[float, float]]] = []
         self.leg_from: tuple[float, float] | None = None
         self.magnified_until_s: float | None = None
+        self.stall_from: tuple[float, float, float] | None = None  # odometry x, y; laser
 
     def initialise(self) -> None:
         """Take the match; the tracker starts on the next plain frame."""
@@ -153,6 +167,7 @@ class AlignAndApproach(_RobotBehaviour):
         self.missing = 0
         self.implausible = 0
         self.detoured = 0
+        self.stall_from = None
 
     def _reacquire(self, frame, laser: bool = True  # type: ignore[no-untyped-def]
                    ) -> Box | None:
@@ -234,6 +249,7 @@ class AlignAndApproach(_RobotBehaviour):
             else:
                 w = -max(-c.turn_radps, min(c.turn_radps, c.turn_gain * offset_px))
                 self._robot.drive(0.0, w)
+                self.stall_from = None  # a stall is judged on a stretch of driving
                 self.feedback_message = f"aligning, {offset_px:+.0f} px off centre"
                 return Status.RUNNING
         if ahead <= c.safe_distance_m:
@@ -245,10 +261,44 @@ class AlignAndApproach(_RobotBehaviour):
                 return Status.RUNNING
             self.feedback_message = f"stopped {ahead:.2f} m from the object"
             return Status.SUCCESS
+        if self._stalled(ahead):
+            self._robot.drive(0.0, 0.0)
+            if self.detoured >= c.detours:
+                self.feedback_message = (f"stalled {ahead:.2f} m from the laser's return "
+                                         "again, no detour left")
+                return Status.FAILURE
+            # What stops it is at its base: the way round passes it ``pass_m`` on, and the
+            # object is no further than the laser's return.
+            self._start_detour(0.0, ahead, back_m=c.back_m)
+            way = self.feedback_message.rsplit(" ", 1)[-1]
+            self.feedback_message = (f"stalled: the wheels drove on, the laser ahead stayed at "
+                                     f"{ahead:.2f} m: back off and detour to the {way}")
+            return Status.RUNNING
         w = -max(-c.turn_radps, min(c.turn_radps, c.steer_gain * offset_px))
         self._robot.drive(c.speed_mps, w)
         self.feedback_message = f"approaching, laser {ahead:.2f} m, {offset_px:+.0f} px"
         return Status.RUNNING
+
+    def _stalled(self, ahead_m: float) -> bool:
+        """Whether the odometry drove ``stall_m`` while the laser ahead hardly came nearer.
+
+        Judged over successive stretches of ``stall_m`` of the approach's driving; a laser
+        reading nothing ahead (at its range limit) tells nothing and starts a stretch anew.
+        """
+        c = self.config
+        x, y, _ = self._odometry()
+        if not ahead_m < 0.95 * self.bb.get(keys.SCAN).range_max_m:
+            self.stall_from = None
+            return False
+        if self.stall_from is None:
+            self.stall_from = (x, y, ahead_m)
+            return False
+        x0, y0, ahead0 = self.stall_from
+        moved = math.dist((x, y), (x0, y0))
+        if moved < c.stall_m:
+            return False
+        self.stall_from = None
+        return ahead0 - ahead_m < c.stall_share * moved
 
     def _object_beyond(self, frame: Frame, box: Box, ahead_m: float) -> float | None:
         """How far the object in ``box`` is, if what the laser stopped at cannot be it.
@@ -290,11 +340,11 @@ class AlignAndApproach(_RobotBehaviour):
                 estimates.append(through)
         return max(estimates, default=None)
 
-    def _start_detour(self, ahead_m: float, beyond_m: float) -> None:
+    def _start_detour(self, ahead_m: float, beyond_m: float, back_m: float = 0.0) -> None:
         """Plan the way round.
 
-        Out to the clearer side, along past the obstacle, then face the object's nearest
-        possible place on the old line of approach.
+        Back ``back_m`` first (a stalled robot), out to the clearer side, along past the
+        obstacle, then face the object's nearest possible place on the old line of approach.
         """
         c = self.config
         scan = self.bb.get(keys.SCAN)
@@ -310,7 +360,10 @@ class AlignAndApproach(_RobotBehaviour):
         self.legs = [("turn", yaw + side * math.radians(c.detour_deg)), ("drive", c.detour_m),
                      ("turn", yaw), ("drive", ahead_m + c.pass_m),
                      ("face", (x + reach * math.cos(yaw), y + reach * math.sin(yaw)))]
+        if back_m > 0.0:
+            self.legs.insert(0, ("back", back_m))
         self.leg_from = None
+        self.stall_from = None
         self.detoured += 1
         self.phase = "detour"
         way = "left" if side > 0 else "right"
@@ -323,14 +376,16 @@ class AlignAndApproach(_RobotBehaviour):
         x, y, yaw = self._odometry()
         while self.legs:
             kind, goal = self.legs[0]
-            if kind == "drive":
+            if kind in ("drive", "back"):
                 assert isinstance(goal, float)
                 if self.leg_from is None:
                     self.leg_from = (x, y)
                 done = math.dist((x, y), self.leg_from)
-                if done < goal and self.bb.get(keys.SCAN).ahead_m() > 1.5 * c.safe_distance_m:
-                    self._robot.drive(c.speed_mps, 0.0)
-                    self.feedback_message = f"detour, {done:.2f} of {goal:.2f} m"
+                clear = (kind == "back"
+                         or self.bb.get(keys.SCAN).ahead_m() > 1.5 * c.safe_distance_m)
+                if done < goal and clear:
+                    self._robot.drive(c.speed_mps * (1.0 if kind == "drive" else -1.0), 0.0)
+                    self.feedback_message = f"detour, {kind} {done:.2f} of {goal:.2f} m"
                     return Status.RUNNING
                 self.leg_from = None
             else:

@@ -581,3 +581,53 @@ def test_marked_obstacles_reroute_the_plan_and_are_forgotten_by_the_next_run():
     fresh = stack.with_new_localiser(np.random.default_rng(1))
     again = fresh.smoothed_path((0.5, 1.0), (3.5, 1.0))
     assert again is not None and np.abs(again[:, 1] - 1.0).max() < 0.05
+
+
+class _StuckRobot(FakeRobot):
+    """A fake whose base cannot pass a low fruit on the floor that no sensor sees.
+
+    Its wheels, and so its odometry, go on with the commanded twist while the base is held.
+    """
+
+    def __init__(self, *args, blocker=(1.2, 0.0), reach_m=0.25, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.blocker, self.reach_m = blocker, reach_m
+        self.odo = [0.0, 0.0, 0.0]
+
+    def step(self) -> None:
+        x, y = self.x, self.y
+        ox, oy, oyaw = self.odo
+        self.odo = [ox + self.v * math.cos(oyaw) * self.dt_s,
+                    oy + self.v * math.sin(oyaw) * self.dt_s,
+                    math.remainder(oyaw + self.w * self.dt_s, math.tau)]
+        super().step()
+        if math.dist((self.x, self.y), self.blocker) < self.reach_m:
+            self.x, self.y = x, y  # held: the wheels slip
+
+    def odometry(self):
+        from sim_world.interface import Odometry
+
+        return Odometry(*self.odo, self.v, self.w, self.t)
+
+
+def test_a_robot_stalled_by_something_unseen_backs_off_and_drives_round():
+    robot = _StuckRobot(ahead_m=lambda x: OBJECT_XY[0] - x - 0.05, objects=(OBJECT,))
+    robot.frames = _orange_at(robot)
+    bb = _blackboard()
+    _match_the_orange_in_view(robot, bb)
+    approach, messages = _approach_with_messages(robot, bb)
+    assert any(m.startswith("stalled: the wheels drove on") for m in messages)
+    assert any(m.startswith("detour, back") for m in messages)
+    assert approach.status == Status.SUCCESS
+    assert math.dist((robot.x, robot.y), OBJECT_XY) < OBJECT_RADIUS_M + 0.45
+
+
+def test_a_robot_stalled_again_with_no_detour_left_fails_soon():
+    robot = _StuckRobot(ahead_m=lambda x: OBJECT_XY[0] - x - 0.05, objects=(OBJECT,),
+                        reach_m=0.9)  # too wide to drive round
+    robot.frames = _orange_at(robot)
+    bb = _blackboard()
+    _match_the_orange_in_view(robot, bb)
+    approach, messages = _approach_with_messages(robot, bb)
+    assert approach.status == Status.FAILURE and "no detour left" in messages[-1]
+    assert robot.t < 30.0 and bb.get(keys.REJECTED) == []
