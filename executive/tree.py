@@ -46,9 +46,12 @@ DETECTORS = ("imagination", "closed-set")
 
 IMAGINE_POOL = 32
 """Pictures drawn per command, of which the four that the description's colour words fit best
-are kept. Measured in the evaluation's suites (README, Evaluation): against keeping the first
-four draws, the greenish orange was fetched in 5 of 6 runs instead of 2 of 6; 32 draws: see
-the README. It costs about a second once per command (a k-means object mask per draw)."""
+are kept (descriptions naming no hue draw four). On the disambiguation suite's seeds 340-347
+(six each, `--seed-offset 40`, seeds nothing was chosen on) against the first four draws: the
+greenish orange fetched 5 of 6 times instead of 3 (the fresh orange taken 0 times instead of
+2), the reddish banana never either way (the yellow one taken once instead of 5 times);
+13 of 24 in all, against 12 (README, Evaluation). It costs about a second once per command,
+a k-means object mask per draw."""
 
 
 @dataclass(frozen=True)
