@@ -109,10 +109,16 @@ def plan(items: Sequence[str], seeds: int, detectors: Sequence[str], out_dir: Pa
     Each scenario runs under its file's seed plus ``seed_offset`` and the ``seeds - 1``
     seeds after it. An offset gives seeds that choosing settings on the suites never saw.
     """
+    from executive.tree import TreeConfig
     from sim_world.scenario import load_scenario
 
     if seeds < 1:
         raise EvaluationError(f"--seeds {seeds}: need 1 or more")
+    if imagine_pool is not None:
+        try:
+            TreeConfig(imagine_pool=imagine_pool)
+        except ValueError as e:
+            raise EvaluationError(f"--imagine-pool {imagine_pool}: {e}") from e
     for d in detectors:
         if d not in DETECTORS:
             raise EvaluationError(f"detector {d!r}: allowed {', '.join(DETECTORS)}")

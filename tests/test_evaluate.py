@@ -50,6 +50,8 @@ def test_bad_evaluation_input_is_refused(tmp_path):
         plan(["absent"], 1, ("yolo",), tmp_path)
     with pytest.raises(EvaluationError, match="would become negative"):
         plan(["absent"], 1, ("imagination",), tmp_path, seed_offset=-10_000)
+    with pytest.raises(EvaluationError, match=r"--imagine-pool 2: .*allowed 4\.\.64"):
+        plan(["absent"], 1, ("imagination",), tmp_path, imagine_pool=2)
 
 
 def _spec(tmp_path, what):
