@@ -81,6 +81,9 @@ class ApproachConfig:
         stall_m: Odometry distance over which a stall is judged.
         stall_share: Stalled when the laser ahead came less than this share of the
             odometry's distance nearer.
+        stall_within_m: A stall is judged only with the laser ahead within this range: further
+            off, a few degrees of steering move the beams' spot along an oblique wall by more
+            than the stretch (a false stall 2.5 m from the wall behind the fridge).
         back_m: How far a stalled robot backs off before its detour.
         match: Settings of the re-acquisition match.
     """
@@ -103,6 +106,7 @@ class ApproachConfig:
     detours: int = 1
     stall_m: float = 0.3
     stall_share: float = 0.3
+    stall_within_m: float = 1.0
     back_m: float = 0.2
     match: MatchConfig = field(default_factory=MatchConfig)
 
@@ -282,12 +286,12 @@ class AlignAndApproach(_RobotBehaviour):
     def _stalled(self, ahead_m: float) -> bool:
         """Whether the odometry drove ``stall_m`` while the laser ahead hardly came nearer.
 
-        Judged over successive stretches of ``stall_m`` of the approach's driving; a laser
-        reading nothing ahead (at its range limit) tells nothing and starts a stretch anew.
+        Judged over successive stretches of ``stall_m`` of the approach's driving, with the
+        laser ahead within ``stall_within_m``; further off a stretch starts anew.
         """
         c = self.config
         x, y, _ = self._odometry()
-        if not ahead_m < 0.95 * self.bb.get(keys.SCAN).range_max_m:
+        if not ahead_m <= c.stall_within_m:
             self.stall_from = None
             return False
         if self.stall_from is None:

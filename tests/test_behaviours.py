@@ -372,9 +372,9 @@ def test_align_turns_towards_the_box_then_stops_at_the_safe_distance(side):
     assert robot.commands[-1] == (0.0, 0.0)
 
 
-def _approach_with_messages(robot, bb, ticks=1500):
+def _approach_with_messages(robot, bb, ticks=1500, **config):
     """An approach (safe distance 0.3 m) ticked until it ends, and its feedback messages."""
-    approach = AlignAndApproach(ApproachConfig(safe_distance_m=0.3))
+    approach = AlignAndApproach(ApproachConfig(safe_distance_m=0.3, **config))
     messages = []
     approach.setup(robot=robot)
     camera = Camera2BB()
@@ -589,7 +589,7 @@ class _StuckRobot(FakeRobot):
     Its wheels, and so its odometry, go on with the commanded twist while the base is held.
     """
 
-    def __init__(self, *args, blocker=(1.2, 0.0), reach_m=0.25, **kwargs):
+    def __init__(self, *args, blocker=(2.3, 0.0), reach_m=0.25, **kwargs):
         super().__init__(*args, **kwargs)
         self.blocker, self.reach_m = blocker, reach_m
         self.odo = [0.0, 0.0, 0.0]
@@ -624,10 +624,23 @@ def test_a_robot_stalled_by_something_unseen_backs_off_and_drives_round():
 
 def test_a_robot_stalled_again_with_no_detour_left_fails_soon():
     robot = _StuckRobot(ahead_m=lambda x: OBJECT_XY[0] - x - 0.05, objects=(OBJECT,),
-                        reach_m=0.9)  # too wide to drive round
+                        blocker=(1.2, 0.0), reach_m=0.9)  # too wide to drive round
     robot.frames = _orange_at(robot)
     bb = _blackboard()
     _match_the_orange_in_view(robot, bb)
-    approach, messages = _approach_with_messages(robot, bb)
+    approach, messages = _approach_with_messages(robot, bb, stall_within_m=5.0)
     assert approach.status == Status.FAILURE and "no detour left" in messages[-1]
     assert robot.t < 30.0 and bb.get(keys.REJECTED) == []
+
+
+def test_a_stall_is_not_judged_on_a_far_laser_return():
+    # Held 1.7 m from the laser's return: a few degrees of steering move a far return by
+    # more than the robot drives, so no stall is judged there (a false one lost an orange).
+    robot = _StuckRobot(ahead_m=lambda x: OBJECT_XY[0] - x - 0.05, objects=(OBJECT,),
+                        blocker=(1.2, 0.0))
+    robot.frames = _orange_at(robot)
+    bb = _blackboard()
+    _match_the_orange_in_view(robot, bb)
+    approach, messages = _approach_with_messages(robot, bb, ticks=300)
+    assert approach.status == Status.RUNNING
+    assert not any(m.startswith("stalled") for m in messages)
