@@ -273,8 +273,7 @@ class AlignAndApproach(_RobotBehaviour):
                 return Status.FAILURE
             # What stops it is at its base: the way round passes it ``pass_m`` on, and the
             # object is no further than the laser's return.
-            self._start_detour(0.0, ahead, back_m=c.back_m)
-            way = self.feedback_message.rsplit(" ", 1)[-1]
+            way = self._start_detour(0.0, ahead, back_m=c.back_m)
             self.feedback_message = (f"stalled: the wheels drove on, the laser ahead stayed at "
                                      f"{ahead:.2f} m: back off and detour to the {way}")
             return Status.RUNNING
@@ -344,8 +343,8 @@ class AlignAndApproach(_RobotBehaviour):
                 estimates.append(through)
         return max(estimates, default=None)
 
-    def _start_detour(self, ahead_m: float, beyond_m: float, back_m: float = 0.0) -> None:
-        """Plan the way round.
+    def _start_detour(self, ahead_m: float, beyond_m: float, back_m: float = 0.0) -> str:
+        """Plan the way round; returns the side it goes ("left" or "right").
 
         Back ``back_m`` first (a stalled robot), out to the clearer side, along past the
         obstacle, then face the object's nearest possible place on the old line of approach.
@@ -373,6 +372,7 @@ class AlignAndApproach(_RobotBehaviour):
         way = "left" if side > 0 else "right"
         self.feedback_message = (f"blocked {ahead_m:.2f} m ahead, the object is {beyond_m:.1f} m "
                                  f"or more away: detour to the {way}")
+        return way
 
     def _detour(self) -> Status:
         """One tick of the detour's legs; then re-acquire the object and align again."""
