@@ -169,12 +169,19 @@ def histogram_agreement(p: NDArray[np.float32], q: NDArray[np.float32]) -> float
     return float(np.sqrt(p * q).sum())
 
 
+HUE_BANDS: tuple[tuple[float, str], ...] = (
+    (15, "red"), (40, "orange"), (70, "yellow"), (160, "green"), (260, "blue"), (330, "purple"),
+    (360, "red"))
+"""Coarse colour words by hue: each band's word holds below its upper limit (degrees)."""
+GREY_BELOW = 0.2
+"""Below this saturation or value a colour is grey, whatever its hue."""
+
+
 def hue_name(hue_deg: float, saturation: float, value: float = 1.0) -> str:
     """A coarse colour word for a hue (for reports and checks)."""
-    if saturation < 0.2 or value < 0.2:
+    if saturation < GREY_BELOW or value < GREY_BELOW:
         return "grey"
-    for limit, name in ((15, "red"), (40, "orange"), (70, "yellow"), (160, "green"),
-                        (260, "blue"), (330, "purple"), (360, "red")):
+    for limit, name in HUE_BANDS:
         if hue_deg < limit:
             return name
     return "red"
@@ -194,11 +201,10 @@ def hue_names(image: NDArray[np.uint8]) -> NDArray[np.str_]:
     """:func:`hue_name` of every pixel of an (H, W, 3) uint8 RGB image, as an (H, W) array."""
     hsv = cv2.cvtColor(np.ascontiguousarray(image, dtype=np.float32) / 255.0, cv2.COLOR_RGB2HSV)
     hue, sat, val = hsv[..., 0], hsv[..., 1], hsv[..., 2]  # degrees, 0..1, 0..1
-    names = np.full(hue.shape, "red", dtype="<U6")
-    for upper, lower, name in ((40, 15, "orange"), (70, 40, "yellow"), (160, 70, "green"),
-                               (260, 160, "blue"), (330, 260, "purple")):
-        names[(hue >= lower) & (hue < upper)] = name
-    names[(sat < 0.2) | (val < 0.2)] = "grey"
+    limits = np.array([limit for limit, _ in HUE_BANDS], dtype=np.float32)
+    words = np.array([name for _, name in HUE_BANDS] + ["red"])  # at 360 and above: red
+    names = words[np.searchsorted(limits, hue, side="right")]
+    names[(sat < GREY_BELOW) | (val < GREY_BELOW)] = "grey"
     return names
 
 
