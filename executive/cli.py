@@ -151,6 +151,8 @@ def _cmd_picture(args: argparse.Namespace) -> int:
     import numpy as np
     from PIL import Image
 
+    from executive.services import shipped_classifier
+    from perception.fruit_classifier import FruitClassifier
     from perception.imagination import DescriptionError, Imaginer, check_description, grid
 
     out = Path(args.out)
@@ -165,8 +167,10 @@ def _cmd_picture(args: argparse.Namespace) -> int:
         text = check_description(args.description)
     except DescriptionError as e:
         raise UsageError(f"imagine picture: {e}") from e
-    imaginer = Imaginer(Path(args.checkpoint) if args.checkpoint else None)
-    images = imaginer.imagine(text, args.n, np.random.default_rng(args.seed), pool=args.pool)
+    critic = None if args.as_drawn else FruitClassifier.load(shipped_classifier())
+    imaginer = Imaginer(Path(args.checkpoint) if args.checkpoint else None, critic=critic)
+    images = imaginer.imagine(text, args.n, np.random.default_rng(args.seed), pool=args.pool,
+                              paint=not args.as_drawn)
     out.parent.mkdir(parents=True, exist_ok=True)
     picture = Image.fromarray(grid(images, columns=min(8, args.n)))
     picture.resize((picture.width * args.scale, picture.height * args.scale),
@@ -355,8 +359,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--scale", type=int, default=2, help="pixel scale of the grid")
     p.add_argument("--pool", type=int, metavar="N", help="draw N and keep the -n that the "
-                   "description's colour words fit best, as a mission does (default: keep "
-                   "every draw)")
+                   "description's colour words, then the classifier, fit best, as a mission "
+                   "does (default: keep every draw)")
+    p.add_argument("--as-drawn", action="store_true", help="the generator's pictures as they "
+                   "are: no object painted the hue the words give it, no classifier ranking")
     p.add_argument("--checkpoint", help="a generator .safetensors (default: the shipped TI-GAN)")
     p.set_defaults(run=_cmd_picture)
 

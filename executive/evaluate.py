@@ -197,7 +197,7 @@ def detection_probe(scenario: Any, tree: TreeConfig) -> list[tuple[float, bool]]
     from sim_world.world import World
 
     detector = tree.detector
-    services = load_services(scenario.layout, classifier=detector == "closed-set")
+    services = load_services(scenario.layout)
     command = parse_command(scenario.command_text or "", scenario.layout.room_aliases)
     reference: Reference
     if detector == "closed-set":

@@ -157,8 +157,8 @@ def run_fetch(options: FetchOptions, services: Services | None = None,
     wall0 = time.perf_counter()
     scenario = options.scenario
     config = options.tree
-    services = services or load_services(scenario.layout, audio=scenario.command_audio
-                                         is not None, classifier=config.detector == "closed-set")
+    services = services or load_services(scenario.layout,
+                                         audio=scenario.command_audio is not None)
     py_trees.blackboard.Blackboard.clear()
     rng = np.random.default_rng([scenario.seed, 301])
     root = create_root(scenario.layout, config)

@@ -31,7 +31,8 @@ class Services:
         similarity: The deep-similarity model.
         grid: The house map.
         transcriber: Speech to text (loaded on first need).
-        classifier: The closed-set baseline's classifier (loaded on first need).
+        classifier: The fruit classifier of the training classes: the imaginer's critic
+            (perception.imagination.Imaginer) and the closed-set baseline's scorer.
         layout: The house the map and grammar belong to.
     """
 
@@ -59,21 +60,20 @@ def shipped_classifier() -> Path:
     return shipped_checkpoint().with_name("fruit_classifier.safetensors")
 
 
-def load_services(layout: HouseLayout, audio: bool = False, classifier: bool = False
-                  ) -> Services:
+def load_services(layout: HouseLayout, audio: bool = False) -> Services:
     """The process's services for a house, loaded on first call.
 
-    The speech model and the closed-set classifier load when first asked for.
+    The speech model loads when first asked for.
     """
     services = _LOADED.get(layout.name)
     if services is None:
         from sim_world.scenario import load_scenario
 
         grid = cached_house_map(load_scenario(layout=layout))
-        services = Services(Imaginer(), DeepSimilarity(), grid, layout)
+        classifier = FruitClassifier.load(shipped_classifier())
+        services = Services(Imaginer(critic=classifier), DeepSimilarity(), grid, layout,
+                            classifier=classifier)
         _LOADED[layout.name] = services
     if audio and services.transcriber is None:
         services.transcriber = Transcriber(layout.room_aliases)
-    if classifier and services.classifier is None:
-        services.classifier = FruitClassifier.load(shipped_classifier())
     return services

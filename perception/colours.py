@@ -187,6 +187,38 @@ def hue_name(hue_deg: float, saturation: float, value: float = 1.0) -> str:
     return "red"
 
 
+def hue_centre(name: str) -> float:
+    """The middle of a :data:`HUE_BANDS` word's band, in degrees ("red" wraps round 0: 352.5)."""
+    lower, spans = 0.0, []
+    for limit, word in HUE_BANDS:
+        if word == name:
+            spans.append((lower, limit))
+        lower = limit
+    if not spans:
+        raise ValueError(f"unknown hue name {name!r}; allowed: "
+                         f"{', '.join(dict.fromkeys(w for _, w in HUE_BANDS))}")
+    if len(spans) == 2:  # the band that wraps: [0, 15) and [330, 360) are [330, 375)
+        (_, upper), (lower, _) = sorted(spans)
+        return ((lower + upper + 360.0) / 2.0) % 360.0
+    (lower, upper), = spans
+    return (lower + upper) / 2.0
+
+
+def recoloured(image: NDArray[np.uint8], mask: NDArray[np.bool_], hue_deg: float
+               ) -> NDArray[np.uint8]:
+    """``image`` with the masked pixels' hue set to ``hue_deg`` (degrees).
+
+    Their HSV saturation and value, the shading and texture, are kept; the other pixels are
+    untouched.
+    """
+    hsv = cv2.cvtColor(np.ascontiguousarray(image, dtype=np.float32) / 255.0, cv2.COLOR_RGB2HSV)
+    hsv[..., 0][mask] = hue_deg % 360.0
+    rgb = cv2.cvtColor(hsv, cv2.COLOR_HSV2RGB)
+    out = image.copy()
+    out[mask] = np.clip(np.round(rgb[mask] * 255.0), 0, 255).astype(np.uint8)
+    return out
+
+
 WORD_HUES: dict[str, str] = {
     "red": "red", "crimson": "red", "maroon": "red", "reddish": "red",
     "green": "green", "lime": "green", "greenish": "green",

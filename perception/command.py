@@ -137,6 +137,31 @@ def find_room(words: list[str], rooms: Mapping[str, str]) -> tuple[str, int, int
     return best
 
 
+def _object_at(words: list[str]) -> tuple[int, int] | None:
+    """(index of the object word, index of the with-phrase or len(words)), or None.
+
+    The noun is the last object word before a with-phrase ("an apple with orange skin" is an
+    apple); the with-phrase belongs to the description ("... with a greenish tinge").
+    """
+    kinds = [i for i, w in enumerate(words) if w in OBJECTS]
+    if not kinds:
+        return None
+    with_at = next((i for i in range(kinds[0], len(words)) if words[i] == "with"), len(words))
+    return max(i for i in kinds if i < with_at), with_at
+
+
+def object_of(description: str) -> str | None:
+    """The object kind a description names ("an orange with a greenish tinge" -> "orange")."""
+    words = [_singular(w) for w in words_of(description)]
+    found = _object_at(words)
+    return None if found is None else words[found[0]]
+
+
+ROTTEN_WORDS: tuple[str, ...] = ("rotten", "spoiled", "mouldy", "spots", "patches")
+"""Words that say a fruit is rotten (the freshness words and the rotten with-phrases,
+"brown spots", "dark patches")."""
+
+
 def parse_command(text: str, rooms: Mapping[str, str]) -> Command:
     """Split a command into its room and the description of the object.
 
@@ -174,13 +199,10 @@ def parse_command(text: str, rooms: Mapping[str, str]) -> Command:
     rest = _remove_all(rest, POLITENESS)
     rest = _strip_front(rest, REQUESTS + ARTICLES)
     rest = [_singular(w) for w in rest]
-    kinds = [i for i, w in enumerate(rest) if w in OBJECTS]
-    if not kinds:
+    found_object = _object_at(rest)
+    if found_object is None:
         raise CommandError(f"no object in {text!r}; known objects: {', '.join(OBJECTS)}")
-    # The noun is the last object word before a with-phrase ("an apple with orange skin"
-    # is an apple); the with-phrase belongs to the description ("... with a greenish tinge").
-    with_at = next((i for i in range(kinds[0], len(rest)) if rest[i] == "with"), len(rest))
-    last = max(i for i in kinds if i < with_at)
+    last, with_at = found_object
     description = " ".join(rest[:last + 1] + rest[with_at:])
     return Command(room=room, description=description, kind=rest[last], action=action,
                    text=text)

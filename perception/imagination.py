@@ -8,6 +8,7 @@ plain uint8 arrays.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from importlib import resources
 from pathlib import Path
 
@@ -15,8 +16,16 @@ import numpy as np
 import torch
 from numpy.typing import NDArray
 
-from perception.colours import WORD_HUES, named_share
+from perception.colours import (
+    WORD_HUES,
+    hue_centre,
+    hue_names,
+    named_share,
+    object_mask,
+    recoloured,
+)
 from perception.errors import CheckpointError
+from perception.fruit_classifier import FruitClassifier
 from perception.gan_models import GanSpec, spec_of
 from perception.gan_training import load_generator
 from perception.text_encoder import TextEncoder, colour_words, text_codes
@@ -64,13 +73,17 @@ class Imaginer:
         checkpoint: A generator checkpoint (default: the shipped TI-GAN).
         expect: If given, the checkpoint must be this architecture and width.
         ca_scale: See :data:`CA_SCALE`.
+        critic: A classifier of the training classes that ranks a pool's draws
+            (:func:`keep_said_colours`): of those that show the words' hues equally, the
+            likelier the class the description asks for (:func:`described_class`), the
+            better. None: the generator's order.
 
     Raises:
         CheckpointError: If the checkpoint is missing, corrupt or of the wrong kind.
     """
 
     def __init__(self, checkpoint: Path | None = None, expect: GanSpec | None = None,
-                 ca_scale: float = CA_SCALE) -> None:
+                 ca_scale: float = CA_SCALE, critic: FruitClassifier | None = None) -> None:
         if not 0.0 <= ca_scale <= 2.0:
             raise ValueError(f"ca_scale {ca_scale}: allowed 0..2")
         self.ca_scale = ca_scale
@@ -79,6 +92,7 @@ class Imaginer:
         self.checkpoint = path
         self.spec: GanSpec = spec_of(self.generator)
         self._encoder: TextEncoder | None = None
+        self.critic = critic
 
     def _encode(self, texts: list[str]) -> torch.Tensor:
         if self._encoder is None:
@@ -87,18 +101,20 @@ class Imaginer:
             self._encoder = shared_encoder()
         return torch.from_numpy(text_codes(self._encoder, texts, self.spec.text_code))
 
-    def imagine(self, text: str, n: int, rng: np.random.Generator, pool: int | None = None
-                ) -> list[NDArray[np.uint8]]:
+    def imagine(self, text: str, n: int, rng: np.random.Generator, pool: int | None = None,
+                paint: bool = True) -> list[NDArray[np.uint8]]:
         """``n`` pictures of ``text``: (64, 64, 3) uint8 RGB each.
 
         Args:
             text: The description, e.g. "a fresh ripe orange".
             n: How many pictures (1..64).
             rng: Source of the noise (and of the conditioning-augmentation draw).
-            pool: Draw this many (n..64) and keep the n that the description's colour words
-                fit best (:func:`keep_said_colours`); None or n: keep every draw. A
-                description that names no hue draws only n, the pictures it would without a
-                pool.
+            pool: Draw this many (n..64) and keep the n that the description's colour words,
+                then the critic, fit best (:func:`keep_said_colours`); None or n: keep every
+                draw. A description with nothing to choose by (no hue, and no class the
+                critic knows) draws only n, the pictures it would without a pool.
+            paint: Paint a kept picture whose object does not show the one hue the words
+                give the whole object (:func:`paint_said_colour`); False: as drawn.
 
         Raises:
             DescriptionError: If the text is empty.
@@ -110,9 +126,19 @@ class Imaginer:
         pool = n if pool is None else pool
         if not n <= pool <= 64:
             raise ValueError(f"pool must be {n}..64 (at least the {n} pictures kept), got {pool}")
-        if not said_hues(text):
+        wanted = None if self.critic is None else described_class(text, self.critic.classes)
+        if not said_hues(text) and wanted is None:
             pool = n  # nothing to choose by: draw only what is kept
-        return keep_said_colours(self._draw(text, pool, rng), text, n)
+        drawn = self._draw(text, pool, rng)
+        likelihood = None
+        if self.critic is not None and wanted is not None and pool > n:
+            column = self.critic.classes.index(wanted)
+            likelihood = self.critic.probabilities(drawn)[:, column].tolist()
+        kept = keep_said_colours(drawn, text, n, likelihood=likelihood)
+        hue = said_colour(text)
+        if not paint or hue is None:
+            return kept
+        return [paint_said_colour(image, hue) for image in kept]
 
     def _draw(self, text: str, n: int, rng: np.random.Generator) -> list[NDArray[np.uint8]]:
         embedding = self._encode([text]).expand(n, -1)
@@ -146,7 +172,8 @@ most."""
 
 
 def keep_said_colours(images: list[NDArray[np.uint8]], text: str, n: int,
-                      enough: float = SAID_SHARE) -> list[NDArray[np.uint8]]:
+                      enough: float = SAID_SHARE, likelihood: Sequence[float] | None = None
+                      ) -> list[NDArray[np.uint8]]:
     """The ``n`` pictures whose objects carry most of the hues the description names.
 
     A reranking of the generator's draws by how well they agree with the words, in the way
@@ -154,15 +181,84 @@ def keep_said_colours(images: list[NDArray[np.uint8]], text: str, n: int,
     pixels (:func:`perception.colours.named_share`) in a hue that a colour word of the
     description names (:func:`said_hues`), counted up to ``enough`` (:data:`SAID_SHARE`).
     The sentence embedding carries kinds far more than colours (DESIGN.md), so the words'
-    colours are checked on the picture itself. Draws tied on the share, and every draw of a
-    description that names no hue, keep their order, and the first ``n`` are kept.
+    colours are checked on the picture itself. Draws tied on the share (every draw of a
+    description that names no hue) are ranked by ``likelihood``, one number per draw (the
+    critic's probability of the described class), or else keep their order; the kept
+    pictures are returned in the order they were drawn.
     """
+    if likelihood is not None and len(likelihood) != len(images):
+        raise ValueError(f"{len(likelihood)} likelihoods for {len(images)} pictures")
     hues = said_hues(text)
-    if not hues or len(images) <= n:
+    if len(images) <= n or (not hues and likelihood is None):
         return images[:n]
-    shares = [min(enough, named_share(image, hues)) for image in images]
-    order = sorted(range(len(images)), key=lambda i: -shares[i])[:n]
+    shares = [min(enough, named_share(image, hues)) if hues else 0.0 for image in images]
+    second = likelihood if likelihood is not None else [0.0] * len(images)
+    order = sorted(range(len(images)), key=lambda i: (-shares[i], -second[i]))[:n]
     return [images[i] for i in sorted(order)]
+
+
+def described_class(text: str, classes: Sequence[str]) -> str | None:
+    """The training class a description asks for, of ``classes``, or None.
+
+    Its kind (:func:`perception.command.object_of`) and: "rotten <kind>" if a word says it
+    is rotten (:data:`perception.command.ROTTEN_WORDS`), "green <kind>" if green is its one
+    colour (:func:`said_colour`), else "fresh <kind>"; a class the classifier lacks ("green
+    orange") falls back to the fresh one. "the rotten banana" -> "rotten banana"; "a
+    reddish fresh banana" -> "fresh banana"; "a red thing" -> None.
+    """
+    from perception.command import ROTTEN_WORDS, object_of, words_of
+
+    kind = object_of(text)
+    if kind is None:
+        return None
+    if set(words_of(text)) & set(ROTTEN_WORDS):
+        name = f"rotten {kind}"
+    elif said_colour(text) == "green":
+        name = f"green {kind}"
+    else:
+        name = f"fresh {kind}"
+    if name not in classes:
+        name = f"fresh {kind}"
+    return name if name in classes else None
+
+
+TINGE_WORDS: tuple[str, ...] = ("tinge",)
+"""Nouns after which a colour word names part of the object, not all of it ("an orange with a
+greenish tinge" is an orange, with some green)."""
+
+
+def said_colour(text: str) -> str | None:
+    """The one hue name the description gives the whole object, or None.
+
+    "a reddish fresh banana" -> "red"; "a yellow apple" -> "yellow"; None when it names no
+    hue, two ("a red and green apple"), or its hue only as a tinge ("an orange with a
+    greenish tinge": the orange's own colour stays, :data:`TINGE_WORDS`).
+    """
+    from perception.command import words_of
+
+    words = words_of(text)
+    hues = {WORD_HUES[w] for w, after in zip(words, [*words[1:], ""], strict=True)
+            if w in WORD_HUES and after not in TINGE_WORDS}
+    return next(iter(hues)) if len(hues) == 1 else None
+
+
+def paint_said_colour(image: NDArray[np.uint8], hue: str, enough: float = SAID_SHARE
+                      ) -> NDArray[np.uint8]:
+    """The picture with its object painted ``hue`` unless it already shows it.
+
+    The generator draws a kind in the colours it was trained on: a banana it never saw red
+    comes out yellow or orange-brown whatever the words say (README, Imagination), because
+    MiniLM carries kinds far more than colours (DESIGN.md). The words do say the colour, so
+    the object's pixels (:func:`perception.colours.object_mask`) whose share in ``hue`` is
+    under ``enough`` (:data:`SAID_SHARE`) get the middle of its hue band
+    (:func:`perception.colours.hue_centre`), keeping their saturation and value: the
+    generator's shape, shading and texture with the words' hue. A picture that shows the hue
+    on at least ``enough`` of its object is returned as drawn.
+    """
+    mask = object_mask(image)[0]
+    if float((hue_names(image)[mask] == hue).mean()) >= enough:
+        return image
+    return recoloured(image, mask, hue_centre(hue))
 
 
 def grid(images: list[NDArray[np.uint8]], columns: int = 8) -> NDArray[np.uint8]:
@@ -179,5 +275,6 @@ def grid(images: list[NDArray[np.uint8]], columns: int = 8) -> NDArray[np.uint8]
     return out
 
 
-__all__ = ["CheckpointError", "DescriptionError", "Imaginer", "grid", "keep_said_colours",
-           "said_hues", "shipped_checkpoint"]
+__all__ = ["CheckpointError", "DescriptionError", "Imaginer", "described_class", "grid",
+           "keep_said_colours", "paint_said_colour", "said_colour", "said_hues",
+           "shipped_checkpoint"]

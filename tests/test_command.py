@@ -12,6 +12,7 @@ from perception.command import (
     REQUESTS,
     SHAPES,
     CommandError,
+    object_of,
     parse_command,
 )
 from sim_world.house import DEFAULT_HOUSE
@@ -76,3 +77,10 @@ def test_any_phrasing_gives_the_room_and_the_noun_phrase(polite, request, articl
     assert command.room == ROOMS[alias]
     assert command.description == phrase
     assert command.kind == kind
+
+
+def test_the_object_of_a_description_is_its_noun_before_any_with_phrase():
+    assert object_of("an orange with a greenish tinge") == "orange"
+    assert object_of("an apple with orange skin") == "apple"
+    assert object_of("the rotten bananas") == "banana"
+    assert object_of("a red thing") is None

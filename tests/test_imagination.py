@@ -2,19 +2,31 @@ import json
 
 import numpy as np
 import pytest
+import torch
 from PIL import Image
 
 from executive.cli import main
-from perception.colours import dominant_colours, hue_name, named_share
+from perception.colours import (
+    HUE_BANDS,
+    dominant_colours,
+    hue_centre,
+    hue_name,
+    named_share,
+    object_mask,
+)
 from perception.errors import CheckpointError
+from perception.fruit_classifier import FruitClassifier, SmallCNN
 from perception.gan_models import GanSpec, build
 from perception.gan_training import export_generator
 from perception.imagination import (
     CA_SCALE,
     DescriptionError,
     Imaginer,
+    described_class,
     grid,
     keep_said_colours,
+    paint_said_colour,
+    said_colour,
     said_hues,
     shipped_checkpoint,
 )
@@ -188,9 +200,9 @@ def test_the_draws_kept_are_those_the_colour_words_name():
 
 def test_a_pool_of_draws_is_checked_and_kept_from(tiny_checkpoint):
     imaginer = Imaginer(tiny_checkpoint)
-    images = imaginer.imagine("a green apple", 2, np.random.default_rng(0), pool=8)
+    images = imaginer.imagine("a green apple", 2, np.random.default_rng(0), pool=8, paint=False)
     assert len(images) == 2 and images[0].shape == (64, 64, 3)
-    pool = imaginer.imagine("a green apple", 8, np.random.default_rng(0))
+    pool = imaginer.imagine("a green apple", 8, np.random.default_rng(0), paint=False)
     shares = sorted((named_share(p, frozenset({"green"})) for p in pool), reverse=True)
     assert sorted(named_share(p, frozenset({"green"})) for p in images) == sorted(shares[:2])
     with pytest.raises(ValueError, match=r"pool must be 2\.\.64"):
@@ -203,3 +215,94 @@ def test_a_description_without_a_hue_draws_only_what_it_keeps(tiny_checkpoint):
     plain = imaginer.imagine("a fresh ripe orange", 2, np.random.default_rng(3))
     for x, y in zip(pooled, plain, strict=True):
         np.testing.assert_array_equal(x, y)
+
+
+def test_each_hue_s_centre_lies_in_its_band():
+    names = dict.fromkeys(name for _, name in HUE_BANDS)
+    assert hue_centre("red") == pytest.approx(352.5)  # the band that wraps round 0
+    for name in names:
+        assert hue_name(hue_centre(name), 1.0, 1.0) == name
+    with pytest.raises(ValueError, match="unknown hue name 'brown'; allowed: red, orange"):
+        hue_centre("brown")
+
+
+def test_the_whole_object_s_colour_is_the_one_the_words_give_it():
+    assert said_colour("a reddish fresh banana") == "red"
+    assert said_colour("a yellow apple") == "yellow"
+    assert said_colour("a fresh red round apple") == "red"
+    assert said_colour("an orange with a greenish tinge") is None  # a tinge: part of it
+    assert said_colour("a red apple with a greenish tinge") == "red"
+    assert said_colour("a red and green apple") is None  # two hues: no one colour
+    assert said_colour("a fresh ripe orange") is None
+    assert said_colour("the rotten banana") is None
+
+
+def test_an_object_that_does_not_show_the_said_hue_is_painted_it():
+    yellow = _disc((230, 200, 40))
+    painted = paint_said_colour(yellow, "red")
+    mask = object_mask(yellow)[0]
+    assert named_share(painted, frozenset({"red"})) > 0.95
+    assert named_share(yellow, frozenset({"red"})) == 0.0
+    np.testing.assert_array_equal(painted[~mask], yellow[~mask])  # the background as drawn
+    # The shading is the generator's: each pixel's brightest channel (HSV value) is kept.
+    np.testing.assert_allclose(painted[mask].max(axis=1), yellow[mask].max(axis=1), atol=1)
+    # A picture that already shows the hue over half its object is returned as drawn.
+    green = _disc((90, 170, 40))
+    assert paint_said_colour(green, "green") is green
+
+
+def test_the_imaginer_paints_what_its_pool_could_not_draw(tiny_checkpoint):
+    imaginer = Imaginer(tiny_checkpoint)
+    drawn = imaginer.imagine("a yellow apple", 2, np.random.default_rng(1), pool=4, paint=False)
+    painted = imaginer.imagine("a yellow apple", 2, np.random.default_rng(1), pool=4)
+    assert [named_share(x, frozenset({"yellow"})) < 0.5 for x in drawn] == [True, True]
+    for before, after in zip(drawn, painted, strict=True):
+        np.testing.assert_array_equal(after, paint_said_colour(before, "yellow"))
+        assert not np.array_equal(after, before)
+    # A tinge names part of the object: the pictures are the pool's, unpainted.
+    tinged = imaginer.imagine("an orange with a greenish tinge", 2, np.random.default_rng(1),
+                              pool=4)
+    kept = imaginer.imagine("an orange with a greenish tinge", 2, np.random.default_rng(1),
+                            pool=4, paint=False)
+    for x, y in zip(tinged, kept, strict=True):
+        np.testing.assert_array_equal(x, y)
+
+
+CLASSES = ["fresh apple", "rotten apple", "fresh banana", "rotten banana", "fresh orange",
+           "rotten orange", "green apple", "green banana"]
+
+
+def test_the_class_a_description_asks_for():
+    assert described_class("the rotten banana", CLASSES) == "rotten banana"
+    assert described_class("a banana with brown spots", CLASSES) == "rotten banana"
+    assert described_class("a green apple", CLASSES) == "green apple"
+    assert described_class("a reddish fresh banana", CLASSES) == "fresh banana"
+    assert described_class("an orange with a greenish tinge", CLASSES) == "fresh orange"
+    assert described_class("a green orange", CLASSES) == "fresh orange"  # no such class
+    assert described_class("a fresh ripe orange", ["rotten apple"]) is None
+    assert described_class("a red thing", CLASSES) is None
+
+
+def test_draws_equal_in_the_said_hues_are_ranked_by_the_critic():
+    orange, green = _disc((235, 130, 20)), _disc((90, 170, 40))
+    draws = [orange, green, orange.copy(), green.copy()]
+    # No hue named: the likeliest draws of the class, in the order they were drawn.
+    kept = keep_said_colours(draws, "a fresh ripe orange", 2, likelihood=[0.1, 0.2, 0.9, 0.5])
+    assert [id(k) for k in kept] == [id(draws[2]), id(draws[3])]
+    # The hue comes first; the critic only orders draws that show it equally.
+    kept = keep_said_colours(draws, "a green apple", 1, likelihood=[0.9, 0.1, 0.9, 0.2])
+    assert [id(k) for k in kept] == [id(draws[3])]
+    with pytest.raises(ValueError, match="3 likelihoods for 4 pictures"):
+        keep_said_colours(draws, "a green apple", 1, likelihood=[0.1, 0.2, 0.3])
+
+
+def test_a_critic_keeps_the_draws_likeliest_to_be_the_described_class(tiny_checkpoint):
+    torch.manual_seed(0)
+    critic = FruitClassifier(SmallCNN(len(CLASSES)).eval(), CLASSES, {})
+    drawn = Imaginer(tiny_checkpoint).imagine("the rotten banana", 8, np.random.default_rng(2))
+    kept = Imaginer(tiny_checkpoint, critic=critic).imagine(
+        "the rotten banana", 2, np.random.default_rng(2), pool=8)
+    p = critic.probabilities(drawn)[:, CLASSES.index("rotten banana")]
+    best = sorted(np.argsort(-p)[:2].tolist())
+    for i, image in zip(best, kept, strict=True):
+        np.testing.assert_array_equal(image, drawn[i])
