@@ -99,8 +99,11 @@ class Imagine(py_trees.behaviour.Behaviour):
 
     Args:
         count: Pictures to imagine.
-        pool: Pictures drawn, of which the ``count`` the description's colour words fit
-            best are kept (perception.imagination.keep_said_colours); None: ``count``.
+        pool: Pictures drawn, of which the ``count`` the description's colour words, then
+            the imaginer's critic, fit best are kept
+            (perception.imagination.keep_said_colours); None: ``count``. The imaginer paints
+            a kept picture the one hue the words give the whole object when it does not show
+            it (perception.imagination.paint_said_colour).
 
     Blackboard variables:
         /mission/description [r]

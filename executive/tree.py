@@ -45,13 +45,16 @@ DETECTORS = ("imagination", "closed-set")
 
 
 IMAGINE_POOL = 32
-"""Pictures drawn per command, of which the four that the description's colour words fit best
-are kept (descriptions naming no hue draw four). On the disambiguation suite's seeds 340-347
-(six each, `--seed-offset 40`, seeds nothing was chosen on) against the first four draws: the
-greenish orange fetched 5 of 6 times instead of 3 (the fresh orange taken 0 times instead of
-2), the reddish banana never either way (the yellow one taken once instead of 5 times);
-13 of 24 in all, against 12 (README, Evaluation). It costs about a second once per command,
-a k-means object mask per draw."""
+"""Pictures drawn per command, of which four are kept: those whose objects show the hues the
+colour words name, and among those equal in that, the ones the fruit classifier finds likeliest
+to be the described class (perception.imagination.keep_said_colours; a description with
+neither a hue nor a class the classifier knows draws four). On the disambiguation suite's
+seeds 340-347 (six each, `--seed-offset 40`, seeds nothing was chosen on), by the colour words
+alone against the first four draws: the greenish orange fetched 5 of 6 times instead of 3 (the
+fresh orange taken 0 times instead of 2), 13 of 24 in all against 12; with the classifier's
+ranking and the painted hue (perception.imagination.paint_said_colour) as well, 15 of 24
+(README, Evaluation). It costs about a second once per command, a k-means object mask per
+draw."""
 
 
 @dataclass(frozen=True)
@@ -62,8 +65,9 @@ class TreeConfig:
         control_hz: Tick rate.
         imagined: Pictures imagined per command.
         imagine_pool: Pictures drawn, of which the ``imagined`` that the description's colour
-            words fit best are kept (perception.imagination.keep_said_colours); None: as
-            many as are kept. See :data:`IMAGINE_POOL`.
+            words, then the fruit classifier, fit best are kept
+            (perception.imagination.keep_said_colours); None: as many as are kept. See
+            :data:`IMAGINE_POOL`.
         scan_radps: Turn rate of the search rotations.
         whole_turn: Each rotation turns the whole way and goes back to its best match
             (False: stops at the first frame with a match, the paper's Algorithm 2).

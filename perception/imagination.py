@@ -163,12 +163,13 @@ def said_hues(text: str) -> frozenset[str]:
 
 SAID_SHARE = 0.5
 """A draw with this share of its object in the hues the words name shows them; among such
-draws the generator's order stands. Without it the ranking goes on among draws that all show
-the hue, to the most extreme ones: in the evaluation with 32 draws and no such bound the
-bedroom's green apple (whose plain draws are 96 % green) went from 6 of 6 fetched to 4 of 6,
-with the greenest, darker pictures kept. A tinge need not cover half the fruit, so draws of
-a tinged description are still ranked all the way: the generator draws it at a third at
-most."""
+draws the critic's order stands (the generator's, without a critic), and a picture that
+shows it is not painted (:func:`paint_said_colour`). Without it the ranking goes on among
+draws that all show the hue, to the most extreme ones: in the evaluation with 32 draws and
+no such bound the bedroom's green apple (whose plain draws are 96 % green) went from 6 of 6
+fetched to 4 of 6, with the greenest, darker pictures kept. A tinge need not cover half the
+fruit, so draws of a tinged description are still ranked all the way: the generator draws it
+at a third at most."""
 
 
 def keep_said_colours(images: list[NDArray[np.uint8]], text: str, n: int,
