@@ -1,7 +1,8 @@
 """Perception figures on this machine: speed of each piece, speech accuracy, proposal recall.
 
 Prints, as one JSON object on its last line:
-- ``proposals_ms``: median of box proposals plus the colour filter on a 320x240 frame;
+- ``proposals_ms``: median of box proposals (edges and colour blobs) plus the colour filter
+  on a 320x240 frame;
 - ``similarity_16_ms``: median deep similarity of 16 crops against 4 imagined images
   (their features computed once, as during a search);
 - ``tracker_ms``: median CSRT update while the robot turns towards a fruit;
@@ -11,9 +12,12 @@ Prints, as one JSON object on its last line:
   40 pixels or more) with a proposal of IoU >= 0.5, over frames rendered from every room's
   goal and corners in several seeded scenes;
 - ``proposal_recall_after_colour``: the same after the colour filter, with the colours of
-  images imagined from a description of that fruit;
-- ``false_boxes_removed``: share of proposals not on that fruit which the colour filter removes;
-- ``size_right_kept`` / ``size_false_removed``: of the boxes kept by the colour filter, the
+  images imagined from a description of that fruit (as a mission imagines them: 4 kept of
+  32 draws, the classifier ranking them), the colour blobs' boxes added to the edge
+  proposals as the matcher adds them (``..._edges_only``: without them);
+- ``false_boxes_removed``: share of the edge proposals not on that fruit which the colour
+  filter removes;
+- ``size_right_kept`` / ``size_false_removed``: of the edge boxes kept by the colour filter, the
   share on the described fruit that the laser's size check keeps, and the share of the others
   it removes;
 - ``auc_deep`` / ``auc_colour`` / ``auc_score``: ROC AUC of telling the described fruit's box
@@ -46,11 +50,19 @@ import numpy as np
 # benchmarks/sim_world.py would shadow the sim_world package: drop this folder from the path.
 sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__).parent.resolve()]
 
+from executive.services import shipped_classifier  # noqa: E402
+from executive.tree import IMAGINE_POOL  # noqa: E402
 from perception.command import words_of  # noqa: E402
+from perception.fruit_classifier import FruitClassifier  # noqa: E402
 from perception.geometry import Extent, SizePrior, box_extent  # noqa: E402
 from perception.imagination import Imaginer  # noqa: E402
 from perception.matcher import IMAGINED_THRESHOLD, Imagined, imagined_colours, score_frame  # noqa: E402
-from perception.proposals import Box, filter_by_colour, propose_boxes  # noqa: E402
+from perception.proposals import (  # noqa: E402
+    Box,
+    coloured_proposals,
+    filter_by_colour,
+    propose_boxes,
+)
 from perception.similarity import DeepSimilarity  # noqa: E402
 from perception.speech import Transcriber, read_wav  # noqa: E402
 from perception.tracker import Tracker  # noqa: E402
@@ -204,27 +216,30 @@ def main() -> None:
                              "104 onwards checks them)")
     args = parser.parse_args()
 
-    imaginer = Imaginer()
+    imaginer = Imaginer(critic=FruitClassifier.load(shipped_classifier()))
     rng = np.random.default_rng(0)
-    colours = {key: imagined_colours(imaginer.imagine(text, 4, np.random.default_rng(1)))
-               for key, text in DESCRIPTIONS.items()}
+    imagined = {key: imaginer.imagine(text, 4, np.random.default_rng(1), pool=IMAGINE_POOL)
+                for key, text in DESCRIPTIONS.items()}
+    colours = {key: imagined_colours(images) for key, images in imagined.items()}
     frames = rendered_frames(args.scenes, args.first_seed)
 
     # Recall before and after the colour filter, and false boxes removed.
-    found = found_after = targets = false_total = false_removed = 0
+    found = found_after = found_after_edges = targets = false_total = false_removed = 0
     timings = []
     size, size_right, size_right_kept, size_false, size_false_removed = SizePrior(), 0, 0, 0, 0
     for rgb, visible, extent_of in frames:
         boxes = propose_boxes(rgb)
         for key, truth in visible:
             t0 = time.perf_counter()
-            kept = filter_by_colour(rgb, propose_boxes(rgb), colours[key])
+            kept = filter_by_colour(rgb, coloured_proposals(rgb, colours[key]), colours[key])
             timings.append((time.perf_counter() - t0) * 1e3)
+            edges_kept = filter_by_colour(rgb, boxes, colours[key])
             targets += 1
             found += any(b.iou(truth) >= 0.5 for b in boxes)
             found_after += any(m.box.iou(truth) >= 0.5 for m in kept)
-            kept_boxes = {m.box for m in kept}
-            for m in kept:
+            found_after_edges += any(m.box.iou(truth) >= 0.5 for m in edges_kept)
+            kept_boxes = {m.box for m in edges_kept}
+            for m in edges_kept:
                 admitted = size.admits(extent_of(m.box))
                 if m.box.iou(truth) >= 0.5:
                     size_right, size_right_kept = size_right + 1, size_right_kept + admitted
@@ -238,9 +253,8 @@ def main() -> None:
     # The match score, from data: the box on the described fruit (IoU >= 0.5 with its ground
     # truth) against every other box that passes the colour and size filters.
     similarity = DeepSimilarity()
-    references = {key: Imagined.from_images(
-        imaginer.imagine(text, 4, np.random.default_rng(1)), similarity)
-        for key, text in DESCRIPTIONS.items()}
+    references = {key: Imagined.from_images(images, similarity)
+                  for key, images in imagined.items()}
     right_c, wrong_c = [], []
     for rgb, visible, extent_of in frames:
         for key, truth in visible:
@@ -304,6 +318,7 @@ def main() -> None:
         "speech_word_accuracy_issue_commands": round(issue_accuracy, 4),
         "proposal_recall": round(found / targets, 4),
         "proposal_recall_after_colour": round(found_after / targets, 4),
+        "proposal_recall_after_colour_edges_only": round(found_after_edges / targets, 4),
         "false_boxes_removed": round(false_removed / max(1, false_total), 4),
         "size_right_kept": round(size_right_kept / max(1, size_right), 4),
         "size_false_removed": round(size_false_removed / max(1, size_false), 4),

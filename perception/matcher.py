@@ -43,6 +43,7 @@ from perception.proposals import (
     ColourFilterConfig,
     ColourMatch,
     ProposalConfig,
+    coloured_proposals,
     filter_by_colour,
     propose_boxes,
 )
@@ -62,6 +63,9 @@ class MatchConfig:
         max_crops_unfiltered: Most crops scored per frame for a reference with no colours
             (the closed-set detector sees every proposal of a plausible size).
         proposals: Proposal settings.
+        colour_proposals: Add the boxes of the blobs of imagined colour to the edge
+            proposals (perception.proposals.coloured_proposals); a reference with no
+            colours has edge proposals alone.
         colours: Colour filter settings.
         size: The sizes the object can have; boxes the laser shows to be too large or too
             small are dropped before they are scored (when the caller gives their extents).
@@ -72,6 +76,7 @@ class MatchConfig:
     max_crops: int = 8
     max_crops_unfiltered: int = 32
     proposals: ProposalConfig = field(default_factory=ProposalConfig)
+    colour_proposals: bool = True
     colours: ColourFilterConfig = field(default_factory=ColourFilterConfig)
     size: SizePrior = field(default_factory=SizePrior)
 
@@ -253,8 +258,11 @@ def score_frame(rgb: NDArray[np.uint8], reference: Reference,
         The scored candidates, best first.
     """
     config = config or MatchConfig()
-    boxes = propose_boxes(rgb, config.proposals)
     colours = reference.colours
+    if colours is not None and config.colour_proposals:
+        boxes = coloured_proposals(rgb, colours, config.proposals, config.colours)
+    else:
+        boxes = propose_boxes(rgb, config.proposals)
     if colours is None:
         kept, limit = [ColourMatch(b, 0.0) for b in boxes], config.max_crops_unfiltered
     else:

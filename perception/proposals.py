@@ -140,22 +140,28 @@ def propose_boxes(rgb: NDArray[np.uint8], config: ProposalConfig | None = None) 
     # Every contour, nested ones too: a fruit on a table or inside a floor tile's outline
     # is a contour within a contour, which external contours alone lose.
     contours, _ = cv2.findContours(dilated, config.retrieval, cv2.CHAIN_APPROX_SIMPLE)
-    frame_area = float(h * w)
     boxes: list[Box] = []
     for contour in contours:
-        x, y, bw, bh = cv2.boundingRect(contour)
-        share = bw * bh / frame_area
-        if not config.min_area_frac <= share <= config.max_area_frac:
-            continue
-        if max(bw, bh) > config.max_aspect * min(bw, bh) or min(bw, bh) < config.min_side_px:
-            continue
-        if max(bw, bh) > config.max_side_px:
-            continue
-        box = Box(int(x), int(y), int(bw), int(bh))
         # A dilated outline has an outer and an inner contour: keep one box of the two.
-        if all(box.iou(other) < config.duplicate_iou for other in boxes):
-            boxes.append(box)
+        _add_if_new(boxes, Box(*(int(v) for v in cv2.boundingRect(contour))), (h, w), config)
     return sorted(boxes, key=lambda b: -b.area)
+
+
+def _fits(box: Box, frame_hw: tuple[int, int], config: ProposalConfig) -> bool:
+    """The size and shape filter."""
+    share = box.area / float(frame_hw[0] * frame_hw[1])
+    if not config.min_area_frac <= share <= config.max_area_frac:
+        return False
+    short, long = min(box.w, box.h), max(box.w, box.h)
+    return long <= config.max_aspect * short and config.min_side_px <= short \
+        and long <= config.max_side_px
+
+
+def _add_if_new(boxes: list[Box], box: Box, frame_hw: tuple[int, int],
+                config: ProposalConfig) -> None:
+    """Append ``box`` if it passes the size and shape filter and duplicates none of ``boxes``."""
+    if _fits(box, frame_hw, config) and all(box.iou(b) < config.duplicate_iou for b in boxes):
+        boxes.append(box)
 
 
 @dataclass(frozen=True)
@@ -288,3 +294,39 @@ def _diagonal_ratio(inside: NDArray[np.int32], span: float) -> float:
     if long_side < span * float(np.hypot(w, h)):
         return 0.0
     return min(1.0, len(rows) / (long_side * short_side))
+
+
+def colour_boxes(rgb: NDArray[np.uint8], colours: Sequence[Colour],
+                 config: ProposalConfig | None = None,
+                 colour: ColourFilterConfig | None = None) -> list[Box]:
+    """Boxes round the blobs of pixels that carry the colours, largest first.
+
+    A second source of proposals beside the edges: a fruit whose outline runs into another
+    edge (a wall's foot or a wardrobe's corner behind it, cutting through its silhouette) is
+    one contour with that edge, far larger than a fruit, and the size filter drops it; the
+    fruit's own colour still makes a blob of its size. The mask (:func:`colour_mask`) is
+    closed with a 3 x 3 square first, so that a mottled peel is one blob; the blobs' boxes
+    pass the same size and shape filter as the edge proposals.
+    """
+    config = config or ProposalConfig()
+    mask = colour_mask(rgb, colours, colour).astype(np.uint8)
+    closed = cv2.morphologyEx(mask, cv2.MORPH_CLOSE, np.ones((3, 3), np.uint8))
+    count, _, stats, _ = cv2.connectedComponentsWithStats(closed, connectivity=8)
+    boxes: list[Box] = []
+    for x, y, bw, bh, _ in stats[1:count]:  # 0 is the unmasked background
+        _add_if_new(boxes, Box(int(x), int(y), int(bw), int(bh)), rgb.shape[:2], config)
+    return sorted(boxes, key=lambda b: -b.area)
+
+
+def coloured_proposals(rgb: NDArray[np.uint8], colours: Sequence[Colour],
+                       config: ProposalConfig | None = None,
+                       colour: ColourFilterConfig | None = None) -> list[Box]:
+    """The edge proposals (:func:`propose_boxes`), then the colour blobs' boxes.
+
+    The blobs' boxes (:func:`colour_boxes`) are added where they duplicate no edge box.
+    """
+    config = config or ProposalConfig()
+    boxes = propose_boxes(rgb, config)
+    for box in colour_boxes(rgb, colours, config, colour):
+        _add_if_new(boxes, box, rgb.shape[:2], config)
+    return boxes

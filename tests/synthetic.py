@@ -1,9 +1,10 @@
-"""Synthetic maps and laser scans for pure navigation tests (no simulator)."""
+"""Synthetic maps, laser scans and frames for navigation and perception tests (no simulator)."""
 
 from __future__ import annotations
 
 import math
 
+import cv2
 import numpy as np
 
 from navigation.occupancy_grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
@@ -53,3 +54,22 @@ def cast_scan(grid: OccupancyGrid, pose, angles, range_max=30.0, noise_m=0.0, rn
 
 
 ANGLES = np.radians(np.arange(-90, 91, 1.0))
+
+
+FRUIT_ON_WALL_FOOT = (154, 124, 13, 13)
+"""The box (x, y, w, h) of the fruit in :func:`fruit_on_wall_foot`."""
+
+
+def fruit_on_wall_foot(colour=(163, 116, 51)) -> np.ndarray:
+    """A 320x240 frame: a small fruit on the line where a wall's foot meets the floor.
+
+    The foot runs obliquely through the fruit, so its outline and the foot's are one edge
+    contour, and the halves it cuts the fruit into are too thin to be proposed (the
+    greenish orange by a wardrobe's corner in the disambiguation suite, seed 302).
+    """
+    frame = np.full((240, 320, 3), (200, 200, 195), np.uint8)  # the floor
+    wall = np.array([[0, 0], [319, 0], [319, 90], [0, 170]])
+    cv2.fillPoly(frame, [wall], (150, 152, 158))
+    cv2.circle(frame, (160, 130), 6, colour, -1)
+    cv2.line(frame, (0, 170), (319, 90), (150, 152, 158), 1)
+    return frame

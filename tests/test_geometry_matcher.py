@@ -11,6 +11,7 @@ from perception.geometry import Extent, SizePrior, box_extent, box_position, ran
 from perception.matcher import Imagined, MatchConfig, score_frame
 from perception.proposals import Box
 from perception.similarity import DeepSimilarity
+from tests.synthetic import FRUIT_ON_WALL_FOOT, fruit_on_wall_foot
 
 FX = 160 / math.tan(math.radians(40))
 ANGLES = np.radians(np.arange(-90, 91, dtype=np.float64))
@@ -129,6 +130,16 @@ def test_the_described_colour_outscores_a_fruit_of_a_near_colour(similarity):
     assert not red or red[0].score < orange[0].score - 0.2
     best = orange[0]
     assert best.score == pytest.approx(math.sqrt(best.similarity * best.colour_agreement))
+
+
+def test_a_fruit_the_edges_miss_is_scored_from_its_colour_blob(similarity):
+    reference = Imagined.from_images([_disc((165, 118, 50))], similarity)
+    frame, truth = fruit_on_wall_foot(), Box(*FRUIT_ON_WALL_FOOT)
+    config = MatchConfig(threshold=0.0)
+    scored = score_frame(frame, reference, config)
+    assert scored and scored[0].box.iou(truth) >= 0.7
+    edges_only = score_frame(frame, reference, MatchConfig(threshold=0.0, colour_proposals=False))
+    assert all(c.box.iou(truth) < 0.5 for c in edges_only)
 
 
 def test_a_box_the_laser_shows_too_large_is_not_scored(similarity):

@@ -9,10 +9,13 @@ from perception.proposals import (
     Box,
     ColourFilterConfig,
     ProposalConfig,
+    colour_boxes,
     colour_mask,
+    coloured_proposals,
     filter_by_colour,
     propose_boxes,
 )
+from tests.synthetic import FRUIT_ON_WALL_FOOT, fruit_on_wall_foot
 
 
 def _frame(rng):
@@ -92,3 +95,26 @@ def test_box_geometry():
     assert a.iou(a) == 1.0 and a.iou(Box(20, 20, 2, 2)) == 0.0
     assert a.centre == (5.0, 5.0)
     assert a.crop(np.zeros((30, 30, 3), np.uint8)).shape == (10, 10, 3)
+
+
+def test_a_fruit_whose_outline_runs_into_a_wall_s_foot_is_proposed_by_its_colour():
+    frame, truth = fruit_on_wall_foot(), Box(*FRUIT_ON_WALL_FOOT)
+    colours = dominant_colours(_imagined((165, 118, 50)))
+    # The edges miss it: its outline runs into the wall's foot.
+    assert max((b.iou(truth) for b in propose_boxes(frame)), default=0.0) < 0.5
+    blobs = colour_boxes(frame, colours)
+    assert len(blobs) == 1 and blobs[0].iou(truth) >= 0.7
+    both = coloured_proposals(frame, colours)
+    assert blobs[0] in both and set(propose_boxes(frame)) <= set(both)
+    kept = filter_by_colour(frame, both, colours)
+    assert kept and kept[0].box == blobs[0]
+
+
+def test_colour_blobs_pass_the_size_filter_and_do_not_duplicate_edge_boxes():
+    frame = _frame(np.random.default_rng(2))
+    frame[10:14, 10:14] = (235, 130, 20)  # a 4 px fleck of the colour: too small a box
+    colours = dominant_colours(_imagined((240, 135, 25)))
+    blobs = colour_boxes(frame, colours)
+    assert [b.iou(ORANGE_BOX) >= 0.7 for b in blobs] == [True]  # the disc, not the fleck
+    # The edge proposals already hold the disc: nothing is added twice.
+    assert len(coloured_proposals(frame, colours)) == len(propose_boxes(frame))
