@@ -39,6 +39,8 @@ CANDIDATES = "/search/candidates"     # list[Candidate]: this frame's scored box
 MATCH = "/search/match"               # Candidate | None: the accepted match
 ROTATIONS = "/search/rotations"       # int: rotations done so far
 REJECTED = "/search/rejected"         # list[(x, y)]: map points of matches the approach lost
+SIGHTING = "/search/sighting"         # (x, y) | None: a turn's best box, not seen again
+LOOK_GOAL = "/search/look_goal"       # (x, y) | None: where LookCloser drives to see it
 
 # Outcome.
 OUTCOME = "/outcome"                  # Outcome | None

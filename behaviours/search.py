@@ -11,6 +11,8 @@ to come into view first, not the one that looks most like what was imagined. Wit
 perception.magnify). A full turn without a match is a FAILURE, so a selector can move on to
 the magnified turn and then to the corner tour. Boxes the laser places outside the commanded
 room (a fruit seen through a doorway) are not matched: the command asks for that room's.
+A turn whose best box was not seen again from its heading leaves the box's place in the map
+as a sighting, which LookCloser (the tree's next branch) drives nearer and looks at again.
 """
 
 from __future__ import annotations
@@ -19,6 +21,7 @@ import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 
+import py_trees
 from py_trees.common import Access, Status
 
 from behaviours import keys
@@ -137,6 +140,7 @@ class RotateScan(_RobotBehaviour):
         /mission/room [r]: the commanded room, whose bounds (``rooms``) a match lies in.
         /search/match [w]: the accepted match.
         /search/rotations [w]: turns completed.
+        /search/sighting [w]: where the best box lay, when it was not seen again.
     """
 
     def __init__(self, zoom: float = 1.0, angular_radps: float = 0.5,
@@ -155,6 +159,7 @@ class RotateScan(_RobotBehaviour):
         self.confirm_frames = confirm_frames
         self.confirm_ratio = confirm_ratio
         self.best: tuple[float, float] | None = None  # (score, heading) of the best match
+        self.best_place: tuple[float, float] | None = None  # where the best match lay
         self.confirming = 0
         self.frame_every = max(1, frame_every)
         self.ticks = 0
@@ -164,8 +169,9 @@ class RotateScan(_RobotBehaviour):
                     keys.ROOM):
             self.bb.register_key(key, access=Access.READ)
         for key in (keys.CAMERA_REQUEST, keys.CANDIDATES, keys.MATCH, keys.ROTATIONS,
-                    keys.REJECTED):
+                    keys.REJECTED, keys.SIGHTING):
             self.bb.register_key(key, access=Access.WRITE)
+        self.bb.set(keys.SIGHTING, None, overwrite=False)
         self.bb.set(keys.REJECTED, [], overwrite=False)
         self.bb.set(keys.CANDIDATES, [], overwrite=False)
         self.bb.set(keys.MATCH, None, overwrite=False)
@@ -185,6 +191,7 @@ class RotateScan(_RobotBehaviour):
         self.frames = 0
         self.ticks = 0
         self.best = None
+        self.best_place = None
         self.confirming = 0
         self.asked = False
         self.elsewhere = 0
@@ -257,6 +264,10 @@ class RotateScan(_RobotBehaviour):
                 return self._accept(match, frame)
             if self.confirming >= self.confirm_frames:
                 self.feedback_message = f"the best match ({best_score:.2f}) was not seen again"
+                if self.best_place is not None:
+                    self.bb.set(keys.SIGHTING, self.best_place)
+                    x, y = self.best_place
+                    self.feedback_message += f"; sighted at ({x:.2f}, {y:.2f})"
                 return Status.FAILURE
         self.confirming += 1
         self.bb.set(keys.CAMERA_REQUEST, self.zoom)
@@ -282,6 +293,7 @@ class RotateScan(_RobotBehaviour):
                 # otherwise from a degree further on; centred, the whole fruit is in view.
                 k = frame.intrinsics
                 self.best = (match.score, yaw + box_bearing(match.box, k.fx_px, k.cx_px))
+                self.best_place = position_of(match, frame, self._pose())
         if self.turned_rad >= math.tau:
             self._robot.drive(0.0, 0.0)
             self.bb.set(keys.ROTATIONS, int(self.bb.get(keys.ROTATIONS)) + 1)
@@ -305,3 +317,60 @@ class RotateScan(_RobotBehaviour):
         """Stop the wheels however it ended."""
         if self.robot is not None:
             self.robot.drive(0.0, 0.0)
+
+
+LOOK_CLOSER_M = 1.0
+"""How far short of a sighting LookCloser's goal lies, on the line from the robot to it: near
+enough that a fruit too small to be proposed from afar (a 7-pixel apple 4 m off, whose box
+passed only at the frame's edge, where the lens stretches it) is a dozen pixels across, far
+enough that it is still in view when the robot faces it."""
+
+
+class TakeSighting(py_trees.behaviour.Behaviour):
+    """SUCCESS with a goal near the last sighting, which it takes off the blackboard.
+
+    FAILURE when there is none, or when it lies by a rejected place (the approach lost a
+    match there): the tree then moves on, to the corner tour or the next corner.
+
+    Args:
+        look_m: See :data:`LOOK_CLOSER_M`.
+
+    Blackboard variables:
+        /search/sighting [r, w]: read, then cleared (a sighting is visited once).
+        /search/rejected [r]
+        /localisation/pose [r]
+        /search/look_goal [w]: (x, y), ``look_m`` short of the sighting.
+    """
+
+    def __init__(self, look_m: float = LOOK_CLOSER_M, name: str = "TakeSighting") -> None:
+        super().__init__(name)
+        self.look_m = look_m
+        self.bb = self.attach_blackboard_client(name=name)
+        self.bb.register_key(keys.SIGHTING, access=Access.WRITE)
+        self.bb.register_key(keys.LOOK_GOAL, access=Access.WRITE)
+        for key in (keys.REJECTED, keys.POSE):
+            self.bb.register_key(key, access=Access.READ)
+        self.bb.set(keys.SIGHTING, None, overwrite=False)
+        self.bb.set(keys.LOOK_GOAL, None, overwrite=False)
+
+    def update(self) -> Status:
+        """SUCCESS with /search/look_goal set; FAILURE with nothing to look at."""
+        sighting = self.bb.get(keys.SIGHTING)
+        self.bb.set(keys.SIGHTING, None)
+        if sighting is None:
+            self.feedback_message = "no sighting"
+            return Status.FAILURE
+        rejected = self.bb.get(keys.REJECTED) if self.bb.exists(keys.REJECTED) else []
+        if _near(sighting, rejected):
+            self.feedback_message = "the sighting lies by a rejected place"
+            return Status.FAILURE
+        pose = self.bb.get(keys.POSE)
+        x, y = float(pose[0]), float(pose[1])
+        sx, sy = sighting
+        d = math.hypot(sx - x, sy - y)
+        share = max(0.0, d - self.look_m) / d if d > 0 else 0.0
+        goal = (x + share * (sx - x), y + share * (sy - y))
+        self.bb.set(keys.LOOK_GOAL, goal)
+        self.feedback_message = (f"looking closer at ({sx:.2f}, {sy:.2f}) from "
+                                 f"({goal[0]:.2f}, {goal[1]:.2f})")
+        return Status.SUCCESS

@@ -27,7 +27,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import py_trees
-from py_trees.common import ParallelPolicy, Status
+from py_trees.common import Access, ParallelPolicy, Status
 
 from behaviours import keys
 from behaviours.approach import AlignAndApproach, ApproachConfig
@@ -35,7 +35,7 @@ from behaviours.command import ClosedSetClass, Imagine, ParseCommand, Transcribe
 from behaviours.navigate import FollowPath, GoalSource, PlanPath, SampleGoal
 from behaviours.outcome import Outcome
 from behaviours.report import Conclude, Declare, Report, SimTimeout
-from behaviours.search import RotateScan
+from behaviours.search import RotateScan, TakeSighting
 from behaviours.sensors import Camera2BB, Localise, Odometry2BB, Scan2BB
 from perception.magnify import MAGNIFY_ZOOM
 from perception.matcher import MatchConfig
@@ -172,7 +172,7 @@ def _room(layout: HouseLayout, bb: Any) -> Room:
 
 def corner_tour(layout: HouseLayout, config: TreeConfig, suffix: str = ""
                 ) -> py_trees.behaviour.Behaviour:
-    """Visit the commanded room's corners in tour order, both turns at each."""
+    """Visit the commanded room's corners in tour order: both turns at each, then a closer look."""
     corners = []
     for k in range(4):
         def desired(bb: Any, k: int = k) -> tuple[float, float]:
@@ -183,20 +183,44 @@ def corner_tour(layout: HouseLayout, config: TreeConfig, suffix: str = ""
             f"Reach corner {k + 1}{suffix}",
             go_to(f"GoToCorner{k + 1}{suffix}", desired, config, 0.2))
         turns = rotations(layout, f" c{k + 1}{suffix}", config)
-        scans = py_trees.composites.Selector(f"Scan corner {k + 1}{suffix}", memory=True,
-                                             children=turns)
+        scans = py_trees.composites.Selector(
+            f"Scan corner {k + 1}{suffix}", memory=True,
+            children=[*turns, look_closer(layout, config, f" c{k + 1}{suffix}")])
         corners.append(py_trees.composites.Sequence(f"Corner {k + 1}{suffix}", memory=True,
                                                     children=[reach, scans]))
     return py_trees.composites.Selector(f"CornerTour{suffix}", memory=True, children=corners)
 
 
+def look_closer(layout: HouseLayout, config: TreeConfig, suffix: str = ""
+                ) -> py_trees.behaviour.Behaviour:
+    """Drive nearer a turn's best box that was not seen again, and turn there (both turns).
+
+    Fails at once without a sighting (behaviours.search.TakeSighting), so that the tree moves
+    on. Reaching the goal is best effort, as at a corner.
+    """
+    reader = py_trees.blackboard.Client(name=f"LookCloser{suffix} goal")
+    reader.register_key(keys.LOOK_GOAL, access=Access.READ)
+
+    def desired(_bb: Any) -> tuple[float, float]:
+        goal = reader.get(keys.LOOK_GOAL)
+        return float(goal[0]), float(goal[1])
+
+    reach = py_trees.decorators.FailureIsSuccess(
+        f"Reach sighting{suffix}", go_to(f"GoToSighting{suffix}", desired, config, 0.3))
+    scans = py_trees.composites.Selector(f"Scan sighting{suffix}", memory=True,
+                                         children=rotations(layout, f" s{suffix}", config))
+    return py_trees.composites.Sequence(f"LookCloser{suffix}", memory=True, children=[
+        TakeSighting(name=f"TakeSighting{suffix}"), reach, scans])
+
+
 def search(layout: HouseLayout, config: TreeConfig, suffix: str = ""
            ) -> py_trees.behaviour.Behaviour:
-    """Algorithm 2: turn, turn magnified, tour the corners; else not found."""
+    """Algorithm 2: turn, turn magnified, look closer, tour the corners; else not found."""
     not_found = Declare(Outcome("not_found", "task done, no matched object in the room"),
                         Status.FAILURE, name=f"NotFound{suffix}")
     return py_trees.composites.Selector(f"Search{suffix}", memory=True, children=[
-        *rotations(layout, suffix, config), corner_tour(layout, config, suffix), not_found])
+        *rotations(layout, suffix, config), look_closer(layout, config, suffix),
+        corner_tour(layout, config, suffix), not_found])
 
 
 def approach(layout: HouseLayout, config: TreeConfig) -> py_trees.behaviour.Behaviour:

@@ -13,10 +13,11 @@ from behaviours import keys
 from behaviours.approach import AlignAndApproach, ApproachConfig, unzoom
 from behaviours.navigate import FollowPath
 from behaviours.report import SimTimeout
-from behaviours.search import Match, RotateScan
+from behaviours.search import Match, RotateScan, TakeSighting
 from behaviours.sensors import Camera2BB
 from executive.tree import TreeConfig, corner_order, create_root
 from perception.colours import lab_histogram, object_mask
+from perception.geometry import Extent
 from perception.matcher import Candidate, Imagined, MatchConfig, imagined_colours
 from perception.proposals import Box
 from sim_world.house import DEFAULT_HOUSE, Box2D
@@ -63,7 +64,8 @@ def _orange_at(robot, radius_m=OBJECT_RADIUS_M, xy=OBJECT_XY):
 def _blackboard():
     bb = py_trees.blackboard.Client(name="test")
     for key in (keys.POSE, keys.ODOMETRY, keys.REFERENCE, keys.SIMILARITY, keys.SCAN,
-                keys.CAMERA, keys.MATCH, keys.TIME_S, keys.PATH, keys.PLANNER, keys.REJECTED):
+                keys.CAMERA, keys.MATCH, keys.TIME_S, keys.PATH, keys.PLANNER, keys.REJECTED,
+                keys.SIGHTING, keys.LOOK_GOAL):
         bb.register_key(key, access=Access.WRITE)
     disc = np.full((64, 64, 3), (200, 200, 205), np.uint8)
     cv2.circle(disc, (32, 32), 20, (235, 130, 20), -1)
@@ -196,7 +198,8 @@ WEAK, STRONG = 0.1, 0.2
 
 
 def _two_fruits(robot, monkeypatch):
-    """A weak match at heading 1.0 rad and a strong one at -2.0 rad, seen within 0.3 rad."""
+    """A weak match at heading 1.0 rad and a strong one at -2.0 rad, seen within 0.3 rad, the
+    laser reading both 2 m away."""
     import behaviours.search as search
 
     fruits = {1.0: (0.55, WEAK), -2.0: (0.9, STRONG)}  # colour_ratio tags which is which
@@ -208,7 +211,7 @@ def _two_fruits(robot, monkeypatch):
             if abs(off) < 0.3:  # in view, at its bearing in the frame
                 u = 160 - FX * math.tan(off)
                 out.append(Candidate(Box(round(u) - 15, 100, 30, 30), tag,
-                                     score * (1 - abs(off))))
+                                     score * (1 - abs(off)), extent=Extent(2.0, 0.1, 0.1)))
         return sorted(out, key=lambda c: -c.score)
 
     monkeypatch.setattr(search, "score_frame", fake_score_frame)
@@ -256,6 +259,41 @@ def test_rotate_scan_fails_when_the_best_match_is_not_seen_again(monkeypatch):
     scan, robot, _ = _turn_then_score_with(monkeypatch, lambda scores: [])  # gone
     assert scan.status == Status.FAILURE and "not seen again" in scan.feedback_message
     assert robot.commands[-1] == (0.0, 0.0)
+
+
+def test_a_best_match_not_seen_again_is_left_as_a_sighting_in_the_map(monkeypatch):
+    scan, _, bb = _turn_then_score_with(monkeypatch, lambda scores: [])  # gone on return
+    assert scan.status == Status.FAILURE and "sighted at" in scan.feedback_message
+    x, y = bb.get(keys.SIGHTING)
+    # The strong fruit, at heading -2.0 rad 2 m from where the robot turned (the origin).
+    assert math.hypot(x, y) == pytest.approx(2.0, abs=0.05)
+    assert math.atan2(y, x) == pytest.approx(-2.0, abs=0.1)
+
+
+def _take_sighting(sighting, rejected=(), pose=(0.0, 0.0, 0.0)):
+    bb = _blackboard()
+    take = TakeSighting(look_m=1.0)
+    bb.set(keys.SIGHTING, sighting)
+    bb.set(keys.REJECTED, list(rejected))
+    bb.set(keys.POSE, np.array(pose))
+    take.tick_once()
+    return take, bb
+
+
+def test_a_closer_look_drives_short_of_the_sighting_once():
+    take, bb = _take_sighting((4.0, 3.0), pose=(1.0, -1.0, 0.0))
+    assert take.status == Status.SUCCESS
+    gx, gy = bb.get(keys.LOOK_GOAL)  # 1 m short on the line from the robot: (3.4, 2.2)
+    assert (gx, gy) == pytest.approx((3.4, 2.2))
+    assert bb.get(keys.SIGHTING) is None  # taken: visited once
+    take.tick_once()
+    assert take.status == Status.FAILURE and take.feedback_message == "no sighting"
+    # Nearer than the look distance: the robot looks from where it is.
+    take, bb = _take_sighting((0.5, 0.0))
+    assert take.status == Status.SUCCESS and bb.get(keys.LOOK_GOAL) == pytest.approx((0, 0))
+    # By a place the approach lost a match at: not looked at again.
+    take, bb = _take_sighting((4.0, 3.0), rejected=[(4.1, 3.0)])
+    assert take.status == Status.FAILURE and "rejected" in take.feedback_message
 
 
 def test_rotate_scan_takes_the_best_match_again_a_little_under_the_threshold(monkeypatch):
@@ -500,7 +538,8 @@ def test_the_tree_has_every_phase_and_a_sensible_corner_order():
                  "SampleGoal GoToRoom", "PlanPath GoToRoom", "FollowPath GoToRoom",
                  "RotateScan", "RotateScan x2", "CornerTour", "AlignAndApproach", "Report",
                  "Search again", "RotateScan again", "GoToCorner4 again",
-                 "AlignAndApproach again"):
+                 "AlignAndApproach again", "LookCloser", "RotateScan s", "LookCloser c4",
+                 "RotateScan x2 s c4 again"):
         assert name in names
     room = DEFAULT_HOUSE.room("kitchen")
     tour = corner_order(room)
