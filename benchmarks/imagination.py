@@ -68,14 +68,15 @@ def main() -> None:
     args = parser.parse_args()
     imaginer = Imaginer(Path(args.checkpoint) if args.checkpoint else None)
     rng = np.random.default_rng(0)
-    imaginer.imagine("a fresh red round apple", 8, rng)  # warm up (encoder, allocator)
+    # The generator's own pictures throughout (paint=False): these figures measure it.
+    imaginer.imagine("a fresh red round apple", 8, rng, paint=False)  # warm up
     t1, t8 = [], []
     for _ in range(20):
         t0 = time.perf_counter()
-        imaginer.imagine("a fresh red round apple", 1, rng)
+        imaginer.imagine("a fresh red round apple", 1, rng, paint=False)
         t1.append((time.perf_counter() - t0) * 1e3)
         t0 = time.perf_counter()
-        imaginer.imagine("a fresh red round apple", 8, rng)
+        imaginer.imagine("a fresh red round apple", 8, rng, paint=False)
         t8.append((time.perf_counter() - t0) * 1e3)
     classifier_path = Path(args.classifier) if args.classifier else shipped_classifier()
     classifier = FruitClassifier.load(classifier_path)
@@ -87,7 +88,7 @@ def main() -> None:
                                                                     strict=True)]))
     quality = class_accuracy(imaginer, classifier, captions_by_class(heldout_captions), 8,
                              seed=1)
-    hues = {text: dict(zip(("hue_deg", "word"), _hue(imaginer.imagine(text, 8, rng)),
+    hues = {text: dict(zip(("hue_deg", "word"), _hue(imaginer.imagine(text, 8, rng, paint=False)),
                            strict=True)) for text in COLOUR_CHECKS}
     info = imaginer.info
     result = {
