@@ -2,7 +2,7 @@
 
 Prints, as one JSON object on its last line:
 - ``proposals_ms``: median of box proposals (edges and colour blobs) plus the colour filter
-  on a 320x240 frame;
+  on a 320x240 frame (``..._edges_only``: the edge proposals alone, in the same run);
 - ``similarity_16_ms``: median deep similarity of 16 crops against 4 imagined images
   (their features computed once, as during a search);
 - ``tracker_ms``: median CSRT update while the robot turns towards a fruit;
@@ -59,6 +59,7 @@ from perception.imagination import Imaginer  # noqa: E402
 from perception.matcher import IMAGINED_THRESHOLD, Imagined, imagined_colours, score_frame  # noqa: E402
 from perception.proposals import (  # noqa: E402
     Box,
+    colour_mask,
     coloured_proposals,
     filter_by_colour,
     propose_boxes,
@@ -225,15 +226,19 @@ def main() -> None:
 
     # Recall before and after the colour filter, and false boxes removed.
     found = found_after = found_after_edges = targets = false_total = false_removed = 0
-    timings = []
+    timings, edge_timings = [], []
     size, size_right, size_right_kept, size_false, size_false_removed = SizePrior(), 0, 0, 0, 0
     for rgb, visible, extent_of in frames:
         boxes = propose_boxes(rgb)
         for key, truth in visible:
             t0 = time.perf_counter()
-            kept = filter_by_colour(rgb, coloured_proposals(rgb, colours[key]), colours[key])
+            mask = colour_mask(rgb, colours[key])  # once for both, as the matcher does
+            kept = filter_by_colour(rgb, coloured_proposals(rgb, colours[key], mask=mask),
+                                    colours[key], mask=mask)
             timings.append((time.perf_counter() - t0) * 1e3)
-            edges_kept = filter_by_colour(rgb, boxes, colours[key])
+            t0 = time.perf_counter()
+            edges_kept = filter_by_colour(rgb, propose_boxes(rgb), colours[key])
+            edge_timings.append((time.perf_counter() - t0) * 1e3)
             targets += 1
             found += any(b.iou(truth) >= 0.5 for b in boxes)
             found_after += any(m.box.iou(truth) >= 0.5 for m in kept)
@@ -311,6 +316,7 @@ def main() -> None:
     issue_accuracy, _ = speech_accuracy(SPEECH_COMMANDS[:4])
     result = {
         "proposals_ms": round(statistics.median(timings), 2),
+        "proposals_ms_edges_only": round(statistics.median(edge_timings), 2),
         "similarity_16_ms": round(statistics.median(sim_ms), 2),
         "tracker_ms": round(statistics.median(track_ms), 2) if track_ms else None,
         "speech_word_accuracy": round(accuracy, 4),

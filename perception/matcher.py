@@ -43,6 +43,7 @@ from perception.proposals import (
     ColourFilterConfig,
     ColourMatch,
     ProposalConfig,
+    colour_mask,
     coloured_proposals,
     filter_by_colour,
     propose_boxes,
@@ -259,14 +260,15 @@ def score_frame(rgb: NDArray[np.uint8], reference: Reference,
     """
     config = config or MatchConfig()
     colours = reference.colours
-    if colours is not None and config.colour_proposals:
-        boxes = coloured_proposals(rgb, colours, config.proposals, config.colours)
-    else:
-        boxes = propose_boxes(rgb, config.proposals)
     if colours is None:
+        boxes = propose_boxes(rgb, config.proposals)
         kept, limit = [ColourMatch(b, 0.0) for b in boxes], config.max_crops_unfiltered
     else:
-        kept, limit = filter_by_colour(rgb, boxes, colours, config.colours), config.max_crops
+        mask = colour_mask(rgb, colours, config.colours)  # once, for blobs and filter
+        boxes = (coloured_proposals(rgb, colours, config.proposals, config.colours, mask=mask)
+                 if config.colour_proposals else propose_boxes(rgb, config.proposals))
+        kept = filter_by_colour(rgb, boxes, colours, config.colours, mask=mask)
+        limit = config.max_crops
     extents = [None if extent_of is None else extent_of(m.box) for m in kept]
     sized = [(m, e) for m, e in zip(kept, extents, strict=True)
              if config.size.admits(e)][:limit]

@@ -258,21 +258,28 @@ class ColourMatch:
 
 
 def filter_by_colour(rgb: NDArray[np.uint8], boxes: Sequence[Box], colours: Sequence[Colour],
-                     config: ColourFilterConfig | None = None) -> list[ColourMatch]:
-    """The boxes whose share of dominant-colour pixels reaches ``min_ratio``, best first."""
+                     config: ColourFilterConfig | None = None, *,
+                     mask: NDArray[np.bool_] | None = None) -> list[ColourMatch]:
+    """The boxes whose share of dominant-colour pixels reaches ``min_ratio``, best first.
+
+    ``mask``: the frame's :func:`colour_mask` for these colours and settings, when the caller
+    has it already (the colour blobs' proposals use it too).
+    """
     config = config or ColourFilterConfig()
     if not boxes:
         return []
-    mask = colour_mask(rgb, colours, config).astype(np.int32)
+    if mask is None:
+        mask = colour_mask(rgb, colours, config)
+    counts = mask.astype(np.int32)
     # A summed-area table makes each box's count four look-ups.
-    table = np.pad(mask.cumsum(0).cumsum(1), ((1, 0), (1, 0)))
+    table = np.pad(counts.cumsum(0).cumsum(1), ((1, 0), (1, 0)))
     kept = []
     for b in boxes:
         count = (table[b.y + b.h, b.x + b.w] - table[b.y, b.x + b.w]
                  - table[b.y + b.h, b.x] + table[b.y, b.x])
         ratio = float(count) / b.area
         if ratio < config.min_ratio and config.diagonal_span > 0 and count >= 3:
-            ratio = max(ratio, _diagonal_ratio(mask[b.y:b.y + b.h, b.x:b.x + b.w],
+            ratio = max(ratio, _diagonal_ratio(counts[b.y:b.y + b.h, b.x:b.x + b.w],
                                                config.diagonal_span))
         if ratio >= config.min_ratio:
             kept.append(ColourMatch(b, ratio))
@@ -298,7 +305,8 @@ def _diagonal_ratio(inside: NDArray[np.int32], span: float) -> float:
 
 def colour_boxes(rgb: NDArray[np.uint8], colours: Sequence[Colour],
                  config: ProposalConfig | None = None,
-                 colour: ColourFilterConfig | None = None) -> list[Box]:
+                 colour: ColourFilterConfig | None = None, *,
+                 mask: NDArray[np.bool_] | None = None) -> list[Box]:
     """Boxes round the blobs of pixels that carry the colours, largest first.
 
     A second source of proposals beside the edges: a fruit whose outline runs into another
@@ -306,11 +314,13 @@ def colour_boxes(rgb: NDArray[np.uint8], colours: Sequence[Colour],
     one contour with that edge, far larger than a fruit, and the size filter drops it; the
     fruit's own colour still makes a blob of its size. The mask (:func:`colour_mask`) is
     closed with a 3 x 3 square first, so that a mottled peel is one blob; the blobs' boxes
-    pass the same size and shape filter as the edge proposals.
+    pass the same size and shape filter as the edge proposals. ``mask``: the frame's
+    :func:`colour_mask`, when the caller has it already.
     """
     config = config or ProposalConfig()
-    mask = colour_mask(rgb, colours, colour).astype(np.uint8)
-    closed = cv2.morphologyEx(mask, cv2.MORPH_CLOSE, np.ones((3, 3), np.uint8))
+    if mask is None:
+        mask = colour_mask(rgb, colours, colour)
+    closed = cv2.morphologyEx(mask.astype(np.uint8), cv2.MORPH_CLOSE, np.ones((3, 3), np.uint8))
     count, _, stats, _ = cv2.connectedComponentsWithStats(closed, connectivity=8)
     boxes: list[Box] = []
     for x, y, bw, bh, _ in stats[1:count]:  # 0 is the unmasked background
@@ -320,13 +330,15 @@ def colour_boxes(rgb: NDArray[np.uint8], colours: Sequence[Colour],
 
 def coloured_proposals(rgb: NDArray[np.uint8], colours: Sequence[Colour],
                        config: ProposalConfig | None = None,
-                       colour: ColourFilterConfig | None = None) -> list[Box]:
+                       colour: ColourFilterConfig | None = None, *,
+                       mask: NDArray[np.bool_] | None = None) -> list[Box]:
     """The edge proposals (:func:`propose_boxes`), then the colour blobs' boxes.
 
-    The blobs' boxes (:func:`colour_boxes`) are added where they duplicate no edge box.
+    The blobs' boxes (:func:`colour_boxes`, from ``mask`` if given) are added where they
+    duplicate no edge box.
     """
     config = config or ProposalConfig()
     boxes = propose_boxes(rgb, config)
-    for box in colour_boxes(rgb, colours, config, colour):
+    for box in colour_boxes(rgb, colours, config, colour, mask=mask):
         _add_if_new(boxes, box, rgb.shape[:2], config)
     return boxes

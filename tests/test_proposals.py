@@ -108,6 +108,10 @@ def test_a_fruit_whose_outline_runs_into_a_wall_s_foot_is_proposed_by_its_colour
     assert blobs[0] in both and set(propose_boxes(frame)) <= set(both)
     kept = filter_by_colour(frame, both, colours)
     assert kept and kept[0].box == blobs[0]
+    # The frame's colour mask, computed once, gives the same blobs and the same filter.
+    mask = colour_mask(frame, colours)
+    assert colour_boxes(frame, colours, mask=mask) == blobs
+    assert filter_by_colour(frame, both, colours, mask=mask) == kept
 
 
 def test_colour_blobs_pass_the_size_filter_and_do_not_duplicate_edge_boxes():
