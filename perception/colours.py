@@ -240,7 +240,12 @@ def hue_names(image: NDArray[np.uint8]) -> NDArray[np.str_]:
     return names
 
 
-def named_share(image: NDArray[np.uint8], names: frozenset[str]) -> float:
-    """Share of the object's pixels (:func:`object_mask`) whose hue is one of ``names``."""
-    mask = object_mask(image)[0]
+def named_share(image: NDArray[np.uint8], names: frozenset[str],
+                mask: NDArray[np.bool_] | None = None) -> float:
+    """Share of the object's pixels whose hue is one of ``names``.
+
+    ``mask``: the object's pixels, if the caller has them (default: :func:`object_mask`).
+    """
+    if mask is None:
+        mask = object_mask(image)[0]
     return float(np.isin(hue_names(image)[mask], list(names)).mean())

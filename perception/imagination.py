@@ -19,7 +19,6 @@ from numpy.typing import NDArray
 from perception.colours import (
     WORD_HUES,
     hue_centre,
-    hue_names,
     named_share,
     object_mask,
     recoloured,
@@ -257,7 +256,7 @@ def paint_said_colour(image: NDArray[np.uint8], hue: str, enough: float = SAID_S
     on at least ``enough`` of its object is returned as drawn.
     """
     mask = object_mask(image)[0]
-    if float((hue_names(image)[mask] == hue).mean()) >= enough:
+    if named_share(image, frozenset({hue}), mask) >= enough:
         return image
     return recoloured(image, mask, hue_centre(hue))
 
