@@ -41,7 +41,7 @@ from py_trees.common import Access, Status
 from behaviours import keys
 from behaviours.search import Match, extents_in
 from behaviours.sensors import _RobotBehaviour
-from perception.geometry import Extent, height_at, range_through
+from perception.geometry import Extent, range_through
 from perception.matcher import MatchConfig, score_frame, threshold_of
 from perception.proposals import Box
 from perception.tracker import Tracker
@@ -73,12 +73,6 @@ class ApproachConfig:
             the middle of the object's box reads at least this much further than ahead
             (the beams are precise to a centimetre; a fruit's front and its sides differ
             by a few).
-        below_floor_m: Neither test counts when, by the camera's mount
-            (``Frame.camera_height_m`` and ``camera_pitch_rad``), the box's row puts anything
-            at the range it gives more than this below the floor: the object is nearer and
-            higher, on what the laser stopped at (a fruit on a table top, which the laser's
-            low plane passes under, seen end on from above and so smaller than its size
-            says; living-room banana seed 202).
         detour_deg: How far the detour turns off the heading.
         detour_m: How far the detour drives out.
         pass_m: How far beyond the obstacle's range the detour drives along, before it
@@ -106,7 +100,6 @@ class ApproachConfig:
     smallest_m: float = 0.06
     blocked_margin_m: float = 0.5
     laser_margin_m: float = 0.15
-    below_floor_m: float = 0.15
     detour_deg: float = 60.0
     detour_m: float = 0.45
     pass_m: float = 0.3
@@ -348,14 +341,6 @@ class AlignAndApproach(_RobotBehaviour):
             if c.match.size.admits(extent) or (
                     at_edge and max(extent.width_m, extent.height_m) <= c.match.size.max_m):
                 estimates.append(through)
-        # With the camera's mount known, a range at which the box's row lies under the floor
-        # is no place for the object: it is nearer and higher (a fruit on a table top, which
-        # the laser's low plane passes under, and seen from above, end on, smaller than its
-        # size says), and the stop is at what carries it.
-        if frame.camera_height_m is not None and frame.camera_pitch_rad is not None:
-            estimates = [e for e in estimates if height_at(
-                sized, k.fy_px, k.cy_px, e, frame.camera_height_m,
-                frame.camera_pitch_rad) >= -c.below_floor_m]
         return max(estimates, default=None)
 
     def _start_detour(self, ahead_m: float, beyond_m: float, back_m: float = 0.0) -> str:

@@ -122,21 +122,6 @@ def range_through(box: Box, fx_px: float, cx_px: float, angles_rad: NDArray[np.f
     return float(np.median(ranges_m[middle]))
 
 
-def height_at(box: Box, fy_px: float, cy_px: float, range_m: float, camera_height_m: float,
-              camera_pitch_rad: float) -> float:
-    """Height above the floor of what the box's centre row shows ``range_m`` away.
-
-    The row's ray leaves the camera ``camera_pitch_rad`` plus its angle below the optical
-    axis under the horizontal; at a horizontal range ``range_m`` it has come down
-    ``range_m * tan`` of that from the camera's height. Negative: below the floor, so nothing
-    in the box can be that far (a ray above the horizontal never comes down: +inf).
-    """
-    depression = camera_pitch_rad + math.atan2(box.y + 0.5 * box.h - cy_px, fy_px)
-    if depression <= 0.0:
-        return math.inf
-    return camera_height_m - range_m * math.tan(min(depression, math.pi / 2 - 1e-6))
-
-
 def box_bearing(box: Box, fx_px: float, cx_px: float) -> float:
     """Bearing of a box's centre from the camera's axis (radians, positive to the left)."""
     return math.atan2(cx_px - (box.x + 0.5 * box.w), fx_px)

@@ -70,17 +70,11 @@ class Frame:
         rgb: (H, W, 3) uint8 RGB image.
         intrinsics: The intrinsics it was rendered with (zoom narrows the FOV).
         stamp_s: Simulated time of the render in seconds.
-        camera_height_m: The camera's height above the floor when it rendered (the mount, as
-            a robot's camera transform says it); None if the robot does not say.
-        camera_pitch_rad: The camera's pitch below the horizontal (positive: looking down);
-            None if the robot does not say.
     """
 
     rgb: NDArray[np.uint8]
     intrinsics: CameraIntrinsics
     stamp_s: float
-    camera_height_m: float | None = None
-    camera_pitch_rad: float | None = None
 
 
 @dataclass(frozen=True)

@@ -100,13 +100,7 @@ class PybulletRobot:
             ValueError: If zoom is not in [1, 20].
         """
         rgb, intrinsics = self.render(zoom, segmentation=False)[:2]
-        # The camera's mount, as a real robot's camera transform gives it: its height and its
-        # optical axis's pitch below the horizontal.
-        pos, orn = self._link_pose(self._camera_link)
-        forward_z = float(np.asarray(self._p.getMatrixFromQuaternion(orn)).reshape(3, 3)[2, 0])
-        return Frame(rgb=rgb, intrinsics=intrinsics, stamp_s=self._clock(),
-                     camera_height_m=float(pos[2]),
-                     camera_pitch_rad=-math.asin(max(-1.0, min(1.0, forward_z))))
+        return Frame(rgb=rgb, intrinsics=intrinsics, stamp_s=self._clock())
 
     def scan(self) -> LaserScan:
         """Cast the lidar's rays and return ranges with Gaussian noise."""

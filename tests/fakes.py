@@ -19,14 +19,11 @@ class FakeRobot:
         frames: A function (yaw_rad, zoom) -> (H, W, 3) image, or None for blank frames.
         ahead_m: A function (x_m) -> range straight ahead, or None for 5 m.
         objects: (x_m, y_m, radius_m) of round things the laser sees.
-        camera_mount: (height_m, pitch_rad) the frames report, or None (not said).
     """
 
     def __init__(self, frames=None, ahead_m=None, dt_s: float = 0.1,
-                 objects: tuple[tuple[float, float, float], ...] = (),
-                 camera_mount: tuple[float, float] | None = None) -> None:
+                 objects: tuple[tuple[float, float, float], ...] = ()) -> None:
         self.objects = objects
-        self.camera_mount = camera_mount
         self.x, self.y, self.yaw, self.t = 0.0, 0.0, 0.0, 0.0
         self.v = self.w = 0.0
         self.frames = frames
@@ -47,8 +44,7 @@ class FakeRobot:
         rgb = (np.full((240, 320, 3), 128, np.uint8) if self.frames is None
                else self.frames(self.yaw, zoom))
         hfov = math.degrees(2 * math.atan(math.tan(math.radians(40.0)) / zoom))
-        height, pitch = self.camera_mount or (None, None)
-        return Frame(rgb, CameraIntrinsics(320, 240, hfov), self.t, height, pitch)
+        return Frame(rgb, CameraIntrinsics(320, 240, hfov), self.t)
 
     def scan(self) -> LaserScan:
         ranges = np.full(181, 5.0, np.float32)

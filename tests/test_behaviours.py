@@ -456,48 +456,6 @@ def test_an_obstacle_beside_the_line_of_approach_is_driven_round():
     assert math.dist((robot.x, robot.y), near[:2]) < OBJECT_RADIUS_M + 0.45
 
 
-@pytest.mark.parametrize("pitch_deg, detours", [(15.0, 1), (45.0, 0)])
-def test_a_small_box_that_would_lie_under_the_floor_is_on_what_the_laser_stopped_at(
-        pitch_deg, detours):
-    # The obstacle-in-front scene with the camera's mount given. The orange's few pixels put
-    # it 1.6 m off or more; its row (30 below the middle) is 24 degrees down with the camera
-    # looking down 15, above the floor at 1.6 m, so the stop 0.8 m ahead is at something in
-    # front of it: detour. Looking down 45 degrees the row is 54 degrees down and 1.6 m off
-    # 1.3 m under the floor: the fruit is nearer and higher, on what the laser stopped at (a
-    # small fruit on a table), and the robot stops.
-    robot = FakeRobot(objects=(OBJECT, (0.8, 0.0, 0.05)),
-                      camera_mount=(0.9, math.radians(pitch_deg)))
-    robot.frames = _orange_at(robot, radius_m=0.06)
-    bb = _blackboard()
-    _match_the_orange_in_view(robot, bb)
-    approach, messages = _approach_with_messages(robot, bb)
-    assert approach.status == Status.SUCCESS and approach.detoured == detours
-    if not detours:
-        assert messages[-1].startswith("stopped 0.") and robot.x < 0.8
-
-
-@pytest.mark.parametrize("pitch_deg, detours", [(33.0, 1), (45.0, 0)])
-def test_beams_passing_under_a_fruit_on_a_table_do_not_make_the_stop_an_obstacle(
-        pitch_deg, detours):
-    # The scene of the test above, with the camera's mount given. The orange's row (30 below
-    # the middle) is 42 degrees down with the camera looking down 33: at the 1.1 m the beams
-    # through its box read, that is about the floor, so it can be there, beyond the post, and
-    # the robot drives round. Looking down 45 degrees the row is 54 degrees down, 0.55 m
-    # under the floor at 1.1 m: the orange is on something nearer (a table top at the post,
-    # under which the low laser sees on), so the stop there is at the object, as Algorithm 5
-    # stops at a table.
-    near = (1.4, 0.0, OBJECT_RADIUS_M)
-    robot = FakeRobot(objects=(near, (0.55, -0.05, 0.03)),
-                      camera_mount=(0.9, math.radians(pitch_deg)))
-    robot.frames = _orange_at(robot, xy=near[:2])
-    bb = _blackboard()
-    _match_the_orange_in_view(robot, bb)
-    approach, messages = _approach_with_messages(robot, bb)
-    assert approach.status == Status.SUCCESS and approach.detoured == detours
-    if not detours:
-        assert messages[-1].startswith("stopped 0.")
-
-
 def test_a_stop_at_the_object_itself_is_no_obstacle():
     # The same stop distance with the orange's box as large as an orange there: no detour.
     robot = FakeRobot(ahead_m=lambda x: OBJECT_XY[0] - x - 0.05, objects=(OBJECT,))

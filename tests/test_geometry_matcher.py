@@ -7,14 +7,7 @@ import numpy as np
 import pytest
 
 from perception.colours import histogram_agreement, lab_histogram, object_mask
-from perception.geometry import (
-    Extent,
-    SizePrior,
-    box_extent,
-    box_position,
-    height_at,
-    range_through,
-)
+from perception.geometry import Extent, SizePrior, box_extent, box_position, range_through
 from perception.matcher import Imagined, MatchConfig, score_frame
 from perception.proposals import Box
 from perception.similarity import DeepSimilarity
@@ -67,17 +60,6 @@ def test_no_beam_in_the_bearings_gives_no_extent():
     narrow = np.radians(np.arange(-10, 11, dtype=np.float64))
     assert box_extent(Box(0, 0, 10, 10), FX, FX, 160.0, narrow,
                       np.full(len(narrow), 2.0, np.float32)) is None
-
-
-def test_the_height_a_box_s_row_shows_at_a_range():
-    box = Box(150, 110, 20, 20)  # centred on the middle row
-    pitch = math.radians(45.0)
-    assert height_at(box, FX, 120.0, 0.5, 0.9, pitch) == pytest.approx(0.4)
-    assert height_at(box, FX, 120.0, 1.4, 0.9, pitch) == pytest.approx(-0.5)  # below the floor
-    low = Box(150, 200, 20, 20)  # 90 rows lower: steeper
-    assert height_at(low, FX, 120.0, 0.5, 0.9, pitch) < 0.4
-    up = Box(150, 0, 20, 20)  # a row above the horizontal never comes down to the floor
-    assert height_at(up, FX, 120.0, 9.0, 0.9, math.radians(5.0)) == math.inf
 
 
 def test_the_range_through_a_box_is_its_middle_beams_not_a_grazing_one():

@@ -43,16 +43,6 @@ def test_fruit_on_a_table_rests_on_its_top_and_the_lidar_sees_the_table_not_the_
     assert (ids == 0).sum() > 10  # the camera sees the apple on the table
 
 
-def test_frames_carry_the_camera_s_mount():
-    # 0.9 m up, tilted 33 degrees down (the URDF), as a robot's camera transform says.
-    with World(_kitchen(False)) as world:
-        frame = world.robot.camera()
-        zoomed = world.robot.camera(2.0)
-    assert frame.camera_height_m == pytest.approx(0.9, abs=0.02)
-    assert math.degrees(frame.camera_pitch_rad) == pytest.approx(33.0, abs=1.0)
-    assert zoomed.camera_pitch_rad == pytest.approx(frame.camera_pitch_rad)
-
-
 def test_objects_keep_scenario_identity_and_ground_truth_pose():
     scenario = load_scenario()
     with World(scenario) as world:
