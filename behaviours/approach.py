@@ -15,18 +15,21 @@ Phases, one per tick:
    wardrobe's corner beside the line to an apple behind it). The robot turns
    ``detour_deg`` towards the side the laser shows clearer, drives ``detour_m``, turns back
    to its heading, drives on past the obstacle, faces the object's nearest possible place
-   on its old line, re-acquires the object by matching, then aligns and approaches again;
+   on its old line, re-acquires the object by matching (sweeping ``sweep_deg`` to either
+   side for it if it is not in view), then aligns and approaches again;
    once (``detours``), after which a stop counts as before;
 5. unstick, when the robot is stalled: the odometry says it drove ``stall_m`` while the laser
-   ahead came less than ``stall_share`` of that nearer (the wheels turn, the robot does not
+   ahead came less than ``stall_share`` of that nearer, or, far from the laser's return, while
+   hardly a beam of the scan changed (the wheels turn, the robot does not
    move: its base is pressed against a fruit on the floor, below the laser's plane, which
    neither the laser nor, that close, the camera sees). It backs off ``back_m`` and takes
    the detour; stalled again with no detour left, it FAILS without rejecting the place, and
    the tree's second search approaches the object afresh from where the robot is.
 If the track is lost close up (the fruit drops out of view under the camera), the laser
-carries the last stretch; otherwise the behaviour re-acquires the object by matching the next
-frames around the last box; after ``reacquire_frames`` frames without it, it FAILS and marks
-the match's place as rejected (``/search/rejected``), so that the tree's second search does not
+carries the last stretch on its nearest return near straight ahead (stopping there, too, if the
+base is held); otherwise the behaviour re-acquires the object by matching the next frames
+around the last box; after ``reacquire_frames`` frames without it, it FAILS and marks the
+match's place as rejected (``/search/rejected``), so that the tree's second search does not
 take the same box again.
 """
 
@@ -58,9 +61,16 @@ class ApproachConfig:
         turn_gain: Turn rate per pixel of offset (rad/s per px), capped by ``turn_radps``.
         speed_mps: Forward speed of the approach.
         steer_gain: Turn rate per pixel of offset while driving.
-        safe_distance_m: Stop when the laser ahead reads this (from the lidar).
+        safe_distance_m: Stop when the laser ahead reads this (from the lidar, 1 cm behind
+            the base's front). A banana lying along the line of approach has its centre
+            0.1 m beyond its end: at 0.25 m that centre was 0.48-0.50 m from the robot's, on
+            the 0.5 m that a fetch is scored at (living-room banana seed 224 missed by 2 mm);
+            at 0.2 m it is 0.42-0.44 m. A fruit on a table is within reach up to 10 cm in
+            from the top's edge (the pedestal is 3 cm inside it).
         blind_m: Once approaching, a lost track within this laser range is not searched
-            for: the robot drives the rest straight on the laser.
+            for: the robot drives the rest on the laser.
+        blind_cone_deg: That last stretch, and its stop, go by the nearest return within
+            this of straight ahead.
         reacquire_frames: Frames to look for a lost object before failing.
         implausible_frames: Frames in a row whose tracked box the laser shows to be of a
             size the object cannot have (``match.size``) before the track counts as lost
@@ -73,17 +83,26 @@ class ApproachConfig:
             the middle of the object's box reads at least this much further than ahead
             (the beams are precise to a centimetre; a fruit's front and its sides differ
             by a few).
+        detour_clear_m: A detour's drive stops short when the laser ahead reads this.
         detour_deg: How far the detour turns off the heading.
         detour_m: How far the detour drives out.
         pass_m: How far beyond the obstacle's range the detour drives along, before it
             turns to face the object's nearest possible place on the old line.
         detours: Detours per approach.
+        sweep_deg: After a detour, an object not in view is looked for this far to either side
+            of the heading the detour ended on.
         stall_m: Odometry distance over which a stall is judged.
         stall_share: Stalled when the laser ahead came less than this share of the
             odometry's distance nearer.
-        stall_within_m: A stall is judged only with the laser ahead within this range: further
-            off, a few degrees of steering move the beams' spot along an oblique wall by more
-            than the stretch (a false stall 2.5 m from the wall behind the fridge).
+        stall_within_m: Within this laser range ahead a stall is judged on the range ahead;
+            further off, a few degrees of steering move the beams' spot along an oblique
+            wall by more than the stretch (a false stall 2.5 m from the wall behind the
+            fridge), and it is judged on the whole scan.
+        stall_still_m: Further off, a beam whose range changed by less than this over the
+            stretch is still (the noise is 1 cm a reading).
+        stall_beams: Further off, stalled when fewer beams than this are not still.
+        stall_jump_m: Near, not stalled when the range ahead grew by this much or more over
+            the stretch (a held robot's range stays).
         back_m: How far a stalled robot backs off before its detour.
         match: Settings of the re-acquisition match.
     """
@@ -93,20 +112,26 @@ class ApproachConfig:
     turn_gain: float = 0.006
     speed_mps: float = 0.2
     steer_gain: float = 0.003
-    safe_distance_m: float = 0.25
+    safe_distance_m: float = 0.2
     blind_m: float = 0.6
+    blind_cone_deg: float = 20.0
     reacquire_frames: int = 10
     implausible_frames: int = 3
     smallest_m: float = 0.06
     blocked_margin_m: float = 0.5
     laser_margin_m: float = 0.15
+    detour_clear_m: float = 0.375
     detour_deg: float = 60.0
     detour_m: float = 0.45
     pass_m: float = 0.3
     detours: int = 1
+    sweep_deg: float = 60.0
     stall_m: float = 0.3
     stall_share: float = 0.3
     stall_within_m: float = 1.0
+    stall_still_m: float = 0.08
+    stall_beams: int = 5
+    stall_jump_m: float = 0.15
     back_m: float = 0.2
     match: MatchConfig = field(default_factory=MatchConfig)
 
@@ -153,7 +178,10 @@ class AlignAndApproach(_RobotBehaviour):
         self.legs: list[tuple[str, float | tuple[float, float]]] = []
         self.leg_from: tuple[float, float] | None = None
         self.magnified_until_s: float | None = None
-        self.stall_from: tuple[float, float, float] | None = None  # odometry x, y; laser
+        # At a stall stretch's start: odometry x, y; laser ahead; the scan's ranges.
+        self.stall_from: tuple[float, float, float, np.ndarray] | None = None
+        self.blind = False  # on the last stretch by laser
+        self.sweep: list[float] = []  # odometry headings left to look along after a detour
 
     def initialise(self) -> None:
         """Take the match; the tracker starts on the next plain frame."""
@@ -172,6 +200,8 @@ class AlignAndApproach(_RobotBehaviour):
         self.implausible = 0
         self.detoured = 0
         self.stall_from = None
+        self.blind = False
+        self.sweep = []
 
     def _reacquire(self, frame, laser: bool = True  # type: ignore[no-untyped-def]
                    ) -> Box | None:
@@ -218,22 +248,44 @@ class AlignAndApproach(_RobotBehaviour):
         box = self.tracker.update(frame.rgb) if self.tracking else None
         ahead = self.bb.get(keys.SCAN).ahead_m()
         c = self.config
-        if box is None and self.phase == "approach" and ahead <= c.blind_m:
+        if box is None and self.phase == "approach":
             # Close up, the fruit drops out of the camera's view under the tray: the laser,
-            # which sees it, carries the last stretch straight on.
-            if ahead <= c.safe_distance_m:
-                self._robot.drive(0.0, 0.0)
-                self.feedback_message = f"stopped {ahead:.2f} m from the object (by laser)"
-                return Status.SUCCESS
-            self._robot.drive(c.speed_mps / 2, 0.0)
-            self.feedback_message = f"last stretch by laser, {ahead:.2f} m"
-            return Status.RUNNING
+            # which sees it, carries the last stretch, straight on. It starts on the beams
+            # straight ahead and goes on by the nearest return within ``blind_cone_deg``: a
+            # fruit a few centimetres off the line slips out of the narrow beams ahead as
+            # the robot nears it (green apple seed 304). It does not turn onto that return,
+            # which may be a fruit beside the one it aligned on (bedroom seed 224 pressed
+            # its base against the orange beside the apple so).
+            near_m, bearing = self._nearest_ahead(c.blind_cone_deg)
+            if ahead <= c.blind_m or (self.blind and near_m <= c.blind_m):
+                if not self.blind:
+                    self.stall_from = None  # a stall is judged on this range from here on
+                self.blind = True
+                if near_m <= c.safe_distance_m:
+                    self._robot.drive(0.0, 0.0)
+                    self.feedback_message = f"stopped {near_m:.2f} m from the object (by laser)"
+                    return Status.SUCCESS
+                if self._stalled(near_m):
+                    # Pressed against something the laser passes over (a fruit beside the
+                    # base, a caster on a rug's edge), with the object this near ahead: as
+                    # near as it gets (bedroom green apple seed 224 spun its wheels at
+                    # 0.19 m until its minute was up).
+                    self._robot.drive(0.0, 0.0)
+                    self.feedback_message = (f"stalled {near_m:.2f} m from the object on the "
+                                             "last stretch: stopped there")
+                    return Status.SUCCESS
+                self._robot.drive(c.speed_mps / 2, 0.0)
+                self.feedback_message = (f"last stretch by laser, {near_m:.2f} m at "
+                                         f"{math.degrees(bearing):+.0f} deg")
+                return Status.RUNNING
         if box is not None and not self._plausible(box, frame, ahead):
             box = None
             self.tracking = False
         if box is None:
             self._robot.drive(0.0, 0.0)
             found = self._reacquire(frame)
+            if found is None and self.sweep:
+                return self._sweep_on()
             if found is None:
                 self.missing += 1
                 self.feedback_message = f"lost the object ({self.missing} frames)"
@@ -243,6 +295,7 @@ class AlignAndApproach(_RobotBehaviour):
                 return Status.RUNNING
             self.tracker.start(frame.rgb, self._clip(found, frame.rgb))
             self.tracking = True
+            self.sweep = []
             box = found
         self.missing = 0
         self.box = box
@@ -283,25 +336,34 @@ class AlignAndApproach(_RobotBehaviour):
         return Status.RUNNING
 
     def _stalled(self, ahead_m: float) -> bool:
-        """Whether the odometry drove ``stall_m`` while the laser ahead hardly came nearer.
+        """Whether the odometry drove ``stall_m`` while the robot, by its laser, did not.
 
-        Judged over successive stretches of ``stall_m`` of the approach's driving, with the
-        laser ahead within ``stall_within_m``; further off a stretch starts anew.
+        Judged over successive stretches of ``stall_m`` of the approach's driving. With the
+        laser ahead within ``stall_within_m``: it came less than ``stall_share`` of the
+        stretch nearer, and grew by less than ``stall_jump_m`` (a range ahead that jumps
+        further because what was ahead left the beams is no stall: bedroom green apple seed
+        225 backed off from an orange it was passing). Further off, where a few degrees
+        of steering move the beams' spot along an oblique wall by more than the stretch:
+        fewer than ``stall_beams`` beams of the whole scan changed by over ``stall_still_m``
+        (a robot that drives, or turns, changes many; one held by something beside its base
+        changes none but by noise: bedroom green apple seed 225 spun its wheels 1.1 m from
+        the laser's return for its whole minute).
         """
         c = self.config
         x, y, _ = self._odometry()
-        if not ahead_m <= c.stall_within_m:
-            self.stall_from = None
-            return False
+        ranges = self.bb.get(keys.SCAN).ranges_m
         if self.stall_from is None:
-            self.stall_from = (x, y, ahead_m)
+            self.stall_from = (x, y, ahead_m, ranges.copy())
             return False
-        x0, y0, ahead0 = self.stall_from
+        x0, y0, ahead0, ranges0 = self.stall_from
         moved = math.dist((x, y), (x0, y0))
         if moved < c.stall_m:
             return False
         self.stall_from = None
-        return ahead0 - ahead_m < c.stall_share * moved
+        if ahead_m <= c.stall_within_m and ahead0 <= c.stall_within_m:
+            return (ahead0 - ahead_m < c.stall_share * moved
+                    and ahead_m - ahead0 < c.stall_jump_m)
+        return int(np.count_nonzero(np.abs(ranges - ranges0) > c.stall_still_m)) < c.stall_beams
 
     def _object_beyond(self, frame: Frame, box: Box, ahead_m: float) -> float | None:
         """How far the object in ``box`` is, if what the laser stopped at cannot be it.
@@ -367,6 +429,7 @@ class AlignAndApproach(_RobotBehaviour):
             self.legs.insert(0, ("back", back_m))
         self.leg_from = None
         self.stall_from = None
+        self.blind = False
         self.detoured += 1
         self.phase = "detour"
         way = "left" if side > 0 else "right"
@@ -386,7 +449,7 @@ class AlignAndApproach(_RobotBehaviour):
                     self.leg_from = (x, y)
                 done = math.dist((x, y), self.leg_from)
                 clear = (kind == "back"
-                         or self.bb.get(keys.SCAN).ahead_m() > 1.5 * c.safe_distance_m)
+                         or self.bb.get(keys.SCAN).ahead_m() > c.detour_clear_m)
                 if done < goal and clear:
                     self._robot.drive(c.speed_mps * (1.0 if kind == "drive" else -1.0), 0.0)
                     self.feedback_message = f"detour, {kind} {done:.2f} of {goal:.2f} m"
@@ -402,11 +465,41 @@ class AlignAndApproach(_RobotBehaviour):
                     return Status.RUNNING
             self._robot.drive(0.0, 0.0)
             self.legs.pop(0)
-        # Look for the object afresh: the tracker's template is of the old view.
+        # Look for the object afresh: the tracker's template is of the old view. The legs
+        # went by the odometry, which a stall before them leaves wrong (wheels that spun
+        # while the base was held; kitchen orange seed 221 faced 70 degrees off its
+        # orange): if the object is not in the first frame, sweep the heading for it.
         self.phase = "align"
         self.tracking = False
+        s = math.radians(c.sweep_deg)
+        self.sweep = [yaw + s, yaw - s, yaw]
         self.feedback_message = "detour done, looking for the object"
         return Status.RUNNING
+
+    def _sweep_on(self) -> Status:
+        """One tick of the sweep after a detour: turn towards its next heading."""
+        c = self.config
+        _, _, yaw = self._odometry()
+        while self.sweep:
+            error = math.remainder(self.sweep[0] - yaw, math.tau)
+            if abs(error) > math.radians(3.0):
+                self._robot.drive(0.0, max(-c.turn_radps, min(c.turn_radps, 2.0 * error)))
+                self.feedback_message = (f"looking for the object, turning "
+                                         f"{math.degrees(error):+.0f} deg")
+                return Status.RUNNING
+            self.sweep.pop(0)
+        self._robot.drive(0.0, 0.0)
+        self.feedback_message = "looked round, the object is not in view"
+        return Status.RUNNING
+
+    def _nearest_ahead(self, cone_deg: float) -> tuple[float, float]:
+        """The laser's nearest return within ``cone_deg`` of straight ahead: range, bearing."""
+        scan = self.bb.get(keys.SCAN)
+        cone = np.flatnonzero(np.abs(scan.angles_rad) <= math.radians(cone_deg))
+        if cone.size == 0:
+            return float(scan.range_max_m), 0.0
+        i = cone[int(np.argmin(scan.ranges_m[cone]))]
+        return float(scan.ranges_m[i]), float(scan.angles_rad[i])
 
     def _odometry(self) -> tuple[float, float, float]:
         odo = self.bb.get(keys.ODOMETRY)

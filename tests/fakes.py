@@ -12,18 +12,22 @@ from sim_world.interface import CameraIntrinsics, Frame, LaserScan, Odometry
 class FakeRobot:
     """Integrates commanded twists exactly; frames and the range ahead are scripted.
 
-    The laser reads 5 m everywhere (walls), the scripted range straight ahead, and the
-    round objects it is given, at their true range and bearing.
+    The laser reads 5 m everywhere (walls), or the walls of a rectangular ``room``, the
+    scripted range straight ahead, and the round objects it is given, at their true range
+    and bearing.
 
     Args:
         frames: A function (yaw_rad, zoom) -> (H, W, 3) image, or None for blank frames.
         ahead_m: A function (x_m) -> range straight ahead, or None for 5 m.
         objects: (x_m, y_m, radius_m) of round things the laser sees.
+        room: (x_min, y_min, x_max, y_max) of walls round the robot, or None.
     """
 
     def __init__(self, frames=None, ahead_m=None, dt_s: float = 0.1,
-                 objects: tuple[tuple[float, float, float], ...] = ()) -> None:
+                 objects: tuple[tuple[float, float, float], ...] = (),
+                 room: tuple[float, float, float, float] | None = None) -> None:
         self.objects = objects
+        self.room = room
         self.x, self.y, self.yaw, self.t = 0.0, 0.0, 0.0, 0.0
         self.v = self.w = 0.0
         self.frames = frames
@@ -49,6 +53,13 @@ class FakeRobot:
     def scan(self) -> LaserScan:
         ranges = np.full(181, 5.0, np.float32)
         angles = np.radians(np.arange(-90, 91, dtype=np.float64))
+        if self.room is not None:
+            x0, y0, x1, y1 = self.room
+            c, s = np.cos(angles + self.yaw), np.sin(angles + self.yaw)
+            with np.errstate(divide="ignore"):
+                tx = np.where(c > 0, (x1 - self.x) / c, np.where(c < 0, (x0 - self.x) / c, np.inf))
+                ty = np.where(s > 0, (y1 - self.y) / s, np.where(s < 0, (y0 - self.y) / s, np.inf))
+            ranges = np.minimum(tx, ty).astype(np.float32)
         for ox, oy, radius in self.objects:
             dx, dy = ox - self.x, oy - self.y
             dist = math.hypot(dx, dy)

@@ -411,8 +411,9 @@ def test_align_turns_towards_the_box_then_stops_at_the_safe_distance(side):
 
 
 def _approach_with_messages(robot, bb, ticks=1500, **config):
-    """An approach (safe distance 0.3 m) ticked until it ends, and its feedback messages."""
-    approach = AlignAndApproach(ApproachConfig(safe_distance_m=0.3, **config))
+    """An approach (safe distance 0.3 m unless given) ticked until it ends, and its feedback
+    messages."""
+    approach = AlignAndApproach(ApproachConfig(**{"safe_distance_m": 0.3, **config}))
     messages = []
     approach.setup(robot=robot)
     camera = Camera2BB()
@@ -466,6 +467,24 @@ def test_a_stop_at_the_object_itself_is_no_obstacle():
     statuses = _run(approach, robot, bb, 400)
     assert statuses[-1] == Status.SUCCESS and approach.detoured == 0
     assert 0.2 <= OBJECT_XY[0] - robot.x - 0.05 <= 0.32
+
+
+def test_the_last_stretch_by_laser_keeps_a_fruit_slipping_out_of_the_beams_ahead():
+    # The camera sees the fruit on the line (its mount 8 cm out); the laser sees it 8 cm to
+    # the left, and the fruit drops out of the picture within 0.6 m. On the beams straight
+    # ahead alone it slips out of the laser's view at about 0.25 m and is lost.
+    xy = (1.5, 0.0)
+    robot = FakeRobot(objects=((1.5, 0.08, 0.05),))
+    shown = _orange_at(robot, radius_m=0.05, xy=xy)
+    robot.frames = lambda yaw, zoom: (shown(yaw, zoom) if math.dist((robot.x, robot.y), xy) > 0.6
+                                      else np.full((240, 320, 3), (120, 120, 125), np.uint8))
+    bb = _blackboard()
+    _match_the_orange_in_view(robot, bb)
+    approach, messages = _approach_with_messages(robot, bb, safe_distance_m=0.15)
+    assert approach.status == Status.SUCCESS, messages[-1]
+    assert any(m.startswith("last stretch by laser") for m in messages)
+    assert math.dist((robot.x, robot.y), (1.5, 0.08)) - 0.05 <= 0.16
+    assert robot.commands[-1] == (0.0, 0.0)
 
 
 def test_a_magnified_match_is_tracked_from_the_first_plain_frame():
@@ -628,9 +647,9 @@ class _StuckRobot(FakeRobot):
     Its wheels, and so its odometry, go on with the commanded twist while the base is held.
     """
 
-    def __init__(self, *args, blocker=(2.3, 0.0), reach_m=0.25, **kwargs):
+    def __init__(self, *args, blocker=(2.3, 0.0), reach_m=0.25, twist_radps=0.0, **kwargs):
         super().__init__(*args, **kwargs)
-        self.blocker, self.reach_m = blocker, reach_m
+        self.blocker, self.reach_m, self.twist_radps = blocker, reach_m, twist_radps
         self.odo = [0.0, 0.0, 0.0]
 
     def step(self) -> None:
@@ -642,6 +661,9 @@ class _StuckRobot(FakeRobot):
         super().step()
         if math.dist((self.x, self.y), self.blocker) < self.reach_m:
             self.x, self.y = x, y  # held: the wheels slip
+        elif self.v < 0.0 and math.dist((self.x, self.y), self.blocker) < self.reach_m + 0.3:
+            # Backing off it, the base is swung round by what held it; the odometry misses it.
+            self.yaw = math.remainder(self.yaw + self.twist_radps * self.dt_s, math.tau)
 
     def odometry(self):
         from sim_world.interface import Odometry
@@ -661,6 +683,37 @@ def test_a_robot_stalled_by_something_unseen_backs_off_and_drives_round():
     assert math.dist((robot.x, robot.y), OBJECT_XY) < OBJECT_RADIUS_M + 0.45
 
 
+def test_a_robot_stalled_on_the_last_stretch_by_laser_stops_there():
+    # Out of the camera's view 0.5 m from the orange, the base is held by something no sensor
+    # sees: the laser's range stays, the wheels turn. It stops there, not at the timeout.
+    robot = _StuckRobot(objects=(OBJECT,), blocker=(2.7, 0.0))
+    shown = _orange_at(robot)
+    robot.frames = lambda yaw, zoom: (shown(yaw, zoom) if OBJECT_XY[0] - robot.x > 0.7
+                                      else np.full((240, 320, 3), (120, 120, 125), np.uint8))
+    bb = _blackboard()
+    _match_the_orange_in_view(robot, bb)
+    approach, messages = _approach_with_messages(robot, bb, ticks=300)
+    assert approach.status == Status.SUCCESS, messages[-1]
+    assert messages[-1].startswith("stalled 0.4") and "last stretch" in messages[-1]
+    assert robot.commands[-1] == (0.0, 0.0)
+
+
+def test_a_detour_that_ends_facing_away_sweeps_for_the_object():
+    # Backing off what held it, the base is swung 50 degrees round, which the odometry misses:
+    # the detour, driven on the odometry, ends facing away, and the robot turns to find the
+    # orange.
+    robot = _StuckRobot(ahead_m=lambda x: OBJECT_XY[0] - x - 0.05, objects=(OBJECT,),
+                        twist_radps=0.9)
+    robot.frames = _orange_at(robot)
+    bb = _blackboard()
+    _match_the_orange_in_view(robot, bb)
+    approach, messages = _approach_with_messages(robot, bb)
+    assert any(m.startswith("stalled: the wheels drove on") for m in messages)
+    assert any(m.startswith("looking for the object, turning") for m in messages)
+    assert approach.status == Status.SUCCESS, messages[-1]
+    assert math.dist((robot.x, robot.y), OBJECT_XY) < OBJECT_RADIUS_M + 0.45
+
+
 def test_a_robot_stalled_again_with_no_detour_left_fails_soon():
     robot = _StuckRobot(ahead_m=lambda x: OBJECT_XY[0] - x - 0.05, objects=(OBJECT,),
                         blocker=(1.2, 0.0), reach_m=0.9)  # too wide to drive round
@@ -672,14 +725,40 @@ def test_a_robot_stalled_again_with_no_detour_left_fails_soon():
     assert robot.t < 30.0 and bb.get(keys.REJECTED) == []
 
 
-def test_a_stall_is_not_judged_on_a_far_laser_return():
-    # Held 1.7 m from the laser's return: a few degrees of steering move a far return by
-    # more than the robot drives, so no stall is judged there (a false one lost an orange).
+def test_a_stall_far_from_the_laser_s_return_is_judged_on_the_whole_scan():
+    # Held 2 m from the laser's return: no beam of the scan changes while the wheels turn. It
+    # backs off, drives round and on to the orange.
     robot = _StuckRobot(ahead_m=lambda x: OBJECT_XY[0] - x - 0.05, objects=(OBJECT,),
                         blocker=(1.2, 0.0))
     robot.frames = _orange_at(robot)
     bb = _blackboard()
     _match_the_orange_in_view(robot, bb)
     approach, messages = _approach_with_messages(robot, bb, ticks=300)
-    assert approach.status == Status.RUNNING
+    assert any(m.startswith("stalled: the wheels drove on, the laser ahead stayed at 2.0")
+               for m in messages)
+    assert any(m.startswith("detour, back") for m in messages)
+    assert approach.status == Status.SUCCESS
+
+
+def test_a_range_ahead_that_grows_as_the_robot_passes_something_is_no_stall():
+    # Passing close by something, the range straight ahead jumps from it (0.35 m) to what is
+    # beyond (0.93 m), which then comes nearer as the robot drives on.
+    robot = FakeRobot(ahead_m=lambda x: 0.35 if x < 0.15 else 1.08 - x, objects=(OBJECT,))
+    robot.frames = _orange_at(robot)
+    bb = _blackboard()
+    _match_the_orange_in_view(robot, bb)
+    approach, messages = _approach_with_messages(robot, bb, ticks=40)
+    assert approach.status == Status.RUNNING and robot.x > 0.5
+    assert not any(m.startswith("stalled") for m in messages)
+
+
+def test_a_robot_driving_far_from_a_return_that_comes_no_nearer_is_not_stalled():
+    # Steering along an oblique wall, the range straight ahead stays at 2.5 m while the robot
+    # drives on (a false stall lost an orange); the walls round about show that it moves.
+    robot = FakeRobot(ahead_m=lambda x: 2.5, objects=(OBJECT,), room=(-3.0, -2.0, 6.0, 2.5))
+    robot.frames = _orange_at(robot)
+    bb = _blackboard()
+    _match_the_orange_in_view(robot, bb)
+    approach, messages = _approach_with_messages(robot, bb, ticks=100)
+    assert approach.status == Status.RUNNING and robot.x > 1.0
     assert not any(m.startswith("stalled") for m in messages)

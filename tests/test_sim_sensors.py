@@ -3,6 +3,8 @@ import math
 import numpy as np
 import pytest
 
+from behaviours.approach import ApproachConfig
+from executive.runner import REACHED_M
 from sim_world.house import Box2D, Wall
 from sim_world.robot import CAMERA_LINK, LIDAR_LINK
 from sim_world.world import World
@@ -102,7 +104,8 @@ def test_zoom_narrows_the_view():
 
 
 def test_camera_looks_down_enough_to_keep_a_floor_fruit_at_the_safe_distance():
-    # Lidar 0.4 m from the fruit (the executive's safe distance): still wholly in the frame.
+    # Lidar 0.4 m from the fruit, inside the approach's blind range (0.6 m), where a lost
+    # track is driven on by the laser: still wholly in the frame.
     with World(open_scenario()) as world:
         (lx, _, _), _ = world.link_pose(LIDAR_LINK)
         (cx, _, cz), _ = world.link_pose(CAMERA_LINK)
@@ -112,3 +115,23 @@ def test_camera_looks_down_enough_to_keep_a_floor_fruit_at_the_safe_distance():
     assert len(pixels) > 50
     assert pixels[:, 0].max() < 239  # not cut by the bottom edge
     assert cz > 0.75 and cx > 0.0  # above table height
+
+
+def test_the_safe_distance_stops_within_reach_of_a_banana_lying_end_on():
+    # Driving straight at a banana that lies along the line until the laser reads the
+    # approach's safe distance leaves its centre well within the scoring's reach; at the old
+    # 0.25 m it was 0.499 m off.
+    fruit = [{"kind": "banana", "variant": "yellow", "position": [1.5, 0.0], "yaw": 0.0}]
+    safe_m = ApproachConfig().safe_distance_m
+    with World(open_scenario(fruit)) as world:
+        for _ in range(200):
+            if world.robot.scan().ahead_m() <= safe_m:
+                break
+            world.robot.drive(0.2, 0.0)
+            world.step_seconds(0.1)
+        world.robot.drive(0.0, 0.0)
+        world.step_seconds(0.2)
+        x, y, _ = world.robot_pose()
+        ahead = world.robot.scan().ahead_m()
+    assert safe_m - 0.04 < ahead <= safe_m
+    assert math.dist((x, y), (1.5, 0.0)) <= REACHED_M - 0.04
