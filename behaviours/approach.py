@@ -256,7 +256,7 @@ class AlignAndApproach(_RobotBehaviour):
             # the robot nears it (green apple seed 304). It does not turn onto that return,
             # which may be a fruit beside the one it aligned on (bedroom seed 224 pressed
             # its base against the orange beside the apple so).
-            near_m, bearing = self._nearest_ahead(c.blind_cone_deg)
+            near_m = self.bb.get(keys.SCAN).ahead_m(math.radians(c.blind_cone_deg))
             if ahead <= c.blind_m or (self.blind and near_m <= c.blind_m):
                 if not self.blind:
                     self.stall_from = None  # a stall is judged on this range from here on
@@ -275,8 +275,7 @@ class AlignAndApproach(_RobotBehaviour):
                                              "last stretch: stopped there")
                     return Status.SUCCESS
                 self._robot.drive(c.speed_mps / 2, 0.0)
-                self.feedback_message = (f"last stretch by laser, {near_m:.2f} m at "
-                                         f"{math.degrees(bearing):+.0f} deg")
+                self.feedback_message = f"last stretch by laser, {near_m:.2f} m"
                 return Status.RUNNING
         if box is not None and not self._plausible(box, frame, ahead):
             box = None
@@ -491,15 +490,6 @@ class AlignAndApproach(_RobotBehaviour):
         self._robot.drive(0.0, 0.0)
         self.feedback_message = "looked round, the object is not in view"
         return Status.RUNNING
-
-    def _nearest_ahead(self, cone_deg: float) -> tuple[float, float]:
-        """The laser's nearest return within ``cone_deg`` of straight ahead: range, bearing."""
-        scan = self.bb.get(keys.SCAN)
-        cone = np.flatnonzero(np.abs(scan.angles_rad) <= math.radians(cone_deg))
-        if cone.size == 0:
-            return float(scan.range_max_m), 0.0
-        i = cone[int(np.argmin(scan.ranges_m[cone]))]
-        return float(scan.ranges_m[i]), float(scan.angles_rad[i])
 
     def _odometry(self) -> tuple[float, float, float]:
         odo = self.bb.get(keys.ODOMETRY)
