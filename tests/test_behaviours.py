@@ -47,13 +47,16 @@ class StubSimilarity:
         return np.array(out, np.float32)
 
 
-def _orange_at(robot, radius_m=OBJECT_RADIUS_M, xy=OBJECT_XY):
-    """Frames with an orange disc where an object at ``xy`` would appear, if in view."""
+def _orange_at(robot, radius_m=OBJECT_RADIUS_M, xy=OBJECT_XY, hidden_within_m=0.0):
+    """Frames with an orange disc where an object at ``xy`` would appear, if in view.
+
+    Within ``hidden_within_m`` of the robot it is out of view (under the camera).
+    """
     def render(yaw, zoom):
         frame = np.full((240, 320, 3), (120, 120, 125), np.uint8)
         dx, dy = xy[0] - robot.x, xy[1] - robot.y
         bearing = math.remainder(math.atan2(dy, dx) - yaw, math.tau)
-        if abs(bearing) < math.radians(38) / zoom:
+        if abs(bearing) < math.radians(38) / zoom and math.hypot(dx, dy) > hidden_within_m:
             u = int(160 - FX * zoom * math.tan(bearing))
             radius = int(min(40, FX * radius_m / max(0.3, math.hypot(dx, dy))) * zoom)
             cv2.circle(frame, (u, round(120 + 30 * zoom)), radius, (235, 130, 20), -1)
@@ -475,9 +478,7 @@ def test_the_last_stretch_by_laser_keeps_a_fruit_slipping_out_of_the_beams_ahead
     # ahead alone it slips out of the laser's view at about 0.25 m and is lost.
     xy = (1.5, 0.0)
     robot = FakeRobot(objects=((1.5, 0.08, 0.05),))
-    shown = _orange_at(robot, radius_m=0.05, xy=xy)
-    robot.frames = lambda yaw, zoom: (shown(yaw, zoom) if math.dist((robot.x, robot.y), xy) > 0.6
-                                      else np.full((240, 320, 3), (120, 120, 125), np.uint8))
+    robot.frames = _orange_at(robot, radius_m=0.05, xy=xy, hidden_within_m=0.6)
     bb = _blackboard()
     _match_the_orange_in_view(robot, bb)
     approach, messages = _approach_with_messages(robot, bb, safe_distance_m=0.15)
@@ -687,9 +688,7 @@ def test_a_robot_stalled_on_the_last_stretch_by_laser_stops_there():
     # Out of the camera's view 0.5 m from the orange, the base is held by something no sensor
     # sees: the laser's range stays, the wheels turn. It stops there, not at the timeout.
     robot = _StuckRobot(objects=(OBJECT,), blocker=(2.7, 0.0))
-    shown = _orange_at(robot)
-    robot.frames = lambda yaw, zoom: (shown(yaw, zoom) if OBJECT_XY[0] - robot.x > 0.7
-                                      else np.full((240, 320, 3), (120, 120, 125), np.uint8))
+    robot.frames = _orange_at(robot, hidden_within_m=0.7)
     bb = _blackboard()
     _match_the_orange_in_view(robot, bb)
     approach, messages = _approach_with_messages(robot, bb, ticks=300)
