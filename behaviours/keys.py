@@ -36,11 +36,17 @@ PATH = "/navigation/path"                    # (M, 2) map-frame points | None
 
 # Search.
 CANDIDATES = "/search/candidates"     # list[Candidate]: this frame's scored boxes
-MATCH = "/search/match"               # Candidate | None: the accepted match
+MATCH = "/search/match"               # perception.matcher.Match | None: the accepted match
 ROTATIONS = "/search/rotations"       # int: rotations done so far
 REJECTED = "/search/rejected"         # list[(x, y)]: map points of matches the approach lost
 SIGHTING = "/search/sighting"         # (x, y) | None: a turn's best box, not seen again
-LOOK_GOAL = "/search/look_goal"       # (x, y) | None: where LookCloser drives to see it
+PLACES = "/search/places"             # list[SearchPlace]: where the search turns next, in order
+PLACE = "/search/place"               # SearchPlace | None: where it turns now
+
+# Approach.
+TRACK = "/approach/track"             # behaviours.track.FollowedObject | None: the tracked object
+DETOUR = "/approach/detour"           # navigation.detour.DetourPlan | None: the way round
+STOP = "/approach/stop"               # behaviours.approach.Stop | None: where and why it stopped
 
 # Outcome.
 OUTCOME = "/outcome"                  # Outcome | None

@@ -24,6 +24,8 @@ from sim_world.interface import LaserScan
 
 GoalSource = Callable[[Any], tuple[float, float]]
 """Gives a goal (x, y) from the blackboard client (e.g. the commanded room's stored goal)."""
+Radius = float | Callable[[Any], float]
+"""A disc's radius in metres, or where it comes from (called with the blackboard client)."""
 
 
 class SampleGoal(py_trees.behaviour.Behaviour):
@@ -32,6 +34,7 @@ class SampleGoal(py_trees.behaviour.Behaviour):
     Args:
         desired: Where the stored coordinate comes from (called with the blackboard client).
         radius_m: Radius of the disc the goal is drawn from.
+        reads: Blackboard keys ``desired`` and ``radius_m`` read besides /mission/room.
 
     Blackboard variables:
         /localisation/pose [r]
@@ -39,14 +42,14 @@ class SampleGoal(py_trees.behaviour.Behaviour):
         /navigation/goal_desired [w], /navigation/goal_adjusted [w]
     """
 
-    def __init__(self, desired: GoalSource, radius_m: float = 0.5,
-                 name: str = "SampleGoal") -> None:
+    def __init__(self, desired: GoalSource, radius_m: Radius = 0.5,
+                 reads: tuple[str, ...] = (), name: str = "SampleGoal") -> None:
         super().__init__(name)
         self.desired = desired
         self.radius_m = radius_m
         self.rng = np.random.default_rng(0)
         self.bb = self.attach_blackboard_client(name=name)
-        for key in (keys.POSE, keys.PLANNER, keys.ROOM):
+        for key in (keys.POSE, keys.PLANNER, keys.ROOM, *reads):
             self.bb.register_key(key, access=Access.READ)
         self.bb.register_key(keys.GOAL_DESIRED, access=Access.WRITE)
         self.bb.register_key(keys.GOAL_ADJUSTED, access=Access.WRITE)
@@ -61,10 +64,11 @@ class SampleGoal(py_trees.behaviour.Behaviour):
     def update(self) -> Status:
         """SUCCESS with a goal; FAILURE if none is reachable."""
         desired = self.desired(self.bb)
+        radius_m = self.radius_m(self.bb) if callable(self.radius_m) else self.radius_m
         pose = self.bb.get(keys.POSE)
         try:
             goal = sample_goal(desired, self.bb.get(keys.PLANNER).costmap, self.rng,
-                               self.radius_m, reachable_from_xy_m=(float(pose[0]),
+                               radius_m, reachable_from_xy_m=(float(pose[0]),
                                                                    float(pose[1])))
         except GoalSamplingError as e:
             self.feedback_message = str(e)

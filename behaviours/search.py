@@ -1,64 +1,58 @@
-"""The search (Algorithm 2): turn once in place, scoring every frame (Algorithms 3 and 4).
+"""The search (Algorithm 2): turns in place at a queue of places, scoring every frame.
 
 RotateScan asks for a frame every few ticks while it turns at a set rate and scores each
-frame against the imagined object (proposals, colour filter, deep similarity). By default it
-turns the whole way round, remembers the bearing of the best box that reached the threshold,
-turns back to face it and accepts the best box of a fresh frame there: with two fruits of one kind
-in a room (the disambiguation suite), the first to pass the threshold is the one that happens
-to come into view first, not the one that looks most like what was imagined. With
-``whole_turn=False`` it stops on the first frame whose best box passes (the paper's Algorithm
-2, a shorter search). The magnified variant renders through the camera's optical zoom (see
-perception.magnify). A full turn without a match is a FAILURE, so a selector can move on to
-the magnified turn and then to the corner tour. Boxes the laser places outside the commanded
-room (a fruit seen through a doorway) are not matched: the command asks for that room's.
-A turn whose best box was not seen again from its heading leaves the box's place in the map
-as a sighting, which LookCloser (the tree's next branch) drives nearer and looks at again.
+frame against the imagined object (proposals, colour filter, deep similarity: Algorithms 3
+and 4). By default it turns the whole way round, then back to face the turn's best box and
+takes it from a fresh frame there: with two fruits of one kind in a room, the first to pass
+the threshold is the one that comes into view first, not the one most like what was
+imagined (``whole_turn=False`` stops at the first, the paper's Algorithm 2). Boxes the laser
+places outside the commanded room (a fruit seen through a doorway) are not matched. A turn
+whose best box was not seen again leaves the box's place as a sighting.
+
+PlanSearch fills the queue of places (navigation.search_places: where the robot stands, then
+the room's corners in tour order); NextPlace takes the next, a sighting first, and the tree's
+one GoTo-then-turn subtree visits it.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Mapping
-from dataclasses import dataclass
+from collections.abc import Mapping
 
 import py_trees
 from py_trees.common import Access, Status
 
 from behaviours import keys
 from behaviours.sensors import _RobotBehaviour
-from perception.geometry import Extent, box_bearing, box_extent, box_position
-from perception.matcher import Candidate, MatchConfig, best_match, score_frame, threshold_of
-from perception.proposals import Box
-from sim_world.house import Box2D
-from sim_world.interface import Frame, LaserScan
+from navigation.search_places import PlaceKind, SearchPlace, look_out, near_any, search_places
+from perception.geometry import box_bearing, box_position, extents_in
+from perception.matcher import Candidate, Match, MatchConfig, best_match, score_frame, threshold_of
+from sim_world.house import Box2D, HouseLayout
+from sim_world.interface import Frame
 
 
-@dataclass(frozen=True)
-class Match:
-    """A box accepted as the object, with where it was seen.
+def in_room(candidates: list[Candidate], frame: Frame, pose: tuple[float, float, float],
+            rejected: list[tuple[float, float]], bounds: Box2D | None, margin_m: float,
+            threshold: float) -> tuple[list[Candidate], int]:
+    """The candidates not by a rejected place nor placed ``margin_m`` outside ``bounds``.
 
-    Attributes:
-        candidate: The box and its scores.
-        zoom: The zoom of the frame it was found in.
-        stamp_s: Simulated time of that frame.
-        width_px: Width of that frame.
-        height_px: Height of that frame.
-        position_xy: Map-frame point of the object (the robot's pose, the box's bearing,
-            the laser's range), or None without a laser range.
+    Also returns how many over the threshold lay outside. With the pose itself that far
+    outside the room (a lost localiser), boxes are not placed against the room.
     """
-
-    candidate: Candidate
-    zoom: float
-    stamp_s: float
-    width_px: int
-    height_px: int
-    position_xy: tuple[float, float] | None = None
-
-
-REJECT_RADIUS_M = 0.4
-"""A box within this distance of a place the approach lost its match is not matched again (the
-localisation's and the laser's errors together stay well under it; two fruits on one table
-top are closer, and the second is then found from another side or not at all)."""
+    if bounds is not None and bounds.distance_m(pose[0], pose[1]) > margin_m:
+        bounds = None
+    if not rejected and bounds is None:
+        return candidates, 0
+    kept, elsewhere = [], 0
+    for c in candidates:
+        point = position_of(c, frame, pose)
+        if near_any(point, rejected):
+            continue
+        if bounds is not None and point is not None and bounds.distance_m(*point) > margin_m:
+            elsewhere += c.score >= threshold
+            continue
+        kept.append(c)
+    return kept, elsewhere
 
 
 def position_of(candidate: Candidate, frame: Frame, pose: tuple[float, float, float]
@@ -70,36 +64,11 @@ def position_of(candidate: Candidate, frame: Frame, pose: tuple[float, float, fl
     return box_position(candidate.box, k.fx_px, k.cx_px, candidate.extent.range_m, pose)
 
 
-def extents_in(frame: Frame, scan: LaserScan | None) -> Callable[[Box], Extent | None] | None:
-    """A box's size in the world for boxes of this frame, from the scan of the same tick.
-
-    The lidar and the camera look the same way from the robot's centre line, so a beam's
-    angle is a bearing in the camera's view; the frame's own intrinsics carry its zoom.
-    """
-    if scan is None:
-        return None
-    k = frame.intrinsics
-    angles, ranges = scan.angles_rad, scan.ranges_m
-
-    def extent(box: Box) -> Extent | None:
-        return box_extent(box, k.fx_px, k.fy_px, k.cx_px, angles, ranges)
-
-    return extent
-
-
 ROOM_MARGIN_M = 0.3
 """A box placed more than this beyond the commanded room's bounds (wall centre lines) is taken
-for an object in another room, seen through a doorway, and not matched. The range that places
-a box is the laser's through it, in the lidar's plane: for a fruit on a table top it is
-whatever stands below or behind the fruit, at most the room's wall; the margin covers the
-wall's half thickness and the localisation's error. The robot scans from points inside the
-room, so a pose estimate that is itself further than this outside it is a localiser that has
-lost the robot (green apple seed 325 jumped 1.3 m into the next room mid-turn): boxes are
-then not placed against the room at all."""
-
-
-def _near(point: tuple[float, float] | None, places: list[tuple[float, float]]) -> bool:
-    return point is not None and any(math.dist(point, p) < REJECT_RADIUS_M for p in places)
+for an object in another room and not matched; it covers the wall's half thickness and the
+localisation's error. A pose estimate itself further than this outside the room is a lost
+localiser, and boxes are then not placed against the room at all."""
 
 
 class RotateScan(_RobotBehaviour):
@@ -214,27 +183,13 @@ class RotateScan(_RobotBehaviour):
         """The frame's best box if it reaches ``share`` of the threshold (None if not)."""
         reference = self.bb.get(keys.REFERENCE)
         candidates = score_frame(frame.rgb, reference, self.config,
-                                 extents_in(frame, self.bb.get(keys.SCAN)))
+                                 extents_in(frame.intrinsics, self.bb.get(keys.SCAN)))
         threshold = share * threshold_of(reference, self.config)
-        rejected = self.bb.get(keys.REJECTED)
-        bounds = self._room_bounds()
-        pose = self._pose()
-        if bounds is not None and bounds.distance_m(pose[0], pose[1]) > self.room_margin_m:
-            bounds = None  # the pose is not where a scan can be: see ROOM_MARGIN_M
-        if rejected or bounds is not None:
-            kept = []
-            for c in candidates:
-                point = position_of(c, frame, pose)
-                if _near(point, rejected):
-                    continue
-                if (bounds is not None and point is not None
-                        and bounds.distance_m(*point) > self.room_margin_m):
-                    self.elsewhere += c.score >= threshold
-                    continue
-                kept.append(c)
-            candidates = kept
-        self.bb.set(keys.CANDIDATES, candidates)
-        return best_match(candidates, threshold)
+        kept, elsewhere = in_room(candidates, frame, self._pose(), self.bb.get(keys.REJECTED),
+                                  self._room_bounds(), self.room_margin_m, threshold)
+        self.elsewhere += elsewhere
+        self.bb.set(keys.CANDIDATES, kept)
+        return best_match(kept, threshold)
 
     def _room_bounds(self) -> Box2D | None:
         """The commanded room's bounds, if this scan knows the rooms."""
@@ -319,58 +274,103 @@ class RotateScan(_RobotBehaviour):
             self.robot.drive(0.0, 0.0)
 
 
-LOOK_CLOSER_M = 1.0
-"""How far short of a sighting LookCloser's goal lies, on the line from the robot to it: near
-enough that a fruit too small to be proposed from afar (a 7-pixel apple 4 m off, whose box
-passed only at the frame's edge, where the lens stretches it) is a dozen pixels across, far
-enough that it is still in view when the robot faces it."""
 
 
-class TakeSighting(py_trees.behaviour.Behaviour):
-    """SUCCESS with a goal near the last sighting, which it takes off the blackboard.
-
-    FAILURE when there is none, or when it lies by a rejected place (the approach lost a
-    match there): the tree then moves on, to the corner tour or the next corner.
+class PlanSearch(py_trees.behaviour.Behaviour):
+    """Fill the search's queue: where the robot stands, then the room's corners in tour order.
 
     Args:
-        look_m: See :data:`LOOK_CLOSER_M`.
+        layout: The house (the commanded room's corners and stored goal).
 
     Blackboard variables:
-        /search/sighting [r, w]: read, then cleared (a sighting is visited once).
-        /search/rejected [r]
-        /localisation/pose [r]
-        /search/look_goal [w]: (x, y), ``look_m`` short of the sighting.
+        /mission/room [r]
+        /search/places [w]: the queue (navigation.search_places.search_places).
+        /search/match [w], /search/sighting [w], /search/place [w]: cleared.
     """
 
-    def __init__(self, look_m: float = LOOK_CLOSER_M, name: str = "TakeSighting") -> None:
+    def __init__(self, layout: HouseLayout, name: str = "PlanSearch") -> None:
         super().__init__(name)
-        self.look_m = look_m
+        self.layout = layout
         self.bb = self.attach_blackboard_client(name=name)
-        self.bb.register_key(keys.SIGHTING, access=Access.WRITE)
-        self.bb.register_key(keys.LOOK_GOAL, access=Access.WRITE)
-        for key in (keys.REJECTED, keys.POSE):
-            self.bb.register_key(key, access=Access.READ)
-        self.bb.set(keys.SIGHTING, None, overwrite=False)
-        self.bb.set(keys.LOOK_GOAL, None, overwrite=False)
+        self.bb.register_key(keys.ROOM, access=Access.READ)
+        for key in (keys.PLACES, keys.MATCH, keys.SIGHTING, keys.PLACE):
+            self.bb.register_key(key, access=Access.WRITE)
+            self.bb.set(key, None, overwrite=False)
 
     def update(self) -> Status:
-        """SUCCESS with /search/look_goal set; FAILURE with nothing to look at."""
+        """SUCCESS with the queue written; FAILURE for a room the house lacks."""
+        room = self.layout.resolve_room(self.bb.get(keys.ROOM))
+        if room is None:
+            self.feedback_message = f"unknown room {self.bb.get(keys.ROOM)!r}"
+            return Status.FAILURE
+        places = search_places(room.corners_xy_m, room.goal_xy_m)
+        self.bb.set(keys.PLACES, places)
+        for key in (keys.MATCH, keys.SIGHTING, keys.PLACE):
+            self.bb.set(key, None)
+        self.feedback_message = f"{len(places)} places in {room.name}"
+        return Status.SUCCESS
+
+
+class NextPlace(py_trees.behaviour.Behaviour):
+    """Take the search's next place: a sighting the last place's turns left, else the queue's.
+
+    A sighting is looked at once, from :func:`navigation.search_places.look_out`, unless it
+    lies by a rejected place or was left by a sighting's own turns. FAILURE ends the tour:
+    a match is in hand, or no place is left.
+
+    Blackboard variables:
+        /search/places [r, w]: the queue, its first place taken off.
+        /search/sighting [r, w]: taken and cleared.
+        /search/place [r, w]: the place to go to now.
+        /search/match [r], /search/rejected [r], /localisation/pose [r]
+    """
+
+    def __init__(self, name: str = "NextPlace") -> None:
+        super().__init__(name)
+        self.bb = self.attach_blackboard_client(name=name)
+        for key in (keys.PLACES, keys.SIGHTING, keys.PLACE):
+            self.bb.register_key(key, access=Access.WRITE)
+        for key in (keys.MATCH, keys.REJECTED, keys.POSE):
+            self.bb.register_key(key, access=Access.READ)
+
+    def update(self) -> Status:
+        """SUCCESS with /search/place set; FAILURE with a match or an empty queue."""
+        if self.bb.get(keys.MATCH) is not None:
+            self.feedback_message = "a match is in hand"
+            return Status.FAILURE
         sighting = self.bb.get(keys.SIGHTING)
         self.bb.set(keys.SIGHTING, None)
-        if sighting is None:
-            self.feedback_message = "no sighting"
-            return Status.FAILURE
+        last: SearchPlace | None = self.bb.get(keys.PLACE)
         rejected = self.bb.get(keys.REJECTED) if self.bb.exists(keys.REJECTED) else []
-        if _near(sighting, rejected):
-            self.feedback_message = "the sighting lies by a rejected place"
+        places: list[SearchPlace] = list(self.bb.get(keys.PLACES) or [])
+        if (sighting is not None and (last is None or last.kind is not PlaceKind.SIGHTING)
+                and not near_any(sighting, rejected)):
+            pose = self.bb.get(keys.POSE)
+            place = look_out((float(pose[0]), float(pose[1])), sighting)
+        elif places:
+            place = places.pop(0)
+        else:
+            self.feedback_message = "no place left"
             return Status.FAILURE
-        pose = self.bb.get(keys.POSE)
-        x, y = float(pose[0]), float(pose[1])
-        sx, sy = sighting
-        d = math.hypot(sx - x, sy - y)
-        share = max(0.0, d - self.look_m) / d if d > 0 else 0.0
-        goal = (x + share * (sx - x), y + share * (sy - y))
-        self.bb.set(keys.LOOK_GOAL, goal)
-        self.feedback_message = (f"looking closer at ({sx:.2f}, {sy:.2f}) from "
-                                 f"({goal[0]:.2f}, {goal[1]:.2f})")
+        self.bb.set(keys.PLACES, places)
+        self.bb.set(keys.PLACE, place)
+        self.feedback_message = f"{place.label}, {len(places)} left"
         return Status.SUCCESS
+
+
+class StayHere(py_trees.behaviour.Behaviour):
+    """SUCCESS when the search's place is where the robot stands (no drive), else FAILURE.
+
+    Blackboard variables:
+        /search/place [r]
+    """
+
+    def __init__(self, name: str = "StayHere") -> None:
+        super().__init__(name)
+        self.bb = self.attach_blackboard_client(name=name)
+        self.bb.register_key(keys.PLACE, access=Access.READ)
+
+    def update(self) -> Status:
+        """See the class docstring."""
+        place: SearchPlace | None = self.bb.get(keys.PLACE)
+        return Status.SUCCESS if place is not None and place.xy_m is None else Status.FAILURE

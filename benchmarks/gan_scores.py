@@ -1,9 +1,9 @@
 """GAN scores (the paper's Table 2) with our backbones: the TI-GAN against GAN-CLS.
 
 Prints, as one JSON object on its last line, perception.gan_scores.gan_scores for the shipped
-TI-GAN and a GAN-CLS trained with the same budget (`imagine train --model gancls --data
-runs/dataset2 --steps 3000 --batch 32 --out runs/train_cls7/gancls.safetensors`), and the
-real renders' own row. Not comparable with the paper's Inception-v3 numbers (see the module).
+TI-GAN and a GAN-CLS trained with the same budget (`imagine train --model gancls --steps
+3000 --batch 32 --data DIR --out FILE`; ``--gancls`` names FILE), and the real renders' own
+row. Not comparable with the paper's Inception-v3 numbers (see the module).
 
     .venv/bin/python benchmarks/gan_scores.py [--gancls FILE] [--tigan FILE] [--data DIR]
 """

@@ -7,7 +7,7 @@ classifier labels them. Prints one line per export and, as one JSON object on th
 every export's validation accuracy and the best one. Copy the best (and its ``.json``) to
 ship it; the benchmark then measures it on the held-out phrasings.
 
-    .venv/bin/python benchmarks/select_generator.py runs/train5/tigan_samples
+    .venv/bin/python benchmarks/select_generator.py RUN/tigan_samples
 """
 
 from __future__ import annotations

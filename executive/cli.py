@@ -14,6 +14,8 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from executive.detectors import DETECTORS
+
 EXIT_OK, EXIT_NOT_FOUND, EXIT_BAD_INPUT, EXIT_FAILED = 0, 1, 2, 3
 FIRST_MATCH_HELP = ("each search turn stops at its first match (the paper's Algorithm 2) "
                     "instead of turning the whole way and going back to the best one")
@@ -268,7 +270,8 @@ def _cmd_tree(args: argparse.Namespace) -> int:
 
 
 def _cmd_evaluate(args: argparse.Namespace) -> int:
-    from executive.evaluate import DETECTORS, EvaluateOptions, EvaluationError, evaluate, plan_of
+
+    from executive.evaluate import EvaluateOptions, EvaluationError, evaluate, plan_of
 
     if args.workers is not None and args.workers < 1:
         raise UsageError(f"imagine evaluate: --workers {args.workers}: need 1 or more")
@@ -327,7 +330,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", help="run folder")
     p.add_argument("--unicode", action="store_true", help="unicode tree snapshots")
     p.add_argument("--gui", action="store_true", help="open the pybullet GUI")
-    p.add_argument("--detector", choices=("imagination", "closed-set"), default="imagination",
+    p.add_argument("--detector", choices=DETECTORS, default="imagination",
                    help="closed-set: the evaluation's baseline (a classifier of the training "
                         "classes, nothing imagined)")
     p.add_argument("--first-match", action="store_true", help=FIRST_MATCH_HELP)
@@ -438,7 +441,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed-offset", type=int, default=0, metavar="N",
                    help="add N to every scenario's seed (seeds the suites' tuning never saw)")
     p.add_argument("--workers", type=int, help="worker processes (default: the cores)")
-    p.add_argument("--detector", choices=("imagination", "closed-set", "both"),
+    p.add_argument("--detector", choices=(*DETECTORS, "both"),
                    default="both", help="which robot runs (default: both, side by side)")
     p.add_argument("--backend", choices=("process", "ray"), default="process")
     p.add_argument("--address", help="a Ray cluster's address (default: a local one)")

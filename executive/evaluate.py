@@ -25,10 +25,11 @@ from multiprocessing.connection import Connection, wait
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from executive.detectors import DETECTORS
+
 if TYPE_CHECKING:
     from executive.tree import TreeConfig
 
-DETECTORS = ("imagination", "closed-set")
 SUITES_DIR = Path(__file__).resolve().parents[1] / "sim_world" / "scenarios" / "suites"
 PHASE_COLUMNS = ("GoToRoom", "Search", "Timeout AlignAndApproach")
 """The run summary's phases that get a column, as ``PHASE_KEYS`` names it."""
@@ -188,10 +189,10 @@ def detection_probe(scenario: Any, tree: TreeConfig) -> list[tuple[float, bool]]
     """
     import numpy as np
 
-    from behaviours.search import extents_in
     from executive.services import load_services
     from perception.closed_set import ClosedSet
     from perception.command import parse_command
+    from perception.geometry import extents_in
     from perception.matcher import Imagined, Reference, score_frame
     from perception.proposals import Box
     from sim_world.world import World
@@ -221,7 +222,8 @@ def detection_probe(scenario: Any, tree: TreeConfig) -> list[tuple[float, bool]]
             rgb, boxes = world.fruit_boxes()
             frame = world.robot.camera()
             truth = Box(*boxes[target]) if target is not None and target in boxes else None
-            for c in score_frame(rgb, reference, extent_of=extents_in(frame, world.robot.scan())):
+            for c in score_frame(rgb, reference, extent_of=extents_in(frame.intrinsics,
+                                                                      world.robot.scan())):
                 out.append((round(c.score, 4), truth is not None and c.box.iou(truth) >= 0.5))
     return out
 

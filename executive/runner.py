@@ -31,8 +31,7 @@ from perception.matcher import threshold_of
 from sim_world.scenario import Scenario
 from sim_world.world import World
 
-PHASES = ("Understand", "GoToRoom", "Search", "Timeout AlignAndApproach", "Search again",
-          "Report")
+PHASES = ("Understand", "GoToRoom", "Search", "Timeout AlignAndApproach", "Report")
 REACHED_M = 0.5
 FACING_RAD = math.radians(30.0)
 
@@ -60,32 +59,40 @@ class FetchOptions:
     gif_every: int = 2
 
 
-def _snapshot(root: py_trees.behaviour.Behaviour, unicode: bool) -> str:
+def _snapshot(root: py_trees.behaviour.Behaviour, unicode: bool,
+              snapshot: py_trees.visitors.SnapshotVisitor | None = None) -> str:
+    """The tree with its statuses (with ``snapshot``: as this tick visited it)."""
     render = py_trees.display.unicode_tree if unicode else py_trees.display.ascii_tree
-    return render(root, show_status=True)
+    if snapshot is None:
+        return render(root, show_status=True)
+    return render(root, show_status=True, visited=snapshot.visited,
+                  previously_visited=snapshot.previously_visited)
 
 
-def _statuses(root: py_trees.behaviour.Behaviour) -> dict[str, tuple[str, str]]:
-    return {b.name: (b.status.name, b.feedback_message) for b in root.iterate()}
+def _status_changes(snapshot: py_trees.visitors.SnapshotVisitor,
+                    nodes: dict[Any, py_trees.behaviour.Behaviour]
+                    ) -> list[py_trees.behaviour.Behaviour]:
+    """The nodes this tick visited whose status differs from the last tick's visit."""
+    return [nodes[i] for i, status in snapshot.visited.items()
+            if snapshot.previously_visited.get(i) != status]
 
 
-def _changed_keys(bb: py_trees.blackboard.Client, before: dict[str, int]) -> list[str]:
-    """Non-sensor keys whose value object changed since ``before`` (updated in place)."""
-    changed = []
-    for key in _WATCHED:
-        try:
-            value = bb.get(key)
-        except KeyError:
-            continue
-        ident = id(value)
-        if before.get(key) != ident:
-            before[key] = ident
-            changed.append(key)
-    return changed
+_WATCHED = frozenset((keys.TEXT, keys.ROOM, keys.DESCRIPTION, keys.IMAGES, keys.GOAL_DESIRED,
+                      keys.GOAL_ADJUSTED, keys.PATH, keys.MATCH, keys.ROTATIONS, keys.PLACE,
+                      keys.DETOUR, keys.STOP, keys.REJECTED, keys.OUTCOME))
+_WRITES = (py_trees.blackboard.ActivityType.WRITE.value,
+           py_trees.blackboard.ActivityType.INITIALISED.value)
 
 
-_WATCHED = (keys.TEXT, keys.ROOM, keys.DESCRIPTION, keys.IMAGES, keys.GOAL_DESIRED,
-            keys.GOAL_ADJUSTED, keys.PATH, keys.MATCH, keys.ROTATIONS, keys.OUTCOME)
+def _written_keys() -> dict[str, Any]:
+    """The watched keys written since the last call, with their last values; clears the stream."""
+    stream = py_trees.blackboard.Blackboard.activity_stream
+    if stream is None:
+        return {}
+    written = {item.key: item.current_value for item in stream.data
+               if item.activity_type in _WRITES and item.key in _WATCHED}
+    stream.clear()
+    return written
 
 
 def _summarise(value: Any) -> Any:
@@ -160,6 +167,7 @@ def run_fetch(options: FetchOptions, services: Services | None = None,
     services = services or load_services(scenario.layout,
                                          audio=scenario.command_audio is not None)
     py_trees.blackboard.Blackboard.clear()
+    py_trees.blackboard.Blackboard.enable_activity_stream(maximum_size=100_000)
     rng = np.random.default_rng([scenario.seed, 301])
     root = create_root(scenario.layout, config)
     tree = py_trees.trees.BehaviourTree(root)
@@ -184,8 +192,10 @@ def run_fetch(options: FetchOptions, services: Services | None = None,
         bb.set(keys.CLASSIFIER, services.classifier)
         tree.setup(robot=world.robot, rng=rng)
         steps_per_tick = round(world.config.physics_hz / config.control_hz)
-        seen: dict[str, int] = {}
-        before = _statuses(root)
+        snapshot = py_trees.visitors.SnapshotVisitor()
+        tree.visitors.append(snapshot)
+        nodes = {b.id: b for b in root.iterate()}
+        _written_keys()
         phases = _PhaseClock(root)
         ticks = 0
         recorder.event(world.time_s, "start", command=scenario.command_text,
@@ -196,14 +206,13 @@ def run_fetch(options: FetchOptions, services: Services | None = None,
                 tree.tick()
                 ticks += 1
                 now = world.time_s
-                after = _statuses(root)
-                changed = {n: s for n, s in after.items() if before.get(n, ("", ""))[0] != s[0]}
-                for name, (status, message) in changed.items():
-                    recorder.event(now, "status", behaviour=name, status=status,
-                                   message=message)
-                keys_changed = _changed_keys(bb, seen)
-                for key in keys_changed:
-                    recorder.event(now, "blackboard", key=key, value=_summarise(bb.get(key)))
+                changed = _status_changes(snapshot, nodes)
+                for node in changed:
+                    recorder.event(now, "status", behaviour=node.name, status=node.status.name,
+                                   message=node.feedback_message)
+                written = _written_keys()
+                for key, value in written.items():
+                    recorder.event(now, "blackboard", key=key, value=_summarise(value))
                 phases.update(now)
                 frame = bb.get(keys.CAMERA)
                 if frame is not None:
@@ -214,15 +223,15 @@ def run_fetch(options: FetchOptions, services: Services | None = None,
                 recorder.pose(bb.get(keys.POSE), world.robot_pose())
                 if options.snapshots == "every" or (options.snapshots == "change" and changed):
                     echo(f"--- tick {ticks}, t={now:.1f} s" + (
-                        f", changed: {', '.join(keys_changed)}" if keys_changed else ""))
-                    echo(_snapshot(root, options.unicode))
-                before = after
+                        f", changed: {', '.join(written)}" if written else ""))
+                    echo(_snapshot(root, options.unicode, snapshot))
                 if root.status in (Status.SUCCESS, Status.FAILURE):
                     break
                 world.step(steps_per_tick)
         finally:
             world.robot.drive(0.0, 0.0)
             tree.shutdown()
+            py_trees.blackboard.Blackboard.disable_activity_stream()
         outcome = bb.get(keys.OUTCOME)
         reached, chosen, distances = score_against_ground_truth(world, scenario.expect_target)
         final = _snapshot(root, options.unicode)
@@ -267,7 +276,11 @@ def _world_config(gui: bool):  # type: ignore[no-untyped-def]
 
 
 class _PhaseClock:
-    """Simulated and wall time spent in each top-level phase."""
+    """Simulated and wall time spent in each top-level phase, summed over its runs.
+
+    A phase may run more than once (the search and the approach, when the approach loses
+    its object); its status is its last run's.
+    """
 
     def __init__(self, root: py_trees.behaviour.Behaviour) -> None:
         self.nodes = {b.name: b for b in root.iterate() if b.name in PHASES}
@@ -277,14 +290,17 @@ class _PhaseClock:
     def update(self, now_s: float) -> None:
         wall = time.perf_counter()
         for name, node in self.nodes.items():
-            if name in self.done:
-                continue
-            if node.status != Status.INVALID and name not in self.started:
-                self.started[name] = (now_s, wall)
-            if node.status in (Status.SUCCESS, Status.FAILURE) and name in self.started:
-                t0, w0 = self.started[name]
-                self.done[name] = {"sim_s": round(now_s - t0, 2), "wall_s": round(wall - w0, 2),
-                                   "status": node.status.name}
+            status = node.status
+            if status == Status.RUNNING:
+                self.started.setdefault(name, (now_s, wall))
+            elif status in (Status.SUCCESS, Status.FAILURE) and (
+                    name in self.started or name not in self.done):
+                t0, w0 = self.started.pop(name, (now_s, wall))
+                row = self.done.setdefault(name, {"sim_s": 0.0, "wall_s": 0.0, "runs": 0})
+                row["sim_s"] = round(float(row["sim_s"]) + now_s - t0, 2)
+                row["wall_s"] = round(float(row["wall_s"]) + wall - w0, 2)
+                row["runs"] = int(row["runs"]) + 1
+                row["status"] = status.name
 
     def table(self) -> dict[str, dict[str, float | str]]:
         return dict(self.done)

@@ -13,8 +13,8 @@ from pathlib import Path
 import numpy as np
 
 from executive.mapping import cached_house_map
-from executive.navigate import NavigationStack
 from navigation.occupancy_grid import OccupancyGrid
+from navigation.stack import NavigationStack
 from perception.fruit_classifier import FruitClassifier
 from perception.imagination import Imaginer, shipped_checkpoint
 from perception.similarity import DeepSimilarity

@@ -5,16 +5,17 @@ Executive (Parallel: succeeds when FetchAndReport does)
 ├── Sensors2BB (Sequence): Camera2BB, Scan2BB, Odometry2BB, Localise
 └── FetchAndReport (Sequence, memory)
     ├── Mission (Selector, memory)
-    │   ├── Timeout (mission limit)
+    │   ├── MissionLimit (timeout)
     │   │   └── Steps (Sequence, memory)
     │   │       ├── Understand: Transcribe, ParseCommand, Imagine
     │   │       ├── GoToRoom: Retry(Timeout(SampleGoal, PlanPath, FollowPath))
-    │   │       ├── Search (Selector, memory): RotateScan, RotateScan x2,
-    │   │       │   CornerTour (Selector: per corner GoTo, RotateScan, RotateScan x2),
-    │   │       │   Declare not_found (FAILURE)
-    │   │       ├── Approach (Selector, memory): Timeout(AlignAndApproach),
-    │   │       │   Search again (Sequence): a second Search, Timeout(AlignAndApproach)
-    │   │       └── Declare fetched
+    │   │       ├── FindAndReach: Retry, once more if the approach loses the object
+    │   │       │   └── Attempt: StillLooking, Search, Timeout(AlignAndApproach)
+    │   │       │       Search: PlanSearch, CornerTour (Repeat: NextPlace, GoToPlace,
+    │   │       │               Turn: RotateScan, RotateScan x2), Found or NotFound
+    │   │       │       AlignAndApproach: StartTrack, Reach (Selector: FollowBox,
+    │   │       │               DriveRound: the detour's legs, LookForObject, FollowBox again)
+    │   │       └── Fetched
     │   └── Conclude (records why the steps failed)
     └── Report
 ```
@@ -23,38 +24,39 @@ Executive (Parallel: succeeds when FetchAndReport does)
 from __future__ import annotations
 
 import math
+import operator
 from dataclasses import dataclass, field
 from typing import Any
 
 import py_trees
-from py_trees.common import Access, ParallelPolicy, Status
+from py_trees.common import ComparisonExpression, ParallelPolicy, Status
 
 from behaviours import keys
-from behaviours.approach import AlignAndApproach, ApproachConfig
+from behaviours.approach import (
+    AlignOnBox,
+    ApproachConfig,
+    DetourPlanned,
+    DriveToBox,
+    LastStretch,
+    LookForObject,
+    StartTrack,
+)
 from behaviours.command import ClosedSetClass, Imagine, ParseCommand, Transcribe
-from behaviours.navigate import FollowPath, GoalSource, PlanPath, SampleGoal
+from behaviours.motion import BackUp, DriveOnHeading, TurnTo
+from behaviours.navigate import FollowPath, GoalSource, PlanPath, Radius, SampleGoal
 from behaviours.outcome import Outcome
 from behaviours.report import Conclude, Declare, Report, SimTimeout
-from behaviours.search import RotateScan, TakeSighting
+from behaviours.search import NextPlace, PlanSearch, RotateScan, StayHere
 from behaviours.sensors import Camera2BB, Localise, Odometry2BB, Scan2BB
+from executive.detectors import DETECTORS
 from perception.magnify import MAGNIFY_ZOOM
 from perception.matcher import MatchConfig
-from sim_world.house import HouseLayout, Room
-
-DETECTORS = ("imagination", "closed-set")
-
+from sim_world.house import HouseLayout
 
 IMAGINE_POOL = 32
 """Pictures drawn per command, of which four are kept: those whose objects show the hues the
-colour words name, and among those equal in that, the ones the fruit classifier finds likeliest
-to be the described class (perception.imagination.keep_said_colours; a description with
-neither a hue nor a class the classifier knows draws four). On the disambiguation suite's
-seeds 340-347 (six each, `--seed-offset 40`, seeds nothing was chosen on), by the colour words
-alone against the first four draws: the greenish orange fetched 5 of 6 times instead of 3 (the
-fresh orange taken 0 times instead of 2), 13 of 24 in all against 12; with the classifier's
-ranking and the painted hue (perception.imagination.paint_said_colour) as well, 15 of 24
-(README, Evaluation). It costs about a second once per command, a k-means object mask per
-draw."""
+colour words name, the fruit classifier's likeliest of the described class among those equal
+in that (perception.imagination.keep_said_colours). Measured: docs/experiment-log.md."""
 
 
 @dataclass(frozen=True)
@@ -111,19 +113,6 @@ class TreeConfig:
         return 2.0 * math.tau / self.scan_radps + 5.0
 
 
-def corner_order(room: Room) -> list[tuple[float, float]]:
-    """The room's corners as a tour: nearest first from the stored goal, then nearest next."""
-    left = list(room.corners_xy_m)
-    here = room.goal_xy_m
-    tour = []
-    while left:
-        nxt = min(left, key=lambda c: math.dist(c, here))
-        left.remove(nxt)
-        tour.append(nxt)
-        here = nxt
-    return tour
-
-
 def sensors_branch() -> py_trees.behaviour.Behaviour:
     """Data gathering, every tick."""
     return py_trees.composites.Sequence("Sensors2BB", memory=False, children=[
@@ -138,105 +127,103 @@ def understand(layout: HouseLayout, config: TreeConfig) -> py_trees.behaviour.Be
         Transcribe(), ParseCommand(layout.room_aliases), reference])
 
 
-def go_to(name: str, desired: GoalSource, config: TreeConfig, radius_m: float
-          ) -> py_trees.behaviour.Behaviour:
+def go_to(name: str, desired: GoalSource, config: TreeConfig, radius_m: Radius,
+          reads: tuple[str, ...] = ()) -> py_trees.behaviour.Behaviour:
     """Sample a goal, plan and drive; retried with a fresh goal when any step fails."""
     dt = 1.0 / config.control_hz
     attempt = py_trees.composites.Sequence(f"{name} attempt", memory=True, children=[
-        SampleGoal(desired, radius_m, name=f"SampleGoal {name}"),
+        SampleGoal(desired, radius_m, reads=reads, name=f"SampleGoal {name}"),
         PlanPath(name=f"PlanPath {name}"), FollowPath(dt, name=f"FollowPath {name}")])
     return py_trees.decorators.Retry(name, SimTimeout(attempt, config.goto_limit_s,
                                                       name=f"Timeout {name}"),
                                      config.goal_retries)
 
 
-def rotations(layout: HouseLayout, suffix: str, config: TreeConfig
-              ) -> list[py_trees.behaviour.Behaviour]:
+def turns(layout: HouseLayout, config: TreeConfig) -> py_trees.behaviour.Behaviour:
     """The plain and the magnified turn, each with its timeout; both match in the room only."""
     rooms = {room.name: room.bounds for room in layout.rooms}
     plain = RotateScan(1.0, config.scan_radps, config.match, whole_turn=config.whole_turn,
-                       rooms=rooms, name=f"RotateScan{suffix}")
+                       rooms=rooms, name="RotateScan")
     magnified = RotateScan(config.magnify_zoom, config.scan_radps, config.match,
                            whole_turn=config.whole_turn, rooms=rooms,
-                           name=f"RotateScan x{config.magnify_zoom:g}{suffix}")
-    return [SimTimeout(b, config.rotate_limit_s, name=f"Timeout {b.name}")
-            for b in (plain, magnified)]
+                           name=f"RotateScan x{config.magnify_zoom:g}")
+    return py_trees.composites.Selector("Turn", memory=True, children=[
+        SimTimeout(b, config.rotate_limit_s, name=f"Timeout {b.name}") for b in (plain, magnified)])
 
 
-def _room(layout: HouseLayout, bb: Any) -> Room:
-    room = layout.resolve_room(bb.get(keys.ROOM))
-    if room is None:
-        raise KeyError(f"unknown room {bb.get(keys.ROOM)!r}")
-    return room
+def _place_goal(bb: Any) -> tuple[float, float]:
+    x, y = bb.get(keys.PLACE).xy_m
+    return float(x), float(y)
 
 
-def corner_tour(layout: HouseLayout, config: TreeConfig, suffix: str = ""
-                ) -> py_trees.behaviour.Behaviour:
-    """Visit the commanded room's corners in tour order: both turns at each, then a closer look."""
-    corners = []
-    for k in range(4):
-        def desired(bb: Any, k: int = k) -> tuple[float, float]:
-            return corner_order(_room(layout, bb))[k]
-
-        # Reaching a corner is best effort: scanning from wherever the robot got to helps.
-        reach = py_trees.decorators.FailureIsSuccess(
-            f"Reach corner {k + 1}{suffix}",
-            go_to(f"GoToCorner{k + 1}{suffix}", desired, config, 0.2))
-        turns = rotations(layout, f" c{k + 1}{suffix}", config)
-        scans = py_trees.composites.Selector(
-            f"Scan corner {k + 1}{suffix}", memory=True,
-            children=[*turns, look_closer(layout, config, f" c{k + 1}{suffix}")])
-        corners.append(py_trees.composites.Sequence(f"Corner {k + 1}{suffix}", memory=True,
-                                                    children=[reach, scans]))
-    return py_trees.composites.Selector(f"CornerTour{suffix}", memory=True, children=corners)
+def _place_radius(bb: Any) -> float:
+    return float(bb.get(keys.PLACE).radius_m)
 
 
-def look_closer(layout: HouseLayout, config: TreeConfig, suffix: str = ""
-                ) -> py_trees.behaviour.Behaviour:
-    """Drive nearer a turn's best box that was not seen again, and turn there (both turns).
+def search(layout: HouseLayout, config: TreeConfig) -> py_trees.behaviour.Behaviour:
+    """Algorithm 2 over a queue of places: here, each sighting, the corners; else not found.
 
-    Fails at once without a sighting (behaviours.search.TakeSighting), so that the tree moves
-    on. Reaching the goal is best effort, as at a corner.
+    CornerTour repeats one visit (take the next place, go there, turn plainly then
+    magnified) until a turn matches or no place is left. Reaching a place is best effort:
+    turning from wherever the robot got to helps.
     """
-    reader = py_trees.blackboard.Client(name=f"LookCloser{suffix} goal")
-    reader.register_key(keys.LOOK_GOAL, access=Access.READ)
-
-    def desired(_bb: Any) -> tuple[float, float]:
-        goal = reader.get(keys.LOOK_GOAL)
-        return float(goal[0]), float(goal[1])
-
-    reach = py_trees.decorators.FailureIsSuccess(
-        f"Reach sighting{suffix}", go_to(f"GoToSighting{suffix}", desired, config, 0.3))
-    scans = py_trees.composites.Selector(f"Scan sighting{suffix}", memory=True,
-                                         children=rotations(layout, f" s{suffix}", config))
-    return py_trees.composites.Sequence(f"LookCloser{suffix}", memory=True, children=[
-        TakeSighting(name=f"TakeSighting{suffix}"), reach, scans])
-
-
-def search(layout: HouseLayout, config: TreeConfig, suffix: str = ""
-           ) -> py_trees.behaviour.Behaviour:
-    """Algorithm 2: turn, turn magnified, look closer, tour the corners; else not found."""
+    reach = py_trees.decorators.FailureIsSuccess("Reach place", go_to(
+        "GoToPlace", _place_goal, config, _place_radius, reads=(keys.PLACE,)))
+    visit = py_trees.composites.Sequence("Visit", memory=True, children=[
+        NextPlace(),
+        py_trees.composites.Selector("Get there", memory=True, children=[StayHere(), reach]),
+        py_trees.decorators.FailureIsSuccess("Turn there", turns(layout, config))])
+    tour = py_trees.decorators.Repeat("CornerTour", visit, num_success=-1)
+    matched = py_trees.behaviours.CheckBlackboardVariableValue(
+        "Matched", ComparisonExpression(keys.MATCH, None, operator.is_not))
     not_found = Declare(Outcome("not_found", "task done, no matched object in the room"),
-                        Status.FAILURE, name=f"NotFound{suffix}")
-    return py_trees.composites.Selector(f"Search{suffix}", memory=True, children=[
-        *rotations(layout, suffix, config), look_closer(layout, config, suffix),
-        corner_tour(layout, config, suffix), not_found])
+                        Status.FAILURE, name="NotFound")
+    return py_trees.composites.Sequence("Search", memory=True, children=[
+        PlanSearch(layout), py_trees.decorators.FailureIsSuccess("Tour over", tour),
+        py_trees.composites.Selector("Found", memory=True, children=[matched, not_found])])
 
 
-def approach(layout: HouseLayout, config: TreeConfig) -> py_trees.behaviour.Behaviour:
-    """Algorithm 5, and a second search if it loses the object.
+def _detour(name: str) -> Any:
+    return lambda plan: getattr(plan, name)
 
-    The second search starts from where the robot is and skips the lost box's place, so a
-    box that only looked like the object from afar is not taken twice.
+
+def align_and_approach(config: ApproachConfig) -> py_trees.behaviour.Behaviour:
+    """Algorithm 5: track, align and drive up; round an obstacle once, then on again."""
+    def follow(suffix: str, may_detour: bool) -> py_trees.behaviour.Behaviour:
+        return py_trees.composites.Sequence(f"FollowBox{suffix}", memory=True, children=[
+            AlignOnBox(config, name=f"AlignOnBox{suffix}"),
+            DriveToBox(config, may_detour, name=f"DriveToBox{suffix}"),
+            LastStretch(config, name=f"LastStretch{suffix}")])
+
+    c, d = config, keys.DETOUR
+    drive_round = py_trees.composites.Sequence("DriveRound", memory=True, children=[
+        DetourPlanned(),
+        BackUp("BackUp", d, _detour("back_m"), c.speed_mps),
+        TurnTo("TurnOut", d, _detour("out_heading_rad"), c.turn_radps),
+        DriveOnHeading("DriveOut", d, _detour("out_m"), c.speed_mps, c.detour.clear_m),
+        TurnTo("TurnBack", d, _detour("heading_rad"), c.turn_radps),
+        DriveOnHeading("DrivePast", d, _detour("past_m"), c.speed_mps, c.detour.clear_m),
+        TurnTo("FaceObject", d, _detour("face_xy_m"), c.turn_radps),
+        LookForObject(config), follow(" again", False)])
+    reach = py_trees.composites.Selector("Reach", memory=True, children=[
+        follow("", True), drive_round])
+    return py_trees.composites.Sequence("AlignAndApproach", memory=True, children=[
+        StartTrack(config), reach])
+
+
+def find_and_reach(layout: HouseLayout, config: TreeConfig) -> py_trees.behaviour.Behaviour:
+    """Search and approach; if the approach loses the object, search again from where it is.
+
+    The lost box's place is rejected, so the second search does not take it twice. A
+    declared outcome (not found) ends the retries: StillLooking fails.
     """
-
-    def timed(suffix: str) -> py_trees.behaviour.Behaviour:
-        return SimTimeout(AlignAndApproach(config.approach, name=f"AlignAndApproach{suffix}"),
-                          config.approach_limit_s, name=f"Timeout AlignAndApproach{suffix}")
-
-    again = py_trees.composites.Sequence("Search again", memory=True, children=[
-        search(layout, config, " again"), timed(" again")])
-    return py_trees.composites.Selector("Approach", memory=True, children=[timed(""), again])
+    still_looking = py_trees.behaviours.CheckBlackboardVariableValue(
+        "StillLooking", ComparisonExpression(keys.OUTCOME, None, operator.is_))
+    approach = SimTimeout(align_and_approach(config.approach), config.approach_limit_s,
+                          name="Timeout AlignAndApproach")
+    attempt = py_trees.composites.Sequence("Attempt", memory=True, children=[
+        still_looking, search(layout, config), approach])
+    return py_trees.decorators.Retry("FindAndReach", attempt, num_failures=2)
 
 
 def create_root(layout: HouseLayout, config: TreeConfig | None = None
@@ -245,13 +232,15 @@ def create_root(layout: HouseLayout, config: TreeConfig | None = None
     config = config or TreeConfig()
 
     def room_goal(bb: Any) -> tuple[float, float]:
-        return _room(layout, bb).goal_xy_m
+        room = layout.resolve_room(bb.get(keys.ROOM))
+        if room is None:
+            raise KeyError(f"unknown room {bb.get(keys.ROOM)!r}")
+        return room.goal_xy_m
 
     steps = py_trees.composites.Sequence("Steps", memory=True, children=[
         understand(layout, config),
         go_to("GoToRoom", room_goal, config, config.goal_radius_m),
-        search(layout, config),
-        approach(layout, config),
+        find_and_reach(layout, config),
         Declare(Outcome("fetched", "stopped at the matched object"), Status.SUCCESS,
                 name="Fetched"),
     ])

@@ -209,8 +209,8 @@ def _read_image(path: Path) -> NDArray[np.uint8]:
 def _atomic_write(path: Path, data: bytes) -> None:
     """Write through a temporary file of this process's own, then rename over ``path``.
 
-    Evaluation workers may write the same cached map at once: a shared temporary name let one
-    rename the other's half-written file away.
+    Evaluation workers may write the same cached map at once: with a shared temporary name
+    one could rename the other's half-written file away.
     """
     tmp = path.with_name(f".{path.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp")
     tmp.write_bytes(data)

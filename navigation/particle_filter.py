@@ -67,8 +67,8 @@ class SensorModel:
         temperature: Exponent on the beams' joint likelihood (correlated beams).
         expected_fit: Per-beam likelihood (geometric mean) that a well-localised robot
             reaches; the long-term average starts there after an initialisation, so a cloud
-            that settles on a look-alike place (fit ~0.2-0.45 here, against ~0.7-0.8 at the
-            true pose) keeps injecting random particles until it finds the right one.
+            that settles on a look-alike place, which fits worse than the true pose, keeps
+            injecting random particles until it finds the right one.
         lidar_offset_m: Lidar position in the robot frame (x forward, y left).
     """
 

@@ -149,10 +149,8 @@ def dominant_colours(image: NDArray[np.uint8], k: int = 4, rng: np.random.Genera
 
 HISTOGRAM_BINS = (4, 24, 24)
 """Lab histogram bins (L, a, b). Colour carries the variant (a greenish orange, a rotten
-banana), lightness mostly shading, so a and b are binned finely and L coarsely; on the
-benchmark's rendered frames (seeds 100-103) this shape separated the described fruit's box
-from the other kept boxes best of those tried (ROC AUC 0.82; 0.75 for a and b alone at 16),
-and held on seeds 104-107 (0.78)."""
+banana), lightness mostly shading, so a and b are binned finely and L coarsely (measured:
+``auc_colour`` of benchmarks/perception.py)."""
 
 
 def lab_histogram(image: NDArray[np.uint8], mask: NDArray[np.bool_],

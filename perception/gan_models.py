@@ -13,8 +13,9 @@ TI-GAN (the paper's topology, with a width multiplier that scales every channel 
   PReLU, self-attention); flatten; dense to one logit.
 - Optionally (TAC-GAN, Dash et al. 2017), a second dense head on the same flattened features
   predicts the image's class; training asks the generator's pictures to be classified as
-  their caption's class. The paper's single logit says "real and matching or not", which
-  here taught the generator fruit kinds but hardly colour or freshness.
+  their caption's class. The paper's single logit says only "real and matching or not",
+  which teaches fruit kinds far better than colour or freshness; the class head asks for
+  those directly.
 
 GAN-CLS (Reed et al., "Generative Adversarial Text to Image Synthesis", 2016): a DCGAN whose
 generator takes the noise and a compressed text embedding, and whose discriminator joins
@@ -48,15 +49,15 @@ class GanSpec:
         noise_dim: Noise vector size.
         text_dim: Text input size (384 per embedding of ``text_code``).
         text_code: How a description becomes the text input
-            (:data:`perception.text_encoder.TEXT_CODES`; checkpoints from before it are
-            ``sentence``).
+            (:data:`perception.text_encoder.TEXT_CODES`; a checkpoint that records none
+            is ``sentence``).
         ca_dim: Conditioning-augmentation code size (TI-GAN).
         spectral_norm: Spectrally normalise the discriminator's layers (SAGAN's
-            stabiliser); without it the discriminator won outright within 250 steps here.
+            stabiliser), so that the discriminator does not overpower the generator early
+            in training.
         generator_norm: ``batch`` (the paper's BN) or ``group`` (GroupNorm, 4 groups) in the
-            TI-GAN generator. With BN the generator came to depend on batch statistics:
-            in eval mode its pictures collapsed (spread across noise 0.05 against 0.16 in
-            training mode, at step 500), so the default normalises each image on its own.
+            TI-GAN generator. With BN the generator comes to depend on batch statistics and
+            its eval-mode pictures collapse, so the default normalises each image on its own.
     """
 
     model: str = "tigan"
@@ -95,7 +96,7 @@ class SelfAttention(nn.Module):
 
     On maps larger than ``pool_above`` positions the keys and values are max-pooled 2x2, as
     BigGAN's attention does: every position still attends to the whole map, at a quarter of
-    the cost (at 32x32 the full N x N attention was most of a training step on this CPU).
+    the cost.
     """
 
     def __init__(self, channels: int, pool_above: int = 256) -> None:
@@ -189,7 +190,7 @@ class TIGenerator(nn.Module):
         self.spec = spec
         self.ca = ConditioningAugmentation(spec.text_dim, spec.ca_dim)
         # No BatchNorm on these two: over a batch of similar captions the text features
-        # barely vary, and dividing by that spread made the generator feed on batch
+        # barely vary, and dividing by that spread makes the generator feed on batch
         # statistics (varied pictures in training mode, one picture in eval mode).
         self.noise_fc = nn.Sequential(nn.Linear(spec.noise_dim, 8 * 8 * c(128)),
                                       nn.LeakyReLU(0.2))

@@ -17,9 +17,8 @@ With ``aux_weight`` (TI-GAN only) the discriminator also learns the class of rea
 (under both their own and a mismatched caption, so that the head reads the picture, not the
 words), and the generator is asked for pictures of its caption's class (TAC-GAN).
 
-CPU speed (measured on this 2-core machine, batch 64, TI-GAN width 0.25, one D step with its
-three passes plus one G step): 1.76 s fp32, 1.06 s bf16 autocast, 0.89 s bf16 with
-channels_last; BigGAN-style pooled keys/values in the 32x32 attention took it from 2.3 s.
+On the CPU, bf16 autocast and the channels-last memory layout are on by default (``bf16``,
+``channels_last``): both make a training step faster.
 
 Checkpoints never use pickle: tensors go in safetensors files and everything else in their
 JSON metadata. A training state (``*.state.safetensors``) holds both networks and both
@@ -119,26 +118,27 @@ class TrainConfig:
     Attributes:
         spec: Architecture and width.
         steps: Optimiser steps (one D and one G update each).
-        batch: Batch size (the paper's 64 halves the steps that fit in an hour here; at 32
-            the losses and samples moved faster per minute).
+        batch: Batch size (below the paper's 64, so that twice the steps fit in the same
+            CPU time).
         lr: Learning rate (of both networks unless ``lr_d`` is set).
         lr_d: The discriminator's learning rate, if different.
         beta1: Adam beta1.
         augment_text: Conditioning augmentation (sample the text code) while training.
         mode_seeking: Weight of the mode-seeking term (Mao et al., MSGAN, 2019): two noises
-            for one caption should give two different pictures (0 turns it off). Without it
-            the generator ignored the noise (one picture per caption by step 500).
+            for one caption should give two different pictures (0 turns it off); without it
+            the generator learns to ignore the noise.
         seed: The one seed.
         gan_int: Also train the generator on interpolated captions.
-        kl_weight: Weight of the conditioning-augmentation KL term (StackGAN's 2.0 pulled
-            the codes of unit-norm MiniLM embeddings onto the prior: the text was ignored).
+        kl_weight: Weight of the conditioning-augmentation KL term (below StackGAN's 2.0,
+            which pulls the codes of unit-norm MiniLM embeddings onto the prior, so that the
+            generator ignores the text).
         bf16: Autocast to bfloat16 on the CPU.
         channels_last: Use the channels-last memory layout.
         sample_every: Steps between sample grids.
         checkpoint_every: Steps between training-state checkpoints.
         aux_weight: Weight of the auxiliary class losses (TI-GAN only; 0 turns them off).
         augment_translation: DiffAugment shift, as a share of the side (0: off; the
-            paper's 0.125 is untested here, and the shipped checkpoint was trained without).
+            paper uses 0.125).
         augment_cutout: DiffAugment cut-out square, as a share of the side (0: off;
             the paper uses 0.5).
         ema_decay: Decay of the exported generator's moving average of weights (0: export
@@ -189,12 +189,11 @@ StepReport = Callable[[int, int, dict[str, float]], None]
 class MismatchSampler:
     """Draws the mismatched captions of the matching-aware loss (and, alike, the matched ones).
 
-    A mismatch is a caption of an image of another class, any of its captions (had it been
-    only the first, the discriminator would judge the other phrasings by the picture alone,
-    and the generator would learn them from the class loss only: a previous checkpoint drew
-    "rotten apple" as a fresh one 16 times in 16). With probability ``hard_share`` the other
-    image comes from one of the ``hard_classes`` classes whose mean caption embedding is
-    nearest; otherwise from any other class.
+    A mismatch is a caption of an image of another class, any of its captions (with only the
+    first, the discriminator would judge the other phrasings by the picture alone, and the
+    generator would learn them from the class loss only). With probability ``hard_share`` the
+    other image comes from one of the ``hard_classes`` classes whose mean caption embedding
+    is nearest; otherwise from any other class.
 
     Args:
         labels: (N,) class index of each image.
@@ -413,8 +412,8 @@ def recalibrate_batchnorm(generator: torch.nn.Module, texts: torch.Tensor, batch
     """Re-estimate BatchNorm running statistics with the finished weights ("standing stats").
 
     During training the statistics trail weights that keep changing, so inference in eval
-    mode drifted far from what the network does in training (0.03 against 0.28 output
-    spread across noise here). Averaging fresh statistics over many batches fixes that.
+    mode drifts far from what the network does in training. Averaging fresh statistics over
+    many batches fixes that.
     """
     gen = torch.Generator().manual_seed(seed)
     norms = [m for m in generator.modules() if isinstance(m, torch.nn.modules.batchnorm._BatchNorm)]

@@ -12,7 +12,9 @@ point and the scan's beams.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Protocol
 
 import numpy as np
 from numpy.typing import NDArray
@@ -141,3 +143,115 @@ def box_position(box: Box, fx_px: float, cx_px: float, range_m: float,
     bearing = box_bearing(box, fx_px, cx_px)
     x, y, yaw = pose
     return (x + range_m * math.cos(yaw + bearing), y + range_m * math.sin(yaw + bearing))
+
+
+class PinholeIntrinsics(Protocol):
+    """A camera's focal lengths and principal point in pixels (a frame's intrinsics)."""
+
+    @property
+    def fx_px(self) -> float: ...  # noqa: D102
+
+    @property
+    def fy_px(self) -> float: ...  # noqa: D102
+
+    @property
+    def cx_px(self) -> float: ...  # noqa: D102
+
+
+class PlanarScan(Protocol):
+    """A 2D laser scan: beam angles from straight ahead and their ranges."""
+
+    @property
+    def angles_rad(self) -> NDArray[np.float64]: ...  # noqa: D102
+
+    @property
+    def ranges_m(self) -> NDArray[np.float32]: ...  # noqa: D102
+
+
+def extents_in(intrinsics: PinholeIntrinsics, scan: PlanarScan | None
+               ) -> Callable[[Box], Extent | None] | None:
+    """A box's size in the world for boxes of one frame, from the scan of the same tick.
+
+    The lidar and the camera look the same way from the robot's centre line, so a beam's
+    angle is a bearing in the camera's view; the frame's own intrinsics carry its zoom.
+    None without a scan.
+    """
+    if scan is None:
+        return None
+    k = intrinsics
+    angles, ranges = scan.angles_rad, scan.ranges_m
+
+    def extent(box: Box) -> Extent | None:
+        return box_extent(box, k.fx_px, k.fy_px, k.cx_px, angles, ranges)
+
+    return extent
+
+
+@dataclass(frozen=True)
+class BlockedTest:
+    """Settings of :func:`object_beyond_stop`.
+
+    Attributes:
+        smallest_m: The smallest object's largest side: a box of ``s`` pixels is of an
+            object at least ``smallest_m * fx / s`` away.
+        blocked_margin_m: The stop is at an obstacle when the object's size in pixels puts
+            it at least this much further than the laser's range ahead.
+        laser_margin_m: The stop is at an obstacle when the laser through the middle of the
+            object's box reads at least this much further than straight ahead (the beams are
+            precise to a centimetre; a fruit's front and its sides differ by a few).
+        size: What an object can measure.
+    """
+
+    smallest_m: float = 0.06
+    blocked_margin_m: float = 0.5
+    laser_margin_m: float = 0.15
+    size: SizePrior = field(default_factory=SizePrior)
+
+
+def object_beyond_stop(tracked: Box, matched: Box | None, frame_wh_px: tuple[int, int],
+                       intrinsics: PinholeIntrinsics, scan: PlanarScan, ahead_m: float,
+                       test: BlockedTest) -> float | None:
+    """How far the object is when what the laser stopped at cannot be it; else None.
+
+    Two tests, either enough. By size in pixels: ``matched`` (the frame's match inside the
+    tracked box, measured without the laser, which would measure it at the obstacle's range)
+    is so small that even the smallest object of that size lies ``blocked_margin_m`` beyond
+    the stop; not for a box at the frame's edge, which is cut, not small. By the laser
+    through the middle of the box: it reads ``laser_margin_m`` beyond the beams straight
+    ahead, and the box is of an object's size at that range (an obstacle beside the line of
+    approach stops the beams ahead while those through the object pass it).
+
+    Args:
+        tracked: The tracker's box (widened to its smallest side).
+        matched: The match nearest it in this frame, or None.
+        frame_wh_px: The frame's width and height.
+        intrinsics: The frame's camera.
+        scan: The scan of the same tick.
+        ahead_m: The laser's range straight ahead, where the robot stopped.
+        test: The margins.
+
+    Returns:
+        The larger estimate of the object's range among the tests that pass, or None.
+    """
+    w, h = frame_wh_px
+    k = intrinsics
+    if matched is not None:
+        x, y = matched.centre
+        inside = tracked.x <= x <= tracked.x + tracked.w and tracked.y <= y <= tracked.y + tracked.h
+        matched = matched if inside else None
+    at_edge = (tracked.x <= 1 or tracked.y <= 1 or tracked.x + tracked.w >= w - 1
+               or tracked.y + tracked.h >= h - 1)
+    estimates = []
+    if matched is not None and not at_edge:
+        least = test.smallest_m * k.fx_px / max(matched.w, matched.h)
+        if least - ahead_m >= test.blocked_margin_m:
+            estimates.append(least)
+    sized = matched or tracked
+    through = range_through(sized, k.fx_px, k.cx_px, scan.angles_rad, scan.ranges_m)
+    if through is not None and through - ahead_m >= test.laser_margin_m:
+        extent = Extent(through, sized.w * through / k.fx_px, sized.h * through / k.fy_px)
+        # A box cut by the frame's edge is smaller than its object, not larger.
+        if test.size.admits(extent) or (
+                at_edge and max(extent.width_m, extent.height_m) <= test.size.max_m):
+            estimates.append(through)
+    return max(estimates, default=None)

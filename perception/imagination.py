@@ -52,17 +52,9 @@ def check_description(text: str) -> str:
 CA_SCALE = 0.5
 """How far the text code strays from the caption's mean when imagining (1: StackGAN's draw).
 
-With an earlier shipped checkpoint (3000 steps, moving average, before the colour code) 0.5
-against 1.0: validation (benchmarks/select_generator.py's captions) 0.854 against 0.810, kind
-0.992 against 0.950;
-held-out phrasings 0.694 at both, kind 0.984 against 0.939. It was chosen with the previous
-checkpoint: on 576 pictures of held-out phrasings (one noise sequence) the share given the
-caption's class was 0.696 at 1.0, 0.717 at 0.7, 0.703
-at 0.5 and 0.693 at 0.3; fresh bananas 0.62, 0.78, 0.85, 0.86, rotten apples 0.31, 0.22, 0.10,
-0.06; benchmarks/imagination.py at 0.5: 0.682 (0.668 at 1.0), kind 0.946 (0.925). In the
-evaluation's standard and disambiguation suites (3 seeds, imagination) 0.5 fetched 8 and 4 of
-12 where 1.0 fetched 7 and 3, and the absent suite stayed at 12 of 12. Bananas gain most:
-the mean code is a cleaner crescent than most draws around it."""
+Below 1 the code keeps nearer the caption's mean, which draws a kind's shape more cleanly
+than most codes around it (a banana's crescent most of all); measured:
+``imagined_class_accuracy`` of benchmarks/imagination.py."""
 
 
 class Imaginer:
@@ -163,12 +155,10 @@ def said_hues(text: str) -> frozenset[str]:
 SAID_SHARE = 0.5
 """A draw with this share of its object in the hues the words name shows them; among such
 draws the critic's order stands (the generator's, without a critic), and a picture that
-shows it is not painted (:func:`paint_said_colour`). Without it the ranking goes on among
-draws that all show the hue, to the most extreme ones: in the evaluation with 32 draws and
-no such bound the bedroom's green apple (whose plain draws are 96 % green) went from 6 of 6
-fetched to 4 of 6, with the greenest, darker pictures kept. A tinge need not cover half the
-fruit, so draws of a tinged description are still ranked all the way: the generator draws it
-at a third at most."""
+shows it is not painted (:func:`paint_said_colour`). Without the bound the ranking goes on
+among draws that all show the hue, to the most extreme (the greenest, darkest) pictures. A
+tinge covers well under half of the fruit, so draws of a tinged description stay under the
+bound and are ranked all the way."""
 
 
 def keep_said_colours(images: list[NDArray[np.uint8]], text: str, n: int,

@@ -111,6 +111,28 @@ class Candidate:
         return text
 
 
+
+@dataclass(frozen=True)
+class Match:
+    """A box accepted as the object, with where it was seen.
+
+    Attributes:
+        candidate: The box and its scores.
+        zoom: The zoom of the frame it was found in.
+        stamp_s: Simulated time of that frame.
+        width_px: Width of that frame.
+        height_px: Height of that frame.
+        position_xy: Map-frame point of the object (the robot's pose, the box's bearing,
+            the laser's range), or None without a laser range.
+    """
+
+    candidate: Candidate
+    zoom: float
+    stamp_s: float
+    width_px: int
+    height_px: int
+    position_xy: tuple[float, float] | None = None
+
 IMAGINED_THRESHOLD = 0.30
 """An imagined object's match threshold. On the benchmark's frames (seeds 100-103) the best
 per-box F1 is at 0.19 (precision 0.6) and 0.40 keeps precision near 0.87 but accepts under

@@ -73,9 +73,8 @@ class Box:
 class ProposalConfig:
     """Settings of the edge-based proposals.
 
-    Defaults were chosen on 65 frames of four seeded scenes (seeds 0-3, 88 fruit in view):
-    recall at IoU 0.5 went from 0.70 (grey-image Canny 40/120, 3 px dilation, external
-    contours) to 0.875 (these); ``benchmarks/perception.py`` reports it on other seeds.
+    The defaults favour the recall of fruit boxes at IoU 0.5 (measured: ``proposal_recall``
+    of benchmarks/perception.py).
 
     Attributes:
         blur_kernel_px: Gaussian blur kernel side (odd).
@@ -184,8 +183,8 @@ class ColourFilterConfig:
         diagonal_span: A box under ``min_ratio`` is still kept if its matching pixels fill
             ``min_ratio`` of their own rotated rectangle and that rectangle's long side is at
             least this share of the box's diagonal: a thin fruit lying across its box (a
-            banana on the floor at 30 degrees fills a quarter of the box, 0.24, while all
-            of it carries its colour). 0 turns this off.
+            banana lying at a slant fills only a small share of its box, though all of it
+            carries its colour). 0 turns this off.
     """
 
     hue_tolerance_deg: float = 22.0

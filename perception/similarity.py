@@ -34,8 +34,8 @@ NEUTRAL_RGB = tuple(round(255 * m) for m in IMAGENET_MEAN)
 which the normalisation turns into zeros, so the background adds nothing to the features."""
 INPUT_PX = 80
 """Network input side. The crops are small (a fruit covers 20 to 80 pixels of a 320x240
-frame), so 224 only upsamples them further; at 80, 16 crops took 32 ms against 44 at 96
-(see benchmarks/perception.py)."""
+frame), so 224 only upsamples them further, and a smaller input is faster (measured:
+``similarity_16_ms`` of benchmarks/perception.py)."""
 
 
 def _weights_path() -> Path:
@@ -49,8 +49,7 @@ def on_neutral(image: NDArray[np.uint8], mask: NDArray[np.bool_]) -> NDArray[np.
 
     The imagined fruit sits on the GAN's plain backgrounds and a crop's fruit on the house's
     floors and walls; pooled features weigh whatever fills the picture, so both are compared
-    on the same neutral ground (on the benchmark's frames this raised the ROC AUC of "the
-    described fruit's box against the other kept boxes" from 0.55 to 0.66).
+    on the same neutral ground (measured: ``auc_deep`` of benchmarks/perception.py).
     """
     out = np.array(image, dtype=np.uint8, copy=True)
     out[~mask] = NEUTRAL_RGB
@@ -82,7 +81,7 @@ def framed_on_neutral(image: NDArray[np.uint8], mask: NDArray[np.bool_], margin:
 
 
 class DeepSimilarity:
-    """EfficientNet-Lite0 feature cosine; build once per process (loading takes ~0.5 s).
+    """EfficientNet-Lite0 feature cosine; build once per process (it loads the weights).
 
     Args:
         weights: The ``.pth`` state dict (default: the packaged ImageNet weights).
@@ -106,7 +105,7 @@ class DeepSimilarity:
         except RuntimeError as e:
             raise CheckpointError(f"{path}: not EfficientNet-Lite0 weights: "
                                   f"{str(e).splitlines()[0]}") from e
-        # channels-last measured faster here (16 crops: 35 ms against 49 ms, one run).
+        # Channels-last: the faster memory layout for this network on the CPU.
         self.model = model.eval().to(memory_format=torch.channels_last)
         self.input_px = input_px
         self._mean = torch.tensor(IMAGENET_MEAN).view(1, 3, 1, 1)

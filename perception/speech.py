@@ -2,10 +2,10 @@
 
 The grammar is generated from :mod:`perception.command`'s vocabulary and the house's room names,
 so the recogniser can only hear sentences the parser understands: with it, word accuracy on
-synthesised commands is far above that of the free language model (see DESIGN.md: ~95 %
-against ~30 %). Audio is 16-bit PCM WAV at any common rate, mono or stereo; it is mixed down,
-resampled to 16 kHz and padded with half a second of silence at both ends (recognition drops
-the last word without it).
+synthesised commands is far above that of the free language model (measured: DESIGN.md).
+Audio is 16-bit PCM WAV at any common rate, mono or stereo; it is mixed down, resampled to
+16 kHz and padded with half a second of silence at both ends (recognition drops the last
+word without it).
 
 Reference: Huggins-Daines et al., "PocketSphinx: a free, real-time continuous speech
 recognition system for hand-held devices", ICASSP 2006; the JSGF specification (W3C note,
@@ -52,14 +52,13 @@ EXTRA_PRONUNCIATIONS = {
     "bananas(2)": "B AH N AA N AH Z",
 }
 """Words missing from the CMU dictionary that ships with pocketsphinx, and British variants
-("banAHna": without it a British voice's banana fell into silence or became an apple)."""
+("banAHna", so that a British voice's banana is heard as one)."""
 
 
 COMPOUNDS = tuple(p for p in (*REQUESTS, *POLITENESS) if len(words_of(p)) > 1)
 """Phrases decoded as one dictionary word ("bring_me", "could_you"): their pronunciations
-joined, so the search cannot end a word inside them. Measured on 40 benchmark clips and 40
-development clips: word accuracy 0.937 -> 0.945 and 0.937 -> 0.948 ("give me" was heard as
-"get me" in every voice before)."""
+joined, so the search cannot end a word inside them (it would hear "give me" as
+"get me")."""
 
 
 class AudioError(ValueError):
@@ -92,15 +91,16 @@ def command_grammar(rooms: Iterable[str]) -> str:
     """The JSGF grammar of the commands, for these room names and aliases.
 
     The description's words sit in fixed slots (freshness, size, colour, shape, object,
-    with-phrase) rather than in a free list: a free list of attributes let the decoder
-    trade one short word for another (10 of 19 synthesised commands wrong here).
+    with-phrase) rather than in a free list: a free list of attributes lets the decoder
+    trade one short word for another.
     """
     objects = [*OBJECTS, *(k + "s" for k in OBJECTS)]
     rules = [
         "#JSGF V1.0;",
         "grammar robot_command;",
         f"<polite> = {_alternatives(POLITENESS, '_')};",
-        # "bring me an orange" was heard as "bring the orange": prefer the "... me" forms.
+        # Prefer the "... me" forms: without the weight, "bring me an orange" is heard as
+        # "bring the orange".
         "<request> = " + " | ".join(f"/{WEIGHT_ME if r.endswith('_me') else 1}/ {r}"
                                     for r in _alternatives(REQUESTS, "_").split(" | ")) + ";",
         f"<article> = {_alternatives(ARTICLES)};",
@@ -117,7 +117,7 @@ def command_grammar(rooms: Iterable[str]) -> str:
         # Size and shape may come on either side of freshness and colour:
         # "a small rotten apple", "a rotten small apple", "the curved green banana".
         # "a bright orange": a strong tone alone before the fruit that is also a colour
-        # (with every tone allowed there, "pale" crept in before plain oranges).
+        # (with every tone allowed there, the decoder hears "pale" before plain oranges).
         "<description> = [<size>] [<fresh>] [<fresh>] [<size>] [<shape>]"
         " ([<colour>] [<shape>] <object> | (bright | deep | vivid) (orange | oranges))"
         " [<with>];",
@@ -164,7 +164,7 @@ def read_wav(path: Path) -> np.ndarray:
 
 
 class Transcriber:
-    """Speech to text for commands; build once per process (loading takes about a second).
+    """Speech to text for commands; build once per process (it loads the acoustic model).
 
     Args:
         rooms: Every room name and alias the grammar should accept (or a mapping whose
@@ -195,7 +195,7 @@ class Transcriber:
     def _decode(decoder: Any, data: bytes) -> str:
         decoder.start_utt()
         # Fed as a stream, in chunks: given the whole clip at once (full_utt) the decoder
-        # dropped the first and last words of every synthesised command here.
+        # drops the first and last words of a command.
         for i in range(0, len(data), CHUNK_BYTES):
             decoder.process_raw(data[i:i + CHUNK_BYTES], False, False)
         decoder.end_utt()
@@ -217,17 +217,15 @@ class Transcriber:
         """Text of 16 kHz mono int16 samples ('' if nothing in the grammar matched).
 
         Two passes: the first estimates this clip's cepstral mean, the second decodes with
-        it (word accuracy 0.85 with one pass, 0.93 with two, on 28 synthesised commands).
-        Each clip starts from the model's initial mean, so results do not depend on the
+        it. Each clip starts from the model's initial mean, so results do not depend on the
         clips decoded before it.
 
         When the search ends outside the grammar (the decoder then returns its best
-        partial path: in fast speech the last room word was lost, "... from the"), the clip
-        is decoded again at :data:`SLOW_FRAME_RATE` frames a second, which gives each
+        partial path: in fast speech the last room word can be lost, "... from the"), the
+        clip is decoded again at :data:`SLOW_FRAME_RATE` frames a second, which gives each
         phone more frames than its three-state model's minimum, and that text is kept if
-        it is a whole sentence. It changes only clips that were wrong; measured, it mended
-        all three such clips of 80 (benchmark 0.945 -> 0.953, development set 0.948 ->
-        0.951).
+        it is a whole sentence. A clip whose first text is a sentence of the grammar is
+        never decoded again.
         """
         data = np.ascontiguousarray(samples, dtype=np.int16).tobytes()
         text = self._two_pass(self._decoder, self._initial_cmn, data)

@@ -1,6 +1,5 @@
-"""The simulated house, robot and fruit behind the robot interface (pybullet)."""
+"""The simulated house, robot and fruit behind the robot interface (pybullet).
 
-from sim_world._quiet import quiet_c_output
-
-with quiet_c_output():
-    import pybullet  # noqa: F401  (imported once here so its banner goes nowhere)
+Importing the package loads no simulator: ``sim_world.interface`` and ``sim_world.house``
+are plain data; pybullet comes in with ``sim_world.world``, ``robot`` and ``dataset``.
+"""

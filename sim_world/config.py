@@ -82,7 +82,7 @@ class OdometryConfig:
     """
 
     # Calibrated, not the URDF's 0.04 m: Bullet's collision margin makes the wheels roll on
-    # a slightly larger radius (measured: 5.139 m true for 4.994 m at 0.04 m).
+    # a slightly larger radius.
     wheel_radius_m: float = 0.04116
     track_width_m: float = 0.32
     radius_error_std: float = 0.001

@@ -26,10 +26,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import pybullet
 from PIL import Image
-from pybullet_utils import bullet_client
 
+from sim_world._pybullet import bullet_client, pybullet
 from sim_world._quiet import quiet_c_output
 from sim_world.fruit import fruit_asset, recoloured_texture_file
 
@@ -166,9 +165,8 @@ def captions_for(a: Attributes) -> list[str]:
     """Training captions about colour, texture, shape and size (the dataset's phrasings).
 
     Long and short, adjectives first and the noun first: a mission hands the GAN what the
-    person said about the object ("yellow banana", "fresh ripe orange"), and a generator
-    trained on five long templates alone imagined such short descriptions worse (class
-    accuracy 0.74 against 0.85 on its training phrasings).
+    person said about the object ("yellow banana", "fresh ripe orange"), so short
+    descriptions are trained on as well as long templates.
     """
     colour_first = a.colour if " with " not in a.colour else a.colour.split(" with ")[0]
     tinge = a.colour[len(colour_first):] if " with " in a.colour else ""
@@ -327,7 +325,7 @@ def frame_fruit(points: np.ndarray, towards_eye: np.ndarray, fov_deg: float, fil
 
     A fruit is framed by what the camera sees of it, not by its bounding sphere: a banana
     seen end-on or from above is far smaller in the picture than its length says, and
-    framing it by its length left it a thin fleck over a tenth of the frame.
+    framing it by its length leaves it a thin fleck.
     """
     centre = np.zeros(2) if centre is None else np.asarray(centre, dtype=np.float64)
     towards_eye = towards_eye / np.linalg.norm(towards_eye)

@@ -338,8 +338,8 @@ def _obj_text(
 def _private_tmp(path: Path, suffix: str = ".tmp") -> Path:
     """A temporary name beside ``path`` that no other process uses.
 
-    Evaluation workers may generate the same fruit at once: a shared temporary name let one
-    rename the other's half-written file away.
+    Evaluation workers may generate the same fruit at once: with a shared temporary name one
+    could rename the other's half-written file away.
     """
     return path.with_name(f".{path.name}.{os.getpid()}.{secrets.token_hex(4)}{suffix}")
 

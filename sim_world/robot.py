@@ -13,8 +13,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import pybullet
 
+from sim_world._pybullet import pybullet
 from sim_world.config import RobotConfig
 from sim_world.interface import CameraIntrinsics, Frame, LaserScan, Odometry
 

@@ -20,10 +20,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import pybullet
 from numpy.typing import NDArray
-from pybullet_utils import bullet_client
 
+from sim_world._pybullet import bullet_client, pybullet
 from sim_world._quiet import quiet_c_output
 from sim_world.config import WorldConfig
 from sim_world.fruit import FruitAsset, fruit_asset

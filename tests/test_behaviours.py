@@ -10,15 +10,18 @@ import pytest
 from py_trees.common import Access, Status
 
 from behaviours import keys
-from behaviours.approach import AlignAndApproach, ApproachConfig, unzoom
+from behaviours.approach import ApproachConfig, StopReason, unzoom
 from behaviours.navigate import FollowPath
 from behaviours.report import SimTimeout
-from behaviours.search import Match, RotateScan, TakeSighting
+from behaviours.search import NextPlace, PlanSearch, RotateScan
 from behaviours.sensors import Camera2BB
-from executive.tree import TreeConfig, corner_order, create_root
+from executive.tree import TreeConfig, align_and_approach, create_root
+from navigation.detour import Side
+from navigation.search_places import PlaceKind, SearchPlace
+from navigation.stall import StallConfig
 from perception.colours import lab_histogram, object_mask
 from perception.geometry import Extent
-from perception.matcher import Candidate, Imagined, MatchConfig, imagined_colours
+from perception.matcher import Candidate, Imagined, Match, MatchConfig, imagined_colours
 from perception.proposals import Box
 from sim_world.house import DEFAULT_HOUSE, Box2D
 from tests.fakes import FakeRobot
@@ -68,7 +71,8 @@ def _blackboard():
     bb = py_trees.blackboard.Client(name="test")
     for key in (keys.POSE, keys.ODOMETRY, keys.REFERENCE, keys.SIMILARITY, keys.SCAN,
                 keys.CAMERA, keys.MATCH, keys.TIME_S, keys.PATH, keys.PLANNER, keys.REJECTED,
-                keys.SIGHTING, keys.LOOK_GOAL):
+                keys.SIGHTING, keys.PLACE, keys.PLACES, keys.ROOM, keys.DETOUR, keys.STOP,
+                keys.OUTCOME, keys.TRACK):
         bb.register_key(key, access=Access.WRITE)
     disc = np.full((64, 64, 3), (200, 200, 205), np.uint8)
     cv2.circle(disc, (32, 32), 20, (235, 130, 20), -1)
@@ -259,44 +263,70 @@ def _turn_then_score_with(monkeypatch, rescore):
 
 
 def test_rotate_scan_fails_when_the_best_match_is_not_seen_again(monkeypatch):
-    scan, robot, _ = _turn_then_score_with(monkeypatch, lambda scores: [])  # gone
-    assert scan.status == Status.FAILURE and "not seen again" in scan.feedback_message
+    scan, robot, bb = _turn_then_score_with(monkeypatch, lambda scores: [])  # gone
+    assert scan.status == Status.FAILURE and bb.get(keys.MATCH) is None
+    assert scan.best is not None and scan.turned_rad >= math.tau
     assert robot.commands[-1] == (0.0, 0.0)
 
 
 def test_a_best_match_not_seen_again_is_left_as_a_sighting_in_the_map(monkeypatch):
     scan, _, bb = _turn_then_score_with(monkeypatch, lambda scores: [])  # gone on return
-    assert scan.status == Status.FAILURE and "sighted at" in scan.feedback_message
+    assert scan.status == Status.FAILURE
     x, y = bb.get(keys.SIGHTING)
     # The strong fruit, at heading -2.0 rad 2 m from where the robot turned (the origin).
     assert math.hypot(x, y) == pytest.approx(2.0, abs=0.05)
     assert math.atan2(y, x) == pytest.approx(-2.0, abs=0.1)
 
 
-def _take_sighting(sighting, rejected=(), pose=(0.0, 0.0, 0.0)):
+def _next_place(places, sighting=None, last=None, rejected=(), pose=(0.0, 0.0, 0.0)):
     bb = _blackboard()
-    take = TakeSighting(look_m=1.0)
+    nxt = NextPlace()
+    bb.set(keys.MATCH, None)
+    bb.set(keys.PLACES, list(places))
     bb.set(keys.SIGHTING, sighting)
+    bb.set(keys.PLACE, last)
     bb.set(keys.REJECTED, list(rejected))
     bb.set(keys.POSE, np.array(pose))
-    take.tick_once()
-    return take, bb
+    nxt.tick_once()
+    return nxt, bb
 
 
-def test_a_closer_look_drives_short_of_the_sighting_once():
-    take, bb = _take_sighting((4.0, 3.0), pose=(1.0, -1.0, 0.0))
-    assert take.status == Status.SUCCESS
-    gx, gy = bb.get(keys.LOOK_GOAL)  # 1 m short on the line from the robot: (3.4, 2.2)
-    assert (gx, gy) == pytest.approx((3.4, 2.2))
-    assert bb.get(keys.SIGHTING) is None  # taken: visited once
-    take.tick_once()
-    assert take.status == Status.FAILURE and take.feedback_message == "no sighting"
-    # Nearer than the look distance: the robot looks from where it is.
-    take, bb = _take_sighting((0.5, 0.0))
-    assert take.status == Status.SUCCESS and bb.get(keys.LOOK_GOAL) == pytest.approx((0, 0))
-    # By a place the approach lost a match at: not looked at again.
-    take, bb = _take_sighting((4.0, 3.0), rejected=[(4.1, 3.0)])
-    assert take.status == Status.FAILURE and "rejected" in take.feedback_message
+CORNER = SearchPlace(PlaceKind.CORNER, (2.0, 2.0), 0.2, "corner 1")
+
+
+def test_a_sighting_is_looked_at_next_from_short_of_it_and_once():
+    nxt, bb = _next_place([CORNER], sighting=(4.0, 3.0), pose=(1.0, -1.0, 0.0))
+    assert nxt.status == Status.SUCCESS
+    place = bb.get(keys.PLACE)  # 1 m short on the line from the robot: (3.4, 2.2)
+    assert place.kind is PlaceKind.SIGHTING and place.xy_m == pytest.approx((3.4, 2.2))
+    assert bb.get(keys.SIGHTING) is None and bb.get(keys.PLACES) == [CORNER]  # taken: once
+    nxt.tick_once()
+    assert nxt.status == Status.SUCCESS and bb.get(keys.PLACE) == CORNER
+    nxt.tick_once()
+    assert nxt.status == Status.FAILURE and bb.get(keys.PLACE) == CORNER  # none left
+    # By a place the approach lost a match at, or left by a sighting's own turns: not visited.
+    for kwargs in ({"rejected": [(4.1, 3.0)]},
+                   {"last": SearchPlace(PlaceKind.SIGHTING, (1.0, 1.0), 0.3, "s")}):
+        nxt, bb = _next_place([CORNER], sighting=(4.0, 3.0), **kwargs)
+        assert nxt.status == Status.SUCCESS and bb.get(keys.PLACE) == CORNER
+
+
+def test_the_search_queue_starts_here_then_tours_the_corners_and_stops_at_a_match():
+    bb = _blackboard()
+    bb.set(keys.ROOM, "kitchen")
+    plan = PlanSearch(DEFAULT_HOUSE)
+    plan.tick_once()
+    room = DEFAULT_HOUSE.room("kitchen")
+    places = bb.get(keys.PLACES)
+    assert plan.status == Status.SUCCESS and places[0].kind is PlaceKind.HERE
+    corners = [p.xy_m for p in places[1:]]
+    assert sorted(corners) == sorted(room.corners_xy_m)
+    assert math.dist(corners[0], room.goal_xy_m) == min(math.dist(c, room.goal_xy_m)
+                                                        for c in room.corners_xy_m)
+    nxt = NextPlace()
+    bb.set(keys.MATCH, Match(Candidate(Box(0, 0, 4, 4), 0.9, 0.9), 1.0, 0.0, 320, 240))
+    nxt.tick_once()
+    assert nxt.status == Status.FAILURE and len(bb.get(keys.PLACES)) == 5
 
 
 def test_rotate_scan_takes_the_best_match_again_a_little_under_the_threshold(monkeypatch):
@@ -371,7 +401,28 @@ def test_a_box_placed_outside_the_commanded_room_is_not_matched(commanded):
         assert math.dist(bb.get(keys.MATCH).position_xy, OBJECT_XY) < 2 * OBJECT_RADIUS_M
     else:
         assert statuses[-1] == Status.FAILURE and Status.SUCCESS not in statuses
-        assert "lay outside the room" in scan.feedback_message
+        assert scan.elsewhere > 0
+
+
+def _approach(robot, bb, ticks=1500, **config):
+    """The approach subtree (safe distance 0.3 m unless given) ticked until it ends; returns
+    it, its statuses and the names of the nodes that ran."""
+    stall = {k: config.pop(k) for k in list(config) if k.startswith("stall_")}
+    approach_config = ApproachConfig(**{"safe_distance_m": 0.3, **config},
+                                     stall=StallConfig(**{k[6:]: v for k, v in stall.items()}))
+    root = align_and_approach(approach_config)
+    for node in root.iterate():
+        if hasattr(node, "robot"):
+            node.setup(robot=robot)
+    camera = Camera2BB()
+    camera.setup(robot=robot)
+    statuses, ran = [], set()
+    for _ in range(ticks):
+        statuses.append(_tick(root, robot, bb, camera))
+        ran |= {n.name for n in root.iterate() if n.status in (Status.RUNNING, Status.SUCCESS)}
+        if root.status in (Status.SUCCESS, Status.FAILURE):
+            break
+    return root, statuses, ran
 
 
 def test_an_approach_that_loses_its_object_rejects_the_place():
@@ -379,10 +430,9 @@ def test_an_approach_that_loses_its_object_rejects_the_place():
     bb = _blackboard()
     bb.set(keys.MATCH, Match(Candidate(Box(150, 100, 20, 20), 0.9, 0.9), 1.0, 0.0, 320, 240,
                              (2.0, 1.0)))
-    approach = AlignAndApproach(ApproachConfig(reacquire_frames=3))
-    statuses = _run(approach, robot, bb, 50)
-    assert statuses[-1] == Status.FAILURE and "rejected" in approach.feedback_message
-    assert bb.get(keys.REJECTED) == [(2.0, 1.0)]
+    _root, statuses, ran = _approach(robot, bb, 50, reacquire_frames=3)
+    assert statuses[-1] == Status.FAILURE and "DriveRound" not in ran
+    assert bb.get(keys.REJECTED) == [(2.0, 1.0)] and bb.get(keys.DETOUR) is None
 
 
 def test_a_preempted_rotation_is_invalid_and_has_stopped_the_wheels():
@@ -403,30 +453,13 @@ def test_align_turns_towards_the_box_then_stops_at_the_safe_distance(side):
     robot.yaw = side * math.radians(15)  # object to the right (+1) or left (-1)
     bb = _blackboard()
     _match_the_orange_in_view(robot, bb)
-    approach = AlignAndApproach(ApproachConfig(safe_distance_m=0.3))
-    statuses = _run(approach, robot, bb, 400)
-    assert statuses[-1] == Status.SUCCESS
+    _root, statuses, ran = _approach(robot, bb, 400)
+    assert statuses[-1] == Status.SUCCESS and bb.get(keys.STOP).reason is StopReason.AT_OBJECT
     turns = [w for v, w in robot.commands if v == 0.0 and w != 0.0]
     assert turns and all(np.sign(w) == -side for w in turns[:3])  # right: clockwise
     assert abs(math.remainder(robot.yaw, math.tau)) < math.radians(6)
     assert 0.2 <= OBJECT_XY[0] - robot.x - 0.05 <= 0.32
-    assert robot.commands[-1] == (0.0, 0.0)
-
-
-def _approach_with_messages(robot, bb, ticks=1500, **config):
-    """An approach (safe distance 0.3 m unless given) ticked until it ends, and its feedback
-    messages."""
-    approach = AlignAndApproach(ApproachConfig(**{"safe_distance_m": 0.3, **config}))
-    messages = []
-    approach.setup(robot=robot)
-    camera = Camera2BB()
-    camera.setup(robot=robot)
-    for _ in range(ticks):
-        _tick(approach, robot, bb, camera)
-        messages.append(approach.feedback_message)
-        if approach.status in (Status.SUCCESS, Status.FAILURE):
-            break
-    return approach, messages
+    assert robot.commands[-1] == (0.0, 0.0) and "DriveRound" not in ran
 
 
 def test_an_obstacle_in_front_of_the_object_is_driven_round_not_taken_for_it():
@@ -438,9 +471,10 @@ def test_an_obstacle_in_front_of_the_object_is_driven_round_not_taken_for_it():
     robot.frames = _orange_at(robot, radius_m=0.06)
     bb = _blackboard()
     _match_the_orange_in_view(robot, bb)
-    approach, messages = _approach_with_messages(robot, bb)
-    assert approach.status == Status.SUCCESS
-    assert any(m.startswith("blocked 0.") and "detour to the" in m for m in messages)
+    _root, statuses, ran = _approach(robot, bb)
+    assert statuses[-1] == Status.SUCCESS and bb.get(keys.DETOUR).back_m == 0.0
+    assert {"DriveRound", "TurnOut", "DriveOut", "DrivePast", "FaceObject",
+            "DriveToBox again"} <= ran and "BackUp" in ran
     assert math.dist((robot.x, robot.y), OBJECT_XY) < OBJECT_RADIUS_M + 0.45
     assert robot.commands[-1] == (0.0, 0.0)
 
@@ -454,9 +488,9 @@ def test_an_obstacle_beside_the_line_of_approach_is_driven_round():
     robot.frames = _orange_at(robot, xy=near[:2])
     bb = _blackboard()
     _match_the_orange_in_view(robot, bb)
-    approach, messages = _approach_with_messages(robot, bb)
-    assert approach.status == Status.SUCCESS
-    assert any(m.startswith("blocked 0.") and "detour to the left" in m for m in messages)
+    _root, statuses, ran = _approach(robot, bb)
+    assert statuses[-1] == Status.SUCCESS and bb.get(keys.DETOUR).side is Side.LEFT
+    assert "DriveToBox again" in ran
     assert math.dist((robot.x, robot.y), near[:2]) < OBJECT_RADIUS_M + 0.45
 
 
@@ -466,9 +500,9 @@ def test_a_stop_at_the_object_itself_is_no_obstacle():
     robot.frames = _orange_at(robot)
     bb = _blackboard()
     _match_the_orange_in_view(robot, bb)
-    approach = AlignAndApproach(ApproachConfig(safe_distance_m=0.3))
-    statuses = _run(approach, robot, bb, 400)
-    assert statuses[-1] == Status.SUCCESS and approach.detoured == 0
+    _root, statuses, ran = _approach(robot, bb, 400)
+    assert statuses[-1] == Status.SUCCESS and bb.get(keys.DETOUR) is None
+    assert "DriveRound" not in ran
     assert 0.2 <= OBJECT_XY[0] - robot.x - 0.05 <= 0.32
 
 
@@ -481,9 +515,8 @@ def test_the_last_stretch_by_laser_keeps_a_fruit_slipping_out_of_the_beams_ahead
     robot.frames = _orange_at(robot, radius_m=0.05, xy=xy, hidden_within_m=0.6)
     bb = _blackboard()
     _match_the_orange_in_view(robot, bb)
-    approach, messages = _approach_with_messages(robot, bb, safe_distance_m=0.15)
-    assert approach.status == Status.SUCCESS, messages[-1]
-    assert any(m.startswith("last stretch by laser") for m in messages)
+    _root, statuses, _ran = _approach(robot, bb, safe_distance_m=0.15)
+    assert statuses[-1] == Status.SUCCESS and bb.get(keys.STOP).reason is StopReason.BY_LASER
     assert math.dist((robot.x, robot.y), (1.5, 0.08)) - 0.05 <= 0.16
     assert robot.commands[-1] == (0.0, 0.0)
 
@@ -502,15 +535,19 @@ def test_a_magnified_match_is_tracked_from_the_first_plain_frame():
     camera.setup(robot=robot)
     bb.set(keys.MATCH, Match(Candidate(box, 0.9, 0.9), 2.0, zoomed.stamp_s, 320, 240))
     bb.set(keys.CAMERA, zoomed)
-    approach = AlignAndApproach(ApproachConfig(safe_distance_m=0.3))
-    approach.setup(robot=robot)
-    approach.tick_once()  # the tick the search succeeded in, its frame still there
+    root = align_and_approach(ApproachConfig(safe_distance_m=0.3))
+    for node in root.iterate():
+        if hasattr(node, "robot"):
+            node.setup(robot=robot)
+    start = next(n for n in root.iterate() if n.name == "StartTrack")
+    root.tick_once()  # the tick the search succeeded in, its frame still there
     robot.step()
-    assert approach.tracker.box is None and approach.phase == "start"
-    _tick(approach, robot, bb, camera)
-    plain = robot.camera().rgb
+    assert start.status == Status.RUNNING and bb.get(keys.TRACK) is None
+    _tick(root, robot, bb, camera)
+    assert start.status == Status.SUCCESS
+    plain = camera.bb.get(keys.CAMERA).rgb
     ys, xs = np.nonzero(plain[..., 0] > 200)
-    x, y = approach.tracker.box.centre
+    x, y = bb.get(keys.TRACK).box.centre
     assert abs(x - xs.mean()) < 3 and abs(y - ys.mean()) < 3
 
 
@@ -551,24 +588,20 @@ def test_follow_path_preempted_stops_the_wheels():
     assert follow.status == Status.INVALID and robot.commands[-1] == (0.0, 0.0)
 
 
-def test_the_tree_has_every_phase_and_a_sensible_corner_order():
+def test_the_tree_has_every_phase_once():
     root = create_root(DEFAULT_HOUSE, TreeConfig())
-    names = {b.name for b in root.iterate()}
+    names = [b.name for b in root.iterate()]
     for name in ("Sensors2BB", "Camera2BB", "Localise", "Transcribe", "ParseCommand", "Imagine",
                  "SampleGoal GoToRoom", "PlanPath GoToRoom", "FollowPath GoToRoom",
-                 "RotateScan", "RotateScan x2", "CornerTour", "AlignAndApproach", "Report",
-                 "Search again", "RotateScan again", "GoToCorner4 again",
-                 "AlignAndApproach again", "LookCloser", "RotateScan s", "LookCloser c4",
-                 "RotateScan x2 s c4 again"):
-        assert name in names
-    room = DEFAULT_HOUSE.room("kitchen")
-    tour = corner_order(room)
-    assert sorted(tour) == sorted(room.corners_xy_m)
-    assert math.dist(tour[0], room.goal_xy_m) == min(math.dist(c, room.goal_xy_m)
-                                                     for c in room.corners_xy_m)
+                 "PlanSearch", "NextPlace", "RotateScan", "RotateScan x2", "CornerTour",
+                 "AlignAndApproach", "StartTrack", "AlignOnBox", "DriveToBox", "LastStretch",
+                 "DriveRound", "BackUp", "TurnOut", "DriveOut", "LookForObject", "Report"):
+        assert names.count(name) == 1, name
+    assert len(names) == len(set(names))  # events and snapshots name each node unambiguously
     scans = [b for b in root.iterate() if isinstance(b, RotateScan)]
-    assert scans and all(s.rooms is not None and s.rooms["kitchen"] == room.bounds
-                         for s in scans)
+    room = DEFAULT_HOUSE.room("kitchen")
+    assert len(scans) == 2 and all(s.rooms is not None and s.rooms["kitchen"] == room.bounds
+                                   for s in scans)
     imagine = next(b for b in create_root(DEFAULT_HOUSE, TreeConfig(imagine_pool=20)).iterate()
                    if b.name == "Imagine")
     assert (imagine.count, imagine.pool) == (4, 20)
@@ -624,8 +657,8 @@ def test_follow_path_blocked_marks_what_blocks_it_for_the_next_plan():
 
 
 def test_marked_obstacles_reroute_the_plan_and_are_forgotten_by_the_next_run():
-    from executive.navigate import NavigationStack
     from navigation.occupancy_grid import OccupancyGrid
+    from navigation.stack import NavigationStack
 
     data = np.zeros((40, 80), np.int8)  # a 4 m x 2 m room at 5 cm
     data[0, :] = data[-1, :] = data[:, 0] = data[:, -1] = 100
@@ -677,10 +710,11 @@ def test_a_robot_stalled_by_something_unseen_backs_off_and_drives_round():
     robot.frames = _orange_at(robot)
     bb = _blackboard()
     _match_the_orange_in_view(robot, bb)
-    approach, messages = _approach_with_messages(robot, bb)
-    assert any(m.startswith("stalled: the wheels drove on") for m in messages)
-    assert any(m.startswith("detour, back") for m in messages)
-    assert approach.status == Status.SUCCESS
+    _root, statuses, ran = _approach(robot, bb)
+    plan = bb.get(keys.DETOUR)
+    assert plan is not None and plan.back_m == pytest.approx(0.2)
+    assert any(v < 0 for v, _ in robot.commands) and {"BackUp", "DriveToBox again"} <= ran
+    assert statuses[-1] == Status.SUCCESS
     assert math.dist((robot.x, robot.y), OBJECT_XY) < OBJECT_RADIUS_M + 0.45
 
 
@@ -691,9 +725,10 @@ def test_a_robot_stalled_on_the_last_stretch_by_laser_stops_there():
     robot.frames = _orange_at(robot, hidden_within_m=0.7)
     bb = _blackboard()
     _match_the_orange_in_view(robot, bb)
-    approach, messages = _approach_with_messages(robot, bb, ticks=300)
-    assert approach.status == Status.SUCCESS, messages[-1]
-    assert messages[-1].startswith("stalled 0.4") and "last stretch" in messages[-1]
+    _root, statuses, ran = _approach(robot, bb, ticks=300)
+    stop = bb.get(keys.STOP)
+    assert statuses[-1] == Status.SUCCESS and stop.reason is StopReason.STALLED
+    assert 0.4 <= stop.range_m < 0.5 and "LastStretch" in ran
     assert robot.commands[-1] == (0.0, 0.0)
 
 
@@ -706,10 +741,10 @@ def test_a_detour_that_ends_facing_away_sweeps_for_the_object():
     robot.frames = _orange_at(robot)
     bb = _blackboard()
     _match_the_orange_in_view(robot, bb)
-    approach, messages = _approach_with_messages(robot, bb)
-    assert any(m.startswith("stalled: the wheels drove on") for m in messages)
-    assert any(m.startswith("looking for the object, turning") for m in messages)
-    assert approach.status == Status.SUCCESS, messages[-1]
+
+    _root, statuses, ran = _approach(robot, bb)
+    assert bb.get(keys.DETOUR).back_m > 0 and "LookForObject" in ran
+    assert statuses[-1] == Status.SUCCESS
     assert math.dist((robot.x, robot.y), OBJECT_XY) < OBJECT_RADIUS_M + 0.45
 
 
@@ -719,8 +754,9 @@ def test_a_robot_stalled_again_with_no_detour_left_fails_soon():
     robot.frames = _orange_at(robot)
     bb = _blackboard()
     _match_the_orange_in_view(robot, bb)
-    approach, messages = _approach_with_messages(robot, bb, stall_within_m=5.0)
-    assert approach.status == Status.FAILURE and "no detour left" in messages[-1]
+    root, statuses, _ran = _approach(robot, bb, stall_within_m=5.0)
+    again = next(n for n in root.iterate() if n.name == "DriveToBox again")
+    assert statuses[-1] == Status.FAILURE and again.status == Status.FAILURE
     assert robot.t < 30.0 and bb.get(keys.REJECTED) == []
 
 
@@ -732,11 +768,11 @@ def test_a_stall_far_from_the_laser_s_return_is_judged_on_the_whole_scan():
     robot.frames = _orange_at(robot)
     bb = _blackboard()
     _match_the_orange_in_view(robot, bb)
-    approach, messages = _approach_with_messages(robot, bb, ticks=300)
-    assert any(m.startswith("stalled: the wheels drove on, the laser ahead stayed at 2.0")
-               for m in messages)
-    assert any(m.startswith("detour, back") for m in messages)
-    assert approach.status == Status.SUCCESS
+    _root, statuses, ran = _approach(robot, bb, ticks=300)
+    plan = bb.get(keys.DETOUR)
+    assert plan is not None and plan.back_m > 0 and "BackUp" in ran
+    assert plan.face_xy_m[0] >= 2.9  # the laser's return, 2 m on from the stall, or further
+    assert statuses[-1] == Status.SUCCESS
 
 
 def test_a_range_ahead_that_grows_as_the_robot_passes_something_is_no_stall():
@@ -746,18 +782,18 @@ def test_a_range_ahead_that_grows_as_the_robot_passes_something_is_no_stall():
     robot.frames = _orange_at(robot)
     bb = _blackboard()
     _match_the_orange_in_view(robot, bb)
-    approach, messages = _approach_with_messages(robot, bb, ticks=40)
-    assert approach.status == Status.RUNNING and robot.x > 0.5
-    assert not any(m.startswith("stalled") for m in messages)
+    _root, statuses, _ran = _approach(robot, bb, ticks=40)
+    assert statuses[-1] == Status.RUNNING and robot.x > 0.5
+    assert bb.get(keys.DETOUR) is None
 
 
 def test_a_robot_driving_far_from_a_return_that_comes_no_nearer_is_not_stalled():
     # Steering along an oblique wall, the range straight ahead stays at 2.5 m while the robot
-    # drives on (a false stall lost an orange); the walls round about show that it moves.
+    # drives on; the walls round about show that it moves.
     robot = FakeRobot(ahead_m=lambda x: 2.5, objects=(OBJECT,), room=(-3.0, -2.0, 6.0, 2.5))
     robot.frames = _orange_at(robot)
     bb = _blackboard()
     _match_the_orange_in_view(robot, bb)
-    approach, messages = _approach_with_messages(robot, bb, ticks=100)
-    assert approach.status == Status.RUNNING and robot.x > 1.0
-    assert not any(m.startswith("stalled") for m in messages)
+    _root, statuses, _ran = _approach(robot, bb, ticks=100)
+    assert statuses[-1] == Status.RUNNING and robot.x > 1.0
+    assert bb.get(keys.DETOUR) is None
