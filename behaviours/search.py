@@ -99,9 +99,8 @@ class RotateScan(_RobotBehaviour):
     Blackboard variables:
         /sensors/camera [r], /sensors/scan [r], /localisation/pose [r]: the pose places
             matches in the map.
-        /sensors/odometry [r]: the turn's angle and the best match's heading (the
-            localiser's heading can jump while turning in place, which counted as turning:
-            turns ended after a few frames).
+        /sensors/odometry [r]: the turn's angle and the best match's heading (smooth,
+            where the localiser's heading can jump while turning in place).
         /imagination/reference [r]: what boxes are scored against.
         /sensors/camera_request [w]: a frame at this zoom, every tick.
         /search/candidates [w]: the last frame's scored boxes.

@@ -37,9 +37,10 @@ import pyastar2d
 sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__).parent.resolve()]
 
 from executive.mapping import cached_house_map  # noqa: E402
-from executive.navigate import NavigationStack, drive_to, localise_tick  # noqa: E402
+from executive.navigate import drive_to, localise_tick  # noqa: E402
 from navigation.astar import GridPlanner  # noqa: E402
 from navigation.smoothing import shortest_any_angle, smooth  # noqa: E402
+from navigation.stack import NavigationStack  # noqa: E402
 from sim_world.scenario import load_scenario  # noqa: E402
 from sim_world.world import World  # noqa: E402
 

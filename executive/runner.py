@@ -115,9 +115,7 @@ def chosen_object(rows: list[dict[str, float]]) -> int | None:
 
     In reach: within ``REACHED_M`` (robot centre to fruit centre, in the plane) and
     ``FACING_RAD`` of the robot's heading. Not the nearest of those: a robot pointed straight
-    at an apple 0.45 m ahead stopped at the apple, though a banana lies 0.29 m away 27 degrees
-    to its side (a hall-apple run, fresh seed 223, was scored at the banana by the nearest
-    fruit rule).
+    at an apple 0.45 m ahead stopped at the apple, even with a banana nearer to its side.
 
     Args:
         rows: Per fruit, ``distance_m`` and ``bearing_deg`` (from the robot's heading).
@@ -162,8 +160,7 @@ def run_fetch(options: FetchOptions, services: Services | None = None,
         The summary (also written to ``summary.json``).
     """
     wall0 = time.perf_counter()
-    scenario = options.scenario
-    config = options.tree
+    scenario, config = options.scenario, options.tree
     services = services or load_services(scenario.layout,
                                          audio=scenario.command_audio is not None)
     py_trees.blackboard.Blackboard.clear()
@@ -171,60 +168,23 @@ def run_fetch(options: FetchOptions, services: Services | None = None,
     rng = np.random.default_rng([scenario.seed, 301])
     root = create_root(scenario.layout, config)
     tree = py_trees.trees.BehaviourTree(root)
-    bb = py_trees.blackboard.Client(name="runner")
-    for key in (keys.UTTERANCE, keys.TEXT, keys.IMAGINE, keys.SIMILARITY, keys.PLANNER,
-                keys.LOCALISER, keys.TRANSCRIBER, keys.CLASSIFIER):
-        bb.register_key(key, access=py_trees.common.Access.WRITE)
-    for key in (*_WATCHED, keys.POSE, keys.CAMERA, keys.CANDIDATES, keys.REFERENCE):
-        bb.register_key(key, access=py_trees.common.Access.READ)
     recorder = RunRecorder(options.out_dir, scenario, gif_every=options.gif_every)
     with World(scenario, _world_config(options.gui)) as world:
         stack = services.navigation(rng)
         sx, sy, syaw = scenario.robot_start
         stack.localiser.start_at(sx, sy, math.radians(syaw))
-        bb.set(keys.UTTERANCE, scenario.command_audio)
-        bb.set(keys.TEXT, scenario.command_text)
-        bb.set(keys.IMAGINE, services.imaginer)
-        bb.set(keys.SIMILARITY, services.similarity)
-        bb.set(keys.PLANNER, stack)
-        bb.set(keys.LOCALISER, stack.localiser)
-        bb.set(keys.TRANSCRIBER, services.transcriber)
-        bb.set(keys.CLASSIFIER, services.classifier)
+        bb = _runner_client(scenario, services, stack)
         tree.setup(robot=world.robot, rng=rng)
+        record = _TickRecord(root, bb, recorder, options, echo)
+        tree.visitors.append(record.snapshot)
         steps_per_tick = round(world.config.physics_hz / config.control_hz)
-        snapshot = py_trees.visitors.SnapshotVisitor()
-        tree.visitors.append(snapshot)
-        nodes = {b.id: b for b in root.iterate()}
-        _written_keys()
-        phases = _PhaseClock(root)
-        ticks = 0
         recorder.event(world.time_s, "start", command=scenario.command_text,
                        audio=str(scenario.command_audio) if scenario.command_audio else None,
                        seed=scenario.seed)
         try:
             while root.status not in (Status.SUCCESS, Status.FAILURE):
                 tree.tick()
-                ticks += 1
-                now = world.time_s
-                changed = _status_changes(snapshot, nodes)
-                for node in changed:
-                    recorder.event(now, "status", behaviour=node.name, status=node.status.name,
-                                   message=node.feedback_message)
-                written = _written_keys()
-                for key, value in written.items():
-                    recorder.event(now, "blackboard", key=key, value=_summarise(value))
-                phases.update(now)
-                frame = bb.get(keys.CAMERA)
-                if frame is not None:
-                    reference = _get(bb, keys.REFERENCE)
-                    threshold = 1.0 if reference is None else threshold_of(reference,
-                                                                           config.match)
-                    recorder.frame(frame.rgb, bb.get(keys.CANDIDATES), threshold)
-                recorder.pose(bb.get(keys.POSE), world.robot_pose())
-                if options.snapshots == "every" or (options.snapshots == "change" and changed):
-                    echo(f"--- tick {ticks}, t={now:.1f} s" + (
-                        f", changed: {', '.join(written)}" if written else ""))
-                    echo(_snapshot(root, options.unicode, snapshot))
+                record.after_tick(world)
                 if root.status in (Status.SUCCESS, Status.FAILURE):
                     break
                 world.step(steps_per_tick)
@@ -232,34 +192,106 @@ def run_fetch(options: FetchOptions, services: Services | None = None,
             world.robot.drive(0.0, 0.0)
             tree.shutdown()
             py_trees.blackboard.Blackboard.disable_activity_stream()
-        outcome = bb.get(keys.OUTCOME)
-        reached, chosen, distances = score_against_ground_truth(world, scenario.expect_target)
         final = _snapshot(root, options.unicode)
         if options.snapshots == "final":
             echo(final)
-        summary = {
-            "outcome": outcome.kind if outcome else "failed",
-            "reason": outcome.reason if outcome else "the tree ended without an outcome",
-            "room": _get(bb, keys.ROOM),
-            "description": _get(bb, keys.DESCRIPTION),
-            "text": _get(bb, keys.TEXT),
-            "target_reached": reached,
-            "chosen_object": chosen,
-            "expected_target": scenario.expect_target if scenario.expect_target != -1 else None,
-            "match_score": (round(bb.get(keys.MATCH).candidate.score, 4)
-                            if _get(bb, keys.MATCH) else None),
-            "sim_time_s": round(world.time_s, 2),
-            "wall_time_s": round(time.perf_counter() - wall0, 2),
-            "ticks": ticks,
-            "phases": phases.table(),
-            "objects": distances,
-            "scenario": scenario.name,
-            "seed": scenario.seed,
-            "detector": config.detector,
-        }
+        summary = _summary(bb, world, options, record)
+        summary["wall_time_s"] = round(time.perf_counter() - wall0, 2)
         recorder.finish(summary, final, _get(bb, keys.IMAGES) or [], world, stack,
                         _get(bb, keys.PATH))
     return summary
+
+
+def _runner_client(scenario: Scenario, services: Services, stack: Any
+                   ) -> py_trees.blackboard.Client:
+    """The runner's blackboard client: the command and the services written, the rest read."""
+    bb = py_trees.blackboard.Client(name="runner")
+    for key in (keys.UTTERANCE, keys.TEXT, keys.IMAGINE, keys.SIMILARITY, keys.PLANNER,
+                keys.LOCALISER, keys.TRANSCRIBER, keys.CLASSIFIER):
+        bb.register_key(key, access=py_trees.common.Access.WRITE)
+    for key in (*_WATCHED, keys.POSE, keys.CAMERA, keys.CANDIDATES, keys.REFERENCE):
+        bb.register_key(key, access=py_trees.common.Access.READ)
+    bb.set(keys.UTTERANCE, scenario.command_audio)
+    bb.set(keys.TEXT, scenario.command_text)
+    bb.set(keys.IMAGINE, services.imaginer)
+    bb.set(keys.SIMILARITY, services.similarity)
+    bb.set(keys.PLANNER, stack)
+    bb.set(keys.LOCALISER, stack.localiser)
+    bb.set(keys.TRANSCRIBER, services.transcriber)
+    bb.set(keys.CLASSIFIER, services.classifier)
+    return bb
+
+
+class _TickRecord:
+    """What each tick leaves: status and blackboard events, the frame, the poses, snapshots.
+
+    Status changes come from py_trees' SnapshotVisitor (the nodes this tick visited), the
+    blackboard's from its activity stream (the watched keys written this tick).
+    """
+
+    def __init__(self, root: py_trees.behaviour.Behaviour, bb: py_trees.blackboard.Client,
+                 recorder: RunRecorder, options: FetchOptions,
+                 echo: Callable[[str], None]) -> None:
+        self.root, self.bb, self.recorder, self.options, self.echo = (
+            root, bb, recorder, options, echo)
+        self.snapshot = py_trees.visitors.SnapshotVisitor()
+        self.nodes = {b.id: b for b in root.iterate()}
+        self.phases = _PhaseClock(root)
+        self.ticks = 0
+        _written_keys()
+
+    def after_tick(self, world: World) -> None:
+        """Record the tick that just ran."""
+        self.ticks += 1
+        now, bb, recorder = world.time_s, self.bb, self.recorder
+        changed = _status_changes(self.snapshot, self.nodes)
+        for node in changed:
+            recorder.event(now, "status", behaviour=node.name, status=node.status.name,
+                           message=node.feedback_message)
+        written = _written_keys()
+        for key, value in written.items():
+            recorder.event(now, "blackboard", key=key, value=_summarise(value))
+        self.phases.update(now)
+        frame = bb.get(keys.CAMERA)
+        if frame is not None:
+            reference = _get(bb, keys.REFERENCE)
+            threshold = (1.0 if reference is None
+                         else threshold_of(reference, self.options.tree.match))
+            recorder.frame(frame.rgb, bb.get(keys.CANDIDATES), threshold)
+        recorder.pose(bb.get(keys.POSE), world.robot_pose())
+        snapshots = self.options.snapshots
+        if snapshots == "every" or (snapshots == "change" and changed):
+            self.echo(f"--- tick {self.ticks}, t={now:.1f} s" + (
+                f", changed: {', '.join(written)}" if written else ""))
+            self.echo(_snapshot(self.root, self.options.unicode, self.snapshot))
+
+
+def _summary(bb: py_trees.blackboard.Client, world: World, options: FetchOptions,
+             record: _TickRecord) -> dict[str, Any]:
+    """The run's summary, scored against the world's ground truth."""
+    scenario = options.scenario
+    outcome = bb.get(keys.OUTCOME)
+    reached, chosen, distances = score_against_ground_truth(world, scenario.expect_target)
+    match = _get(bb, keys.MATCH)
+    return {
+        "outcome": outcome.kind if outcome else "failed",
+        "reason": outcome.reason if outcome else "the tree ended without an outcome",
+        "room": _get(bb, keys.ROOM),
+        "description": _get(bb, keys.DESCRIPTION),
+        "text": _get(bb, keys.TEXT),
+        "target_reached": reached,
+        "chosen_object": chosen,
+        "expected_target": scenario.expect_target if scenario.expect_target != -1 else None,
+        "match_score": round(match.candidate.score, 4) if match else None,
+        "sim_time_s": round(world.time_s, 2),
+        "wall_time_s": None,
+        "ticks": record.ticks,
+        "phases": record.phases.table(),
+        "objects": distances,
+        "scenario": scenario.name,
+        "seed": scenario.seed,
+        "detector": options.tree.detector,
+    }
 
 
 def _get(bb: py_trees.blackboard.Client, key: str) -> Any:

@@ -5,17 +5,15 @@ boxes, keep those that carry the imagined colours and that the laser shows to be
 fruit can have, score the kept crops against the imagined images, and accept the best one if
 its score reaches the threshold. Plain data in and out; the similarity model is passed in.
 
-The score. On the benchmark's rendered frames (benchmarks/perception.py) the paper's deep
-similarity alone hardly tells the described fruit's box from the other boxes that pass the
-colour filter (ROC AUC 0.55 on seeds 100-103: the GAN's 64x64 pictures and the crops share
-colour and roundness, and little else the CNN weighs). Two changes made it useful:
+The score. The paper's deep similarity alone hardly tells the described fruit's box from
+the other boxes that pass the colour filter (the GAN's 64x64 pictures and the crops share
+colour and roundness, and little else the CNN weighs), so two things are added:
 - both sides are compared with their backgrounds painted neutral (the object's pixels from
-  k-means, as for the dominant colours), which took the deep similarity to 0.66; both are
-  also cut to the object and set in a square at its own aspect
-  (:func:`perception.similarity.framed_on_neutral`), so that a banana is neither a fleck in
-  the GAN's picture nor stretched three-fold by the network's square input from its box;
+  k-means, as for the dominant colours), cut to the object and set in a square at its own
+  aspect (:func:`perception.similarity.framed_on_neutral`), so that a banana is neither a
+  fleck in the GAN's picture nor stretched three-fold by the network's square input;
 - the colour distributions of the two objects are compared (Bhattacharyya coefficient of
-  Lab histograms), 0.82 alone.
+  Lab histograms).
 The score is the geometric mean of the two: a box must both carry the imagined object's
 colours in their proportions and look like it to the CNN, so neither an orange cushion (right
 colour, wrong shape) nor a red apple (fruit-like, wrong colour) scores as an orange.
@@ -134,12 +132,10 @@ class Match:
     position_xy: tuple[float, float] | None = None
 
 IMAGINED_THRESHOLD = 0.30
-"""An imagined object's match threshold. On the benchmark's frames (seeds 100-103) the best
-per-box F1 is at 0.19 (precision 0.6) and 0.40 keeps precision near 0.87 but accepts under
-half the right boxes; the right fruit seen from a room's goal point in the shipped suites
-scores 0.33 to 0.40, other boxes there mostly under 0.25, so the search uses 0.30 (precision
-and recall per box at it: ``benchmarks/perception.py``, in the README): a turn sees a fruit in
-several frames, and a false box must pass in one."""
+"""An imagined object's match threshold: the right fruit seen from a room's goal point scores
+above it, most other boxes below; a turn sees a fruit in several frames, and a false box must
+pass in one. Precision and recall per box at it: ``benchmarks/perception.py``; the
+measurements behind it: docs/experiment-log.md."""
 
 
 @dataclass(frozen=True)

@@ -25,7 +25,7 @@ class TrackerConfig:
         max_scale_change: Largest factor by which the box area may change in one update.
         min_inside: Smallest share of the box that must lie inside the frame.
         scale: Frames are resized by this factor before CSRT sees them (its cost grows with
-            the pixels; at 0.5 a 320x240 frame's update costs about a third).
+            the pixels).
         min_side_px: Smallest side of the box CSRT starts on, in its (scaled) pixels: a
             thinner box is widened about its centre (CSRT fails on a patch a few pixels
             high, as a far banana's box from a magnified frame becomes at zoom 1).

@@ -32,3 +32,14 @@ def test_package_imports_point_one_way(package):
     bad = {(f.relative_to(ROOT).as_posix(), m) for f in files for m in _imports(f)
            if m in FORBIDDEN[package]}
     assert not bad, f"forbidden imports: {sorted(bad)}"
+
+
+def test_the_robot_interface_and_the_behaviours_load_no_simulator():
+    import subprocess
+    import sys
+
+    code = ("import sys, sim_world, sim_world.interface, sim_world.house, behaviours.sensors, "
+            "behaviours.approach; print('pybullet' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True, cwd=ROOT)
+    assert out.stdout.strip() == "False"

@@ -6,8 +6,9 @@ import numpy as np
 import pytest
 
 from executive.mapping import cached_house_map
-from executive.navigate import NavigationStack, drive_to, localise_tick
+from executive.navigate import drive_to, localise_tick
 from navigation.pure_pursuit import FollowStatus
+from navigation.stack import NavigationStack
 from sim_world.scenario import load_scenario
 from sim_world.world import World
 
