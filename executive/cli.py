@@ -319,7 +319,14 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--debug", action="store_true", help="show tracebacks on errors")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     sub.required = True
+    for add in (_add_fetch_parser, _add_scene_parser, _add_map_parser, _add_hear_parser,
+                _add_parse_parser, _add_picture_parser, _add_dataset_parser, _add_train_parser,
+                _add_classifier_parser, _add_tree_parser, _add_evaluate_parser):
+        add(sub)
+    return parser
 
+
+def _add_fetch_parser(sub: argparse._SubParsersAction[_Parser]) -> None:
     p = sub.add_parser("fetch", help="run the fetch mission in the simulator")
     p.add_argument("text", metavar="COMMAND", nargs="?",
                    help='e.g. "get me an apple from the hall"')
@@ -336,25 +343,35 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--first-match", action="store_true", help=FIRST_MATCH_HELP)
     p.set_defaults(run=_cmd_fetch)
 
+
+def _add_scene_parser(sub: argparse._SubParsersAction[_Parser]) -> None:
     p = sub.add_parser("scene", help="top-down picture, camera frame and lidar plot")
     p.add_argument("--scenario", help="scenario TOML (default: the shipped one)")
     p.add_argument("--out", required=True, help="output folder")
     p.set_defaults(run=_cmd_scene)
 
+
+def _add_map_parser(sub: argparse._SubParsersAction[_Parser]) -> None:
     p = sub.add_parser("map", help="build the occupancy map (PGM + YAML)")
     p.add_argument("--scenario")
     p.add_argument("--out", required=True, help="FILE.yaml (FILE.pgm and a FILE.png preview "
                    "are written beside it)")
     p.set_defaults(run=_cmd_map)
 
+
+def _add_hear_parser(sub: argparse._SubParsersAction[_Parser]) -> None:
     p = sub.add_parser("hear", help="speech to text")
     p.add_argument("wav", metavar="WAV")
     p.set_defaults(run=_cmd_hear)
 
+
+def _add_parse_parser(sub: argparse._SubParsersAction[_Parser]) -> None:
     p = sub.add_parser("parse", help="split a command into room and description")
     p.add_argument("text", metavar="TEXT")
     p.set_defaults(run=_cmd_parse)
 
+
+def _add_picture_parser(sub: argparse._SubParsersAction[_Parser]) -> None:
     p = sub.add_parser("picture", help="imagine a description as a grid of images")
     p.add_argument("description", metavar="DESCRIPTION")
     p.add_argument("-n", type=int, default=8, help="how many images (1..64)")
@@ -369,6 +386,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--checkpoint", help="a generator .safetensors (default: the shipped TI-GAN)")
     p.set_defaults(run=_cmd_picture)
 
+
+def _add_dataset_parser(sub: argparse._SubParsersAction[_Parser]) -> None:
     p = sub.add_parser("dataset", help="render the training set (images/ + captions.jsonl)")
     p.add_argument("--out", required=True, help="output folder")
     p.add_argument("--per-class", type=int, default=300, help="images per class")
@@ -389,6 +408,8 @@ def build_parser() -> argparse.ArgumentParser:
                    "held-out one), labelled with their kind's fresh class (default: 0, none)")
     p.set_defaults(run=_cmd_dataset)
 
+
+def _add_train_parser(sub: argparse._SubParsersAction[_Parser]) -> None:
     p = sub.add_parser("train", help="train a text-to-image GAN")
     p.add_argument("--data", default="runs/dataset", help="folder with images/ and "
                    "captions.jsonl (default: runs/dataset)")
@@ -420,6 +441,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, help="FILE.safetensors (generator) + FILE.json")
     p.set_defaults(run=_cmd_train)
 
+
+def _add_classifier_parser(sub: argparse._SubParsersAction[_Parser]) -> None:
     p = sub.add_parser("classifier", help="train the closed-set fruit classifier")
     p.add_argument("--data", default="runs/dataset", help="folder with images/ and "
                    "captions.jsonl (default: runs/dataset)")
@@ -428,10 +451,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, help="FILE.safetensors + FILE.json")
     p.set_defaults(run=_cmd_classifier)
 
+
+def _add_tree_parser(sub: argparse._SubParsersAction[_Parser]) -> None:
     p = sub.add_parser("tree", help="print the fetch tree (no simulator)")
     p.add_argument("--format", choices=("ascii", "unicode", "dot"), default="ascii")
     p.set_defaults(run=_cmd_tree)
 
+
+def _add_evaluate_parser(sub: argparse._SubParsersAction[_Parser]) -> None:
     p = sub.add_parser("evaluate", help="run scenario suites and write a report")
     p.add_argument("suites", nargs="+", metavar="SUITE_OR_FILES",
                    help="shipped suites (standard, disambiguation, absent), folders of "
@@ -459,7 +486,6 @@ def build_parser() -> argparse.ArgumentParser:
                    "scores' real images (default: runs/dataset)")
     p.add_argument("--out", required=True, help="folder for results.csv, report.md, runs/")
     p.set_defaults(run=_cmd_evaluate)
-    return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -271,64 +271,84 @@ def run_processes(runs: Sequence[RunSpec], workers: int, timeout_s: float, job: 
             workers by name).
     """
     ctx = multiprocessing.get_context("spawn")  # no fork after torch and pybullet threads
-
-    def start() -> _Slot:
-        parent, child = ctx.Pipe()
-        process = ctx.Process(target=_worker, args=(child, job), daemon=True)
-        process.start()
-        child.close()
-        return _Slot(process, parent)
-
     pending = list(runs)[::-1]
-    slots = [start() for _ in range(max(1, min(workers, len(runs))))]
+    slots = [_start_slot(ctx, job) for _ in range(max(1, min(workers, len(runs))))]
     try:
         while pending or any(s.spec for s in slots):
-            for slot in slots:
-                if slot.spec is None and pending:
-                    slot.spec, slot.started = pending.pop(), time.monotonic()
-                    slot.conn.send(slot.spec)
+            _dispatch(slots, pending)
             busy = [s for s in slots if s.spec is not None]
             ready = wait([s.conn for s in busy], timeout=1.0)
             for i, slot in enumerate(slots):
                 spec = slot.spec
                 if spec is None:
                     continue
-                if slot.conn in ready:
-                    try:
-                        kind, payload = slot.conn.recv()
-                    except (EOFError, OSError):
-                        slot.process.join(timeout=5)
-                        kind, payload = "crashed", ("the worker process died (exit code "
-                                                    f"{slot.process.exitcode})")
-                    if kind == "done":
-                        slot.spec = None
-                        yield payload[0], payload[1]
-                        continue
-                    if kind == "error":
-                        slot.spec = None
-                        yield _failed_row(spec, "error", payload), None
-                        continue
-                    status, reason = kind, payload
-                elif not slot.process.is_alive():
-                    status = "crashed"
-                    reason = f"the worker process died (exit code {slot.process.exitcode})"
-                elif time.monotonic() - slot.started > timeout_s:
-                    status, reason = "timeout", f"no result after {timeout_s:.0f} s wall"
-                else:
+                outcome = _outcome(slot, ready, timeout_s)
+                if outcome is None:
+                    continue
+                kind, payload = outcome
+                if kind == "done":
+                    slot.spec = None
+                    yield payload[0], payload[1]
+                    continue
+                if kind == "error":
+                    slot.spec = None
+                    yield _failed_row(spec, "error", payload), None
                     continue
                 slot.process.kill()
                 slot.process.join()
-                slots[i] = start()
-                yield _failed_row(spec, status, reason), None
+                slots[i] = _start_slot(ctx, job)
+                yield _failed_row(spec, kind, payload), None
     finally:
-        for slot in slots:
-            try:
-                slot.conn.send(None)
-            except (BrokenPipeError, OSError):
-                pass
+        _shut_down(slots)
+
+
+def _start_slot(ctx: multiprocessing.context.SpawnContext, job: Job) -> _Slot:
+    """A fresh worker process and the parent's end of its pipe."""
+    parent, child = ctx.Pipe()
+    process = ctx.Process(target=_worker, args=(child, job), daemon=True)
+    process.start()
+    child.close()
+    return _Slot(process, parent)
+
+
+def _dispatch(slots: list[_Slot], pending: list[RunSpec]) -> None:
+    """Send the next pending runs to the idle workers."""
+    for slot in slots:
+        if slot.spec is None and pending:
+            slot.spec, slot.started = pending.pop(), time.monotonic()
+            slot.conn.send(slot.spec)
+
+
+def _outcome(slot: _Slot, ready: Sequence[object], timeout_s: float) -> tuple[str, Any] | None:
+    """What became of a busy worker's run: (kind, payload), or None while it still runs.
+
+    The kind is ``done`` (payload: the job's result), ``error`` (payload: the message), or
+    ``crashed`` or ``timeout`` (payload: the reason; the worker is to be replaced).
+    """
+    if slot.conn in ready:
+        try:
+            kind, payload = slot.conn.recv()
+        except (EOFError, OSError):
             slot.process.join(timeout=5)
-            if slot.process.is_alive():
-                slot.process.kill()
+            return "crashed", f"the worker process died (exit code {slot.process.exitcode})"
+        return kind, payload
+    if not slot.process.is_alive():
+        return "crashed", f"the worker process died (exit code {slot.process.exitcode})"
+    if time.monotonic() - slot.started > timeout_s:
+        return "timeout", f"no result after {timeout_s:.0f} s wall"
+    return None
+
+
+def _shut_down(slots: list[_Slot]) -> None:
+    """Tell every worker to stop, and kill the ones that do not."""
+    for slot in slots:
+        try:
+            slot.conn.send(None)
+        except (BrokenPipeError, OSError):
+            pass
+        slot.process.join(timeout=5)
+        if slot.process.is_alive():
+            slot.process.kill()
 
 
 def run_ray(runs: Sequence[RunSpec], address: str | None, timeout_s: float, job: Job = run_one

@@ -167,11 +167,32 @@ def _plots(folder: Path, rows: list[dict[str, Any]], probes: list[dict[str, Any]
 def write_report(folder: Path) -> Path:
     """Write ``report.md`` (and its plots) for an evaluation folder; returns its path."""
     rows = load_rows(folder)
-    probe_path = folder / "probe.jsonl"
-    probes = ([json.loads(line) for line in probe_path.open()] if probe_path.is_file()
-              else [])
+    probes = _load_probes(folder)
     detectors = sorted({r["detector"] for r in rows}, key=lambda d: d != "imagination")
     suites = sorted({r["suite"] for r in rows})
+    lines = [*_success_lines(rows, detectors, suites),
+             *_detection_lines(rows, probes, detectors),
+             *_disambiguation_lines(rows, detectors),
+             *_phase_lines(rows, detectors),
+             *_gan_lines(folder),
+             *_failure_lines(rows)]
+    if rows:
+        _plots(folder, rows, probes, detectors, suites)
+    path = folder / "report.md"
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def _load_probes(folder: Path) -> list[dict[str, Any]]:
+    """The records of ``probe.jsonl`` (none if the folder has no probe)."""
+    probe_path = folder / "probe.jsonl"
+    return ([json.loads(line) for line in probe_path.open()] if probe_path.is_file()
+            else [])
+
+
+def _success_lines(rows: list[dict[str, Any]], detectors: list[str],
+                   suites: list[str]) -> list[str]:
+    """The report's title, its summary line and the success per suite."""
     scenarios = {r["scenario"] for r in rows}
     seeds = len({(r["scenario"], r["seed"]) for r in rows}) / max(1, len(scenarios))
     lines = ["# Evaluation report", "",
@@ -188,13 +209,19 @@ def write_report(folder: Path) -> Path:
             ok, n = _successes(rows, d, s)
             cells.append(f"{ok}/{n} ({100 * ok / n:.0f} %)" if n else "-")
         lines.append(f"| {s} | " + " | ".join(cells) + " |")
-    lines += ["", "![success](success.png)", "",
-              "## Detection (the paper's Table 3)", "",
-              "Per run at the chosen threshold; definitions at the top of "
-              "`executive/report.py` (accuracy is what the paper's table calls AUC).", "",
-              "| detector | TP | TN | FP | FN | absent, failed | precision | recall | F1 | "
-              "accuracy | ROC area (probe) |",
-              "| --- |" + " --- |" * 10]
+    lines += ["", "![success](success.png)", ""]
+    return lines
+
+
+def _detection_lines(rows: list[dict[str, Any]], probes: list[dict[str, Any]],
+                     detectors: list[str]) -> list[str]:
+    """The report's detection section (the paper's Table 3) and its ROC plot."""
+    lines = ["## Detection (the paper's Table 3)", "",
+             "Per run at the chosen threshold; definitions at the top of "
+             "`executive/report.py` (accuracy is what the paper's table calls AUC).", "",
+             "| detector | TP | TN | FP | FN | absent, failed | precision | recall | F1 | "
+             "accuracy | ROC area (probe) |",
+             "| --- |" + " --- |" * 10]
     for d in detectors:
         m = metrics([r for r in rows if r["detector"] == d])
         area = roc([p for p in probes if p["detector"] == d])[3]
@@ -206,57 +233,75 @@ def write_report(folder: Path) -> Path:
               "ROC over the match threshold from the detection probe (every box scored from "
               "the room's goal in twelve directions, labelled by ground truth):", "",
               "![roc](roc.png)", ""]
+    return lines
+
+
+def _disambiguation_lines(rows: list[dict[str, Any]], detectors: list[str]) -> list[str]:
+    """The report's Table 5 section: which object each run moved towards (none if no runs)."""
     dis = [r for r in rows if r["suite"] == "disambiguation"]
-    if dis:
-        lines += ["## Which object each moves towards (the paper's Table 5)", "",
-                  "| command's target | " + " | ".join(detectors) + " |",
-                  "| --- |" + " --- |" * len(detectors)]
-        for scenario in sorted({r["scenario"] for r in dis}):
-            sel = [r for r in dis if r["scenario"] == scenario]
-            cells = []
-            for d in detectors:
-                went = Counter(r["chosen_variant"] or "nothing" for r in sel
-                               if r["detector"] == d)
-                cells.append(", ".join(f"{v} x{n}" for v, n in went.most_common()) or "-")
-            lines.append(f"| {sel[0]['expected_variant']} ({scenario}) | " + " | ".join(cells)
-                         + " |")
-        lines.append("")
-    lines += ["## Time per phase", "", "Mean simulated seconds (wall seconds for the whole run).",
-              "", "| detector | GoToRoom | Search | AlignAndApproach | run, simulated | "
-              "run, wall |", "| --- |" + " --- |" * 5]
+    if not dis:
+        return []
+    lines = ["## Which object each moves towards (the paper's Table 5)", "",
+             "| command's target | " + " | ".join(detectors) + " |",
+             "| --- |" + " --- |" * len(detectors)]
+    for scenario in sorted({r["scenario"] for r in dis}):
+        sel = [r for r in dis if r["scenario"] == scenario]
+        cells = []
+        for d in detectors:
+            went = Counter(r["chosen_variant"] or "nothing" for r in sel
+                           if r["detector"] == d)
+            cells.append(", ".join(f"{v} x{n}" for v, n in went.most_common()) or "-")
+        lines.append(f"| {sel[0]['expected_variant']} ({scenario}) | " + " | ".join(cells)
+                     + " |")
+    lines.append("")
+    return lines
+
+
+def _phase_lines(rows: list[dict[str, Any]], detectors: list[str]) -> list[str]:
+    """The report's time per phase section and its plot."""
+    lines = ["## Time per phase", "", "Mean simulated seconds (wall seconds for the whole run).",
+             "", "| detector | GoToRoom | Search | AlignAndApproach | run, simulated | "
+             "run, wall |", "| --- |" + " --- |" * 5]
     for d in detectors:
         sel = [r for r in rows if r["detector"] == d]
         means = [_mean(sel, key) for key in (*PHASE_KEYS, "sim_time_s", "wall_time_s")]
         lines.append(f"| {d} | " + " | ".join("-" if m is None else f"{m:.1f}" for m in means)
                      + " |")
     lines += ["", "![phases](phases.png)", ""]
+    return lines
+
+
+def _gan_lines(folder: Path) -> list[str]:
+    """The report's GAN scores section (the paper's Table 2; none without gan_scores.json)."""
     gan_path = folder / "gan_scores.json"
-    if gan_path.is_file():
-        gan = json.loads(gan_path.read_text())
-        lines += ["## GAN scores (the paper's Table 2, with our backbones)", "",
-                  f"**{gan.get('note', 'not comparable with the paper')}.**", "",
-                  "| | Inception-style score | Frechet distance | steps | pictures |",
-                  "| --- | --- | --- | --- | --- |"]
-        for name, row in gan.items():
-            if isinstance(row, dict):
-                lines.append(f"| {name} | {row['inception_style_score']:.2f} +- "
-                             f"{row['spread']:.2f} | {row['frechet_distance']:.0f} | "
-                             f"{row.get('steps') or '-'} | {row['images']} |")
-        lines += ["", "The real row is the held-out renders themselves (their distance: to "
-                  "as many training renders, the bias floor of so few samples).", ""]
-    lines += ["## Runs that did not succeed", ""]
+    if not gan_path.is_file():
+        return []
+    gan = json.loads(gan_path.read_text())
+    lines = ["## GAN scores (the paper's Table 2, with our backbones)", "",
+             f"**{gan.get('note', 'not comparable with the paper')}.**", "",
+             "| | Inception-style score | Frechet distance | steps | pictures |",
+             "| --- | --- | --- | --- | --- |"]
+    for name, row in gan.items():
+        if isinstance(row, dict):
+            lines.append(f"| {name} | {row['inception_style_score']:.2f} +- "
+                         f"{row['spread']:.2f} | {row['frechet_distance']:.0f} | "
+                         f"{row.get('steps') or '-'} | {row['images']} |")
+    lines += ["", "The real row is the held-out renders themselves (their distance: to "
+              "as many training renders, the bias floor of so few samples).", ""]
+    return lines
+
+
+def _failure_lines(rows: list[dict[str, Any]]) -> list[str]:
+    """The report's list of the runs that did not succeed."""
+    lines = ["## Runs that did not succeed", ""]
     failures = [r for r in rows if not success(r)]
     if not failures:
         lines.append("None.")
-    else:
-        lines += ["| suite | scenario | seed | detector | outcome | stopped at | reason | "
-                  "run folder (camera.gif) |", "| --- |" + " --- |" * 7]
-        for r in failures:
-            lines.append(f"| {r['suite']} | {r['scenario']} | {r['seed']} | {r['detector']} | "
-                         f"{r['outcome']} ({r['status']}) | {r['chosen_variant'] or '-'} | "
-                         f"{r['reason']} | {r['run_dir']} |")
-    if rows:
-        _plots(folder, rows, probes, detectors, suites)
-    path = folder / "report.md"
-    path.write_text("\n".join(lines) + "\n")
-    return path
+        return lines
+    lines += ["| suite | scenario | seed | detector | outcome | stopped at | reason | "
+              "run folder (camera.gif) |", "| --- |" + " --- |" * 7]
+    for r in failures:
+        lines.append(f"| {r['suite']} | {r['scenario']} | {r['seed']} | {r['detector']} | "
+                     f"{r['outcome']} ({r['status']}) | {r['chosen_variant'] or '-'} | "
+                     f"{r['reason']} | {r['run_dir']} |")
+    return lines

@@ -450,6 +450,83 @@ def sample_grid(generator: torch.nn.Module, texts: torch.Tensor, per_text: int, 
     return ((grid.permute(1, 2, 0).float().clamp(-1, 1) + 1) * 127.5).round().byte().numpy()
 
 
+@dataclass
+class _Networks:
+    """The networks being trained, their optimisers and the exported moving average."""
+
+    generator: torch.nn.Module
+    discriminator: torch.nn.Module
+    opt_g: torch.optim.Optimizer
+    opt_d: torch.optim.Optimizer
+    average: torch.nn.Module | None
+    aux_classes: int
+
+    def score(self, image: torch.Tensor, text: torch.Tensor
+              ) -> tuple[torch.Tensor, torch.Tensor | None]:
+        """The discriminator's logit and, with a class head, its class logits."""
+        if self.aux_classes:
+            return self.discriminator.score(image, text)  # type: ignore[operator]
+        return self.discriminator(image, text), None
+
+
+@dataclass
+class _Feed:
+    """The training set as the steps draw from it, and where its samples go."""
+
+    embeddings: torch.Tensor
+    labels: np.ndarray
+    mismatches: MismatchSampler
+    images: torch.Tensor
+    grid_texts: torch.Tensor
+    samples_dir: Path
+    batch: int
+    ones: torch.Tensor
+    zeros: torch.Tensor
+
+
+@dataclass
+class _Run:
+    """One training: settings, networks, data, random draws and the clock."""
+
+    config: TrainConfig
+    data: CaptionedImages
+    out: Path
+    nets: _Networks
+    feed: _Feed
+    rng: np.random.Generator
+    start_step: int
+    elapsed: float
+    losses: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def state_path(self) -> Path:
+        """Where the training state goes, beside the exported generator."""
+        return self.out.with_name(self.out.stem + ".state.safetensors")
+
+
+@dataclass
+class _Batch:
+    """One step's draw: matched and mismatched captions, real pictures, noise, classes."""
+
+    right: torch.Tensor
+    wrong: torch.Tensor
+    real: torch.Tensor
+    noise: torch.Tensor
+    target: torch.Tensor
+
+
+@dataclass
+class _Judged:
+    """One step's generated pictures and the discriminator's update on them."""
+
+    fake: torch.Tensor
+    mu: torch.Tensor
+    logvar: torch.Tensor
+    d_loss: torch.Tensor
+    d_real: torch.Tensor
+    d_fake: torch.Tensor
+
+
 def train(data: CaptionedImages, out: Path, config: TrainConfig,
           resume: Path | None = None, report: StepReport | None = None) -> dict[str, Any]:
     """Train and export a generator to ``out`` (+ sidecar), with states and samples beside it.
@@ -467,36 +544,35 @@ def train(data: CaptionedImages, out: Path, config: TrainConfig,
     Raises:
         CheckpointError: If ``resume`` is unusable.
     """
+    run = _setup(data, out, config, resume)
+    t_last = time.perf_counter()
+    for step in range(run.start_step + 1, config.steps + 1):
+        judged, g_loss, g_aux = _train_step(run, step)
+        now = time.perf_counter()
+        run.elapsed += now - t_last
+        t_last = now
+        run.losses = _losses(judged, g_loss, g_aux)
+        if report is not None:
+            report(step, config.steps, run.losses)
+        _checkpoint(run, step)
+    return _info(run, config.steps)
+
+
+def _setup(data: CaptionedImages, out: Path, config: TrainConfig,
+           resume: Path | None) -> _Run:
+    """Seed, build (or resume) the networks, and lay out the data and the samples folder."""
     torch.manual_seed(config.seed)
     rng = np.random.default_rng(config.seed)
     aux_classes = config.aux_classes(data)
     generator, discriminator = build(config.spec, aux_classes)
-
-    def score(image: torch.Tensor, text: torch.Tensor
-              ) -> tuple[torch.Tensor, torch.Tensor | None]:
-        if aux_classes:
-            return discriminator.score(image, text)  # type: ignore[operator]
-        return discriminator(image, text), None
     opt_g = torch.optim.Adam(generator.parameters(), config.lr, betas=(config.beta1, 0.999))
     opt_d = torch.optim.Adam(discriminator.parameters(), config.lr_d or config.lr,
                              betas=(config.beta1, 0.999))
     start_step, elapsed = 0, 0.0
     saved_average: dict[str, torch.Tensor] = {}
-    state_path = out.with_name(out.stem + ".state.safetensors")
     if resume is not None:
-        info = read_checkpoint_info(resume)
-        if GanSpec(**info["spec"]) != config.spec:
-            raise CheckpointError(f"{resume}: was trained as {info['spec']}, not "
-                                  f"{asdict(config.spec)}")
-        tensors = load_file(str(resume))
-        generator.load_state_dict({k[10:]: v for k, v in tensors.items()
-                                   if k.startswith("generator.")})
-        discriminator.load_state_dict({k[14:]: v for k, v in tensors.items()
-                                       if k.startswith("discriminator.")})
-        _load_optimiser(opt_g, "opt_g", tensors, info["opt_g"])
-        _load_optimiser(opt_d, "opt_d", tensors, info["opt_d"])
-        saved_average = {k[8:]: v for k, v in tensors.items() if k.startswith("average.")}
-        start_step, elapsed = int(info["steps"]), float(info.get("train_seconds", 0.0))
+        start_step, elapsed, saved_average = _resume(resume, config, generator, discriminator,
+                                                     opt_g, opt_d)
         rng = np.random.default_rng([config.seed, start_step])
         torch.manual_seed(config.seed + start_step)
     if config.channels_last:
@@ -507,114 +583,203 @@ def train(data: CaptionedImages, out: Path, config: TrainConfig,
     average = copy.deepcopy(generator) if config.ema_decay > 0 else None
     if average is not None and resume is not None and saved_average:
         average.load_state_dict(saved_average)
+    nets = _Networks(generator, discriminator, opt_g, opt_d, average, aux_classes)
+    return _Run(config, data, out, nets, _feed(data, out, config), rng, start_step, elapsed)
+
+
+def _resume(resume: Path, config: TrainConfig, generator: torch.nn.Module,
+            discriminator: torch.nn.Module, opt_g: torch.optim.Optimizer,
+            opt_d: torch.optim.Optimizer) -> tuple[int, float, dict[str, torch.Tensor]]:
+    """Load a training state into the networks and optimisers.
+
+    Returns:
+        (steps done, training seconds so far, the saved moving average's tensors).
+    """
+    info = read_checkpoint_info(resume)
+    if GanSpec(**info["spec"]) != config.spec:
+        raise CheckpointError(f"{resume}: was trained as {info['spec']}, not "
+                              f"{asdict(config.spec)}")
+    tensors = load_file(str(resume))
+    generator.load_state_dict({k[10:]: v for k, v in tensors.items()
+                               if k.startswith("generator.")})
+    discriminator.load_state_dict({k[14:]: v for k, v in tensors.items()
+                                   if k.startswith("discriminator.")})
+    _load_optimiser(opt_g, "opt_g", tensors, info["opt_g"])
+    _load_optimiser(opt_d, "opt_d", tensors, info["opt_d"])
+    saved_average = {k[8:]: v for k, v in tensors.items() if k.startswith("average.")}
+    return int(info["steps"]), float(info.get("train_seconds", 0.0)), saved_average
+
+
+def _feed(data: CaptionedImages, out: Path, config: TrainConfig) -> _Feed:
+    """Caption codes, labels and pictures as tensors; makes the output and samples folders."""
     embeddings, counts = _embed_all(data, config.spec.text_code)
     class_index = {name: i for i, name in enumerate(data.class_names)}
     labels = np.array([class_index[c] for c in data.classes])
     mismatches = MismatchSampler(labels, embeddings, counts, config.hard_negatives)
     images = data.images.float().div(127.5).sub(1.0)
-    n = len(images)
     # One fixed caption per class for the sample grids.
     firsts = [int(np.flatnonzero(labels == i)[0]) for i in range(len(class_index))]
     grid_texts = embeddings[firsts, 0]
     out.parent.mkdir(parents=True, exist_ok=True)
     samples_dir = out.with_name(out.stem + "_samples")
     samples_dir.mkdir(exist_ok=True)
-    batch = min(config.batch, n)
-    ones, zeros = torch.ones(batch), torch.zeros(batch)
-    losses: dict[str, float] = {}
+    batch = min(config.batch, len(images))
+    return _Feed(embeddings, labels, mismatches, images, grid_texts, samples_dir, batch,
+                 torch.ones(batch), torch.zeros(batch))
 
-    def info_dict(step: int) -> dict[str, Any]:
-        return {"spec": asdict(config.spec), "steps": step, "batch": batch,
-                "dataset": str(data.source), "images": n, "classes": data.class_names,
-                "seed": config.seed, "train_seconds": round(elapsed, 1),
-                "train_minutes": round(elapsed / 60, 2), "bf16": config.bf16,
-                "gan_int": config.gan_int, "augment_text": config.augment_text,
-                "kl_weight": config.kl_weight, "mode_seeking": config.mode_seeking,
-                "lr": config.lr, "lr_d": config.lr_d or config.lr, "beta1": config.beta1,
-                "aux_weight": config.aux_weight if aux_classes else 0.0,
-                "augment_translation": config.augment_translation,
-                "augment_cutout": config.augment_cutout, "ema_decay": config.ema_decay,
-                "hard_negatives": config.hard_negatives, "mismatch": "any caption",
-                "losses": losses}
 
-    t_last = time.perf_counter()
-    for step in range(start_step + 1, config.steps + 1):
-        idx = rng.choice(n, size=batch, replace=False)
-        right = mismatches.captions(idx, rng)
-        wrong = mismatches.draw(idx, rng)
-        real = images[idx]
-        if config.channels_last:
-            real = real.contiguous(memory_format=torch.channels_last)
-        noise = torch.randn(batch, config.spec.noise_dim)
-        target = torch.from_numpy(labels[idx])
-        with torch.autocast("cpu", dtype=torch.bfloat16, enabled=config.bf16):
-            # One generator pass serves both updates: the discriminator sees it detached.
-            fake, mu, logvar = generator(noise, right, sample_ca=config.augment_text)
-            real_seen = diff_augment(real, config.augment_translation, config.augment_cutout)
-            d_real, c_real = score(real_seen, right)
-            d_wrong, c_wrong = score(real_seen, wrong)
-            d_fake = discriminator(diff_augment(fake.detach(), config.augment_translation,
-                                                config.augment_cutout), right)
-        d_real, d_wrong, d_fake = d_real.float(), d_wrong.float(), d_fake.float()
-        d_loss = F.binary_cross_entropy_with_logits(d_real, ones * 0.9) + 0.5 * (
-            F.binary_cross_entropy_with_logits(d_wrong, zeros)
-            + F.binary_cross_entropy_with_logits(d_fake, zeros))
-        if c_real is not None and c_wrong is not None:
-            d_loss = d_loss + config.aux_weight * 0.5 * (
-                F.cross_entropy(c_real.float(), target) + F.cross_entropy(c_wrong.float(), target))
-        opt_d.zero_grad(set_to_none=True)
-        d_loss.backward()
-        opt_d.step()
-        with torch.autocast("cpu", dtype=torch.bfloat16, enabled=config.bf16):
-            g_logit, c_fake = score(diff_augment(fake, config.augment_translation,
-                                                 config.augment_cutout), right)
-            g_loss = F.binary_cross_entropy_with_logits(g_logit.float(), ones)
-            if config.gan_int:
-                other = mismatches.captions(rng.choice(n, size=batch), rng)
-                mixed = 0.5 * right + 0.5 * other
-                fake_int, _, _ = generator(torch.randn(batch, config.spec.noise_dim), mixed,
-                                           sample_ca=config.augment_text)
-                g_loss = g_loss + F.binary_cross_entropy_with_logits(
-                    discriminator(diff_augment(fake_int, config.augment_translation,
-                                               config.augment_cutout), mixed).float(), ones)
-        g_total = g_loss + config.kl_weight * kl_loss(mu.float(), logvar.float())
-        if c_fake is not None:
-            g_aux = F.cross_entropy(c_fake.float(), target)
-            g_total = g_total + config.aux_weight * g_aux
-        if config.mode_seeking > 0:
-            with torch.autocast("cpu", dtype=torch.bfloat16, enabled=config.bf16):
-                noise2 = torch.randn(batch, config.spec.noise_dim)
-                fake2, _, _ = generator(noise2, right, sample_ca=config.augment_text)
-            ratio = (fake.float() - fake2.float()).abs().mean(dim=(1, 2, 3)) / (
-                noise - noise2).abs().mean(dim=1)
-            g_total = g_total + config.mode_seeking / (ratio.mean() + 1e-5)
-        opt_g.zero_grad(set_to_none=True)
-        g_total.backward()
-        opt_g.step()
-        if average is not None:
-            update_average(average, generator, min(config.ema_decay, (1 + step) / (10 + step)))
-        now = time.perf_counter()
-        elapsed += now - t_last
-        t_last = now
-        losses = {"d": round(d_loss.item(), 4), "g": round(g_loss.item(), 4),
-                  "d_real": round(torch.sigmoid(d_real).mean().item(), 3),
-                  "d_fake": round(torch.sigmoid(d_fake).mean().item(), 3)}
-        if c_fake is not None:
-            losses["g_class"] = round(g_aux.item(), 4)
-        if report is not None:
-            report(step, config.steps, losses)
-        if step % config.checkpoint_every == 0 or step == config.steps:
-            save_training_state(state_path, generator, discriminator, opt_g, opt_d,
-                                info_dict(step), average)
-        if step % config.sample_every == 0 or step == config.steps:
-            # Sample and export from a copy with standing BatchNorm statistics; training
-            # goes on with the running ones.
-            frozen = copy.deepcopy(average if average is not None else generator)
-            recalibrate_batchnorm(frozen, embeddings.flatten(0, 1), seed=config.seed)
-            grid = sample_grid(frozen, grid_texts, 8, config.seed)
-            Image.fromarray(grid).save(samples_dir / f"step{step:06d}.png")
-            export_generator(out, frozen, info_dict(step))
-            if config.keep_exports:
-                export_generator(samples_dir / f"generator_step{step:06d}.safetensors", frozen,
-                                 info_dict(step))
-    return info_dict(config.steps)
+def _info(run: _Run, step: int) -> dict[str, Any]:
+    """The sidecar's and the training state's description of the training at ``step``."""
+    config, data, elapsed = run.config, run.data, run.elapsed
+    return {"spec": asdict(config.spec), "steps": step, "batch": run.feed.batch,
+            "dataset": str(data.source), "images": len(run.feed.images),
+            "classes": data.class_names,
+            "seed": config.seed, "train_seconds": round(elapsed, 1),
+            "train_minutes": round(elapsed / 60, 2), "bf16": config.bf16,
+            "gan_int": config.gan_int, "augment_text": config.augment_text,
+            "kl_weight": config.kl_weight, "mode_seeking": config.mode_seeking,
+            "lr": config.lr, "lr_d": config.lr_d or config.lr, "beta1": config.beta1,
+            "aux_weight": config.aux_weight if run.nets.aux_classes else 0.0,
+            "augment_translation": config.augment_translation,
+            "augment_cutout": config.augment_cutout, "ema_decay": config.ema_decay,
+            "hard_negatives": config.hard_negatives, "mismatch": "any caption",
+            "losses": run.losses}
+
+
+def _train_step(run: _Run, step: int
+                ) -> tuple[_Judged, torch.Tensor, torch.Tensor | None]:
+    """One discriminator and one generator update, then the moving average's.
+
+    Returns:
+        The discriminator's pass, the generator's adversarial loss and its class loss (None
+        without a class head).
+    """
+    batch = _draw_batch(run)
+    judged = _update_discriminator(run, batch)
+    g_loss, g_aux = _update_generator(run, batch, judged)
+    average = run.nets.average
+    if average is not None:
+        decay = min(run.config.ema_decay, (1 + step) / (10 + step))
+        update_average(average, run.nets.generator, decay)
+    return judged, g_loss, g_aux
+
+
+def _draw_batch(run: _Run) -> _Batch:
+    """Draw a step's images, their captions and mismatches, and the generator's noise."""
+    feed = run.feed
+    idx = run.rng.choice(len(feed.images), size=feed.batch, replace=False)
+    right = feed.mismatches.captions(idx, run.rng)
+    wrong = feed.mismatches.draw(idx, run.rng)
+    real = feed.images[idx]
+    if run.config.channels_last:
+        real = real.contiguous(memory_format=torch.channels_last)
+    noise = torch.randn(feed.batch, run.config.spec.noise_dim)
+    target = torch.from_numpy(feed.labels[idx])
+    return _Batch(right, wrong, real, noise, target)
+
+
+def _update_discriminator(run: _Run, b: _Batch) -> _Judged:
+    """Generate the step's pictures and update the discriminator on them and the real ones."""
+    config, nets = run.config, run.nets
+    with torch.autocast("cpu", dtype=torch.bfloat16, enabled=config.bf16):
+        # One generator pass serves both updates: the discriminator sees it detached.
+        fake, mu, logvar = nets.generator(b.noise, b.right, sample_ca=config.augment_text)
+        real_seen = diff_augment(b.real, config.augment_translation, config.augment_cutout)
+        d_real, c_real = nets.score(real_seen, b.right)
+        d_wrong, c_wrong = nets.score(real_seen, b.wrong)
+        d_fake = nets.discriminator(diff_augment(fake.detach(), config.augment_translation,
+                                                 config.augment_cutout), b.right)
+    d_real, d_wrong, d_fake = d_real.float(), d_wrong.float(), d_fake.float()
+    ones, zeros = run.feed.ones, run.feed.zeros
+    d_loss = F.binary_cross_entropy_with_logits(d_real, ones * 0.9) + 0.5 * (
+        F.binary_cross_entropy_with_logits(d_wrong, zeros)
+        + F.binary_cross_entropy_with_logits(d_fake, zeros))
+    if c_real is not None and c_wrong is not None:
+        d_loss = d_loss + config.aux_weight * 0.5 * (
+            F.cross_entropy(c_real.float(), b.target) + F.cross_entropy(c_wrong.float(), b.target))
+    nets.opt_d.zero_grad(set_to_none=True)
+    d_loss.backward()
+    nets.opt_d.step()
+    return _Judged(fake, mu, logvar, d_loss, d_real, d_fake)
+
+
+def _update_generator(run: _Run, b: _Batch, judged: _Judged
+                      ) -> tuple[torch.Tensor, torch.Tensor | None]:
+    """Update the generator; returns its adversarial loss and its class loss (or None)."""
+    config, nets = run.config, run.nets
+    with torch.autocast("cpu", dtype=torch.bfloat16, enabled=config.bf16):
+        g_logit, c_fake = nets.score(diff_augment(judged.fake, config.augment_translation,
+                                                  config.augment_cutout), b.right)
+        g_loss = F.binary_cross_entropy_with_logits(g_logit.float(), run.feed.ones)
+        if config.gan_int:
+            g_loss = g_loss + _interpolation_loss(run, b.right)
+    g_total = g_loss + config.kl_weight * kl_loss(judged.mu.float(), judged.logvar.float())
+    g_aux = None
+    if c_fake is not None:
+        g_aux = F.cross_entropy(c_fake.float(), b.target)
+        g_total = g_total + config.aux_weight * g_aux
+    if config.mode_seeking > 0:
+        g_total = g_total + _mode_seeking_loss(run, b, judged.fake)
+    nets.opt_g.zero_grad(set_to_none=True)
+    g_total.backward()
+    nets.opt_g.step()
+    return g_loss, g_aux
+
+
+def _interpolation_loss(run: _Run, right: torch.Tensor) -> torch.Tensor:
+    """GAN-INT: the generator's loss on pictures of halfway mixes with other captions."""
+    config, feed, nets = run.config, run.feed, run.nets
+    other = feed.mismatches.captions(run.rng.choice(len(feed.images), size=feed.batch), run.rng)
+    mixed = 0.5 * right + 0.5 * other
+    fake_int, _, _ = nets.generator(torch.randn(feed.batch, config.spec.noise_dim), mixed,
+                                    sample_ca=config.augment_text)
+    return F.binary_cross_entropy_with_logits(
+        nets.discriminator(diff_augment(fake_int, config.augment_translation,
+                                        config.augment_cutout), mixed).float(), feed.ones)
+
+
+def _mode_seeking_loss(run: _Run, b: _Batch, fake: torch.Tensor) -> torch.Tensor:
+    """MSGAN's term: small when a second noise gives a different picture for the caption."""
+    config = run.config
+    with torch.autocast("cpu", dtype=torch.bfloat16, enabled=config.bf16):
+        noise2 = torch.randn(run.feed.batch, config.spec.noise_dim)
+        fake2, _, _ = run.nets.generator(noise2, b.right, sample_ca=config.augment_text)
+    ratio = (fake.float() - fake2.float()).abs().mean(dim=(1, 2, 3)) / (
+        b.noise - noise2).abs().mean(dim=1)
+    return config.mode_seeking / (ratio.mean() + 1e-5)
+
+
+def _losses(judged: _Judged, g_loss: torch.Tensor, g_aux: torch.Tensor | None
+            ) -> dict[str, float]:
+    """The step's losses as reported (rounded)."""
+    losses = {"d": round(judged.d_loss.item(), 4), "g": round(g_loss.item(), 4),
+              "d_real": round(torch.sigmoid(judged.d_real).mean().item(), 3),
+              "d_fake": round(torch.sigmoid(judged.d_fake).mean().item(), 3)}
+    if g_aux is not None:
+        losses["g_class"] = round(g_aux.item(), 4)
+    return losses
+
+
+def _checkpoint(run: _Run, step: int) -> None:
+    """Save the training state, and sample and export, when ``step`` is due for them."""
+    config, nets = run.config, run.nets
+    if step % config.checkpoint_every == 0 or step == config.steps:
+        save_training_state(run.state_path, nets.generator, nets.discriminator, nets.opt_g,
+                            nets.opt_d, _info(run, step), nets.average)
+    if step % config.sample_every == 0 or step == config.steps:
+        _sample_and_export(run, step)
+
+
+def _sample_and_export(run: _Run, step: int) -> None:
+    """Write the step's sample grid and export the generator (and keep a copy if asked)."""
+    config, nets, samples_dir = run.config, run.nets, run.feed.samples_dir
+    # Sample and export from a copy with standing BatchNorm statistics; training
+    # goes on with the running ones.
+    frozen = copy.deepcopy(nets.average if nets.average is not None else nets.generator)
+    recalibrate_batchnorm(frozen, run.feed.embeddings.flatten(0, 1), seed=config.seed)
+    grid = sample_grid(frozen, run.feed.grid_texts, 8, config.seed)
+    Image.fromarray(grid).save(samples_dir / f"step{step:06d}.png")
+    export_generator(run.out, frozen, _info(run, step))
+    if config.keep_exports:
+        export_generator(samples_dir / f"generator_step{step:06d}.safetensors", frozen,
+                         _info(run, step))

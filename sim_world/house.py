@@ -286,7 +286,20 @@ def _sofa(name: str, room: str, x: float, y: float) -> Furniture:
 
 
 def _default_house() -> HouseLayout:
-    walls = (
+    """The shipped house: hall, kitchen, bedroom and living room, 10 m by 8 m."""
+    return HouseLayout(
+        name="default-house-v1",
+        extent=Box2D(0, 0, 10, 8),
+        rooms=_default_rooms(),
+        walls=_default_walls(),
+        doorways=_default_doorways(),
+        furniture=_default_furniture(),
+    )
+
+
+def _default_walls() -> tuple[Wall, ...]:
+    """The default house's exterior walls and the two interior walls with their gaps."""
+    return (
         # Exterior.
         _wall_y(0.0, 0.0, 10.0),
         _wall_y(8.0, 0.0, 10.0),
@@ -301,32 +314,45 @@ def _default_house() -> HouseLayout:
         _wall_y(4.0, 3.1, 6.9),
         _wall_y(4.0, 8.1, 10.0),
     )
-    doorways = (
+
+
+def _default_doorways() -> tuple[Doorway, ...]:
+    """The default house's four doorways, the gaps of its interior walls."""
+    return (
         _door_x(5.0, 1.4, 2.6, ("hall", "kitchen")),
         _door_x(5.0, 5.4, 6.6, ("bedroom", "living room")),
         _door_y(4.0, 1.9, 3.1, ("hall", "bedroom")),
         _door_y(4.0, 6.9, 8.1, ("kitchen", "living room")),
     )
 
-    def corners(b: Box2D, inset: float = 0.8) -> tuple[tuple[float, float], ...]:
-        return (
-            (b.x_min_m + inset, b.y_min_m + inset),
-            (b.x_max_m - inset, b.y_min_m + inset),
-            (b.x_max_m - inset, b.y_max_m - inset),
-            (b.x_min_m + inset, b.y_max_m - inset),
-        )
 
+def _corners(b: Box2D, inset: float = 0.8) -> tuple[tuple[float, float], ...]:
+    """A room's four search points, ``inset`` in from its corners."""
+    return (
+        (b.x_min_m + inset, b.y_min_m + inset),
+        (b.x_max_m - inset, b.y_min_m + inset),
+        (b.x_max_m - inset, b.y_max_m - inset),
+        (b.x_min_m + inset, b.y_max_m - inset),
+    )
+
+
+def _default_rooms() -> tuple[Room, ...]:
+    """The default house's four rooms, in layout order."""
     hall_b, kitchen_b = Box2D(0, 0, 5, 4), Box2D(5, 0, 10, 4)
     bedroom_b, living_b = Box2D(0, 4, 5, 8), Box2D(5, 4, 10, 8)
-    rooms = (
-        Room("bedroom", bedroom_b, (3.2, 5.8), corners(bedroom_b), (), (0.62, 0.55, 0.6)),
-        Room("living room", living_b, (7.5, 5.2), corners(living_b), ("lounge",),
+    return (
+        Room("bedroom", bedroom_b, (3.2, 5.8), _corners(bedroom_b), (), (0.62, 0.55, 0.6)),
+        Room("living room", living_b, (7.5, 5.2), _corners(living_b), ("lounge",),
              (0.6, 0.47, 0.33)),
-        Room("kitchen", kitchen_b, (7.0, 2.0), corners(kitchen_b), (), (0.75, 0.75, 0.72)),
-        Room("hall", hall_b, (2.5, 2.0), corners(hall_b), ("drawing room", "hallway"),
+        Room("kitchen", kitchen_b, (7.0, 2.0), _corners(kitchen_b), (), (0.75, 0.75, 0.72)),
+        Room("hall", hall_b, (2.5, 2.0), _corners(hall_b), ("drawing room", "hallway"),
              (0.5, 0.5, 0.52)),
     )
-    furniture = (
+
+
+def _default_furniture() -> tuple[Furniture, ...]:
+    """The default house's furniture, room by room."""
+    return (
         # Hall: table on the south wall, cupboard on the west wall, boxes.
         _table("hall table", "hall", 2.5, 0.45, 1.0, 0.6, 0.5),
         _block("hall cupboard", "cupboard", "hall", 0.35, 2.0, 0.5, 1.0, 0.9, WHITE),
@@ -344,14 +370,6 @@ def _default_house() -> HouseLayout:
         _block("bed", "bed", "bedroom", 1.05, 6.0, 2.0, 1.4, 0.5, (0.8, 0.8, 0.9)),
         _block("wardrobe", "cupboard", "bedroom", 3.0, 7.65, 1.2, 0.6, 1.8, (0.45, 0.3, 0.2)),
         _table("bedroom table", "bedroom", 1.5, 7.7, 0.6, 0.5, 0.55),
-    )
-    return HouseLayout(
-        name="default-house-v1",
-        extent=Box2D(0, 0, 10, 8),
-        rooms=rooms,
-        walls=walls,
-        doorways=doorways,
-        furniture=furniture,
     )
 
 

@@ -200,35 +200,13 @@ def scenario_from_dict(
     r.keys(data, "", _TOP_KEYS)
     name = r.typed(data, "name", str, default=Path(source).stem)
     seed = r.typed(data, "seed", int, default=0)
-    robot = r.table(data, "robot", ("start",))
-    start = layout.default_start
-    if "start" in robot:
-        start = tuple(r.numbers(robot["start"], "robot.start", 3))  # type: ignore[assignment]
+    start = _robot_start(r, data, layout)
     objects = tuple(
         _object_spec(r, obj, f"objects[{i}]", layout)
         for i, obj in enumerate(r.array(data, "objects"))
     )
-    command = r.table(data, "command", ("text", "audio"))
-    text = r.typed(command, "text", str, default=None, prefix="command.")
-    audio_s = r.typed(command, "audio", str, default=None, prefix="command.")
-    if text is not None and audio_s is not None:
-        r.fail("command", "give text or audio, not both")
-    if text is not None and not text.strip():
-        r.fail("command.text", "is empty; say what to fetch, e.g. 'get me an apple from the hall'")
-    audio = None
-    if audio_s is not None:
-        audio = Path(audio_s) if base_dir is None else (base_dir / audio_s)
-    expect = r.table(data, "expect", ("target",))
-    target: int | None = -1
-    if "target" in expect:
-        raw = expect["target"]
-        if raw == "none":
-            target = None
-        elif isinstance(raw, int) and not isinstance(raw, bool) and 0 <= raw < len(objects):
-            target = raw
-        else:
-            r.fail("expect.target", f"is {raw!r}; allowed: an index 0..{len(objects) - 1} "
-                   "into objects, or \"none\"")
+    text, audio = _command(r, data, base_dir)
+    target = _expected_target(r, data, len(objects))
     lighting = r.table(data, "lighting", ("randomise",))
     randomise = r.typed(lighting, "randomise", bool, default=False, prefix="lighting.")
     scenario = Scenario(
@@ -245,6 +223,48 @@ def scenario_from_dict(
         layout=layout,
     )
     return _build(scenario)
+
+
+def _robot_start(r: _Reader, data: Mapping[str, Any], layout: HouseLayout
+                 ) -> tuple[float, float, float]:
+    """The ``[robot]`` table's start pose, or the house's default one."""
+    robot = r.table(data, "robot", ("start",))
+    start = layout.default_start
+    if "start" in robot:
+        start = tuple(r.numbers(robot["start"], "robot.start", 3))  # type: ignore[assignment]
+    return start
+
+
+def _command(r: _Reader, data: Mapping[str, Any], base_dir: Path | None
+             ) -> tuple[str | None, Path | None]:
+    """The ``[command]`` table: (text, audio file), at most one of them given."""
+    command = r.table(data, "command", ("text", "audio"))
+    text = r.typed(command, "text", str, default=None, prefix="command.")
+    audio_s = r.typed(command, "audio", str, default=None, prefix="command.")
+    if text is not None and audio_s is not None:
+        r.fail("command", "give text or audio, not both")
+    if text is not None and not text.strip():
+        r.fail("command.text", "is empty; say what to fetch, e.g. 'get me an apple from the hall'")
+    audio = None
+    if audio_s is not None:
+        audio = Path(audio_s) if base_dir is None else (base_dir / audio_s)
+    return text, audio
+
+
+def _expected_target(r: _Reader, data: Mapping[str, Any], objects: int) -> int | None:
+    """The ``[expect]`` table's target: an object index, None (absent), or -1 (not said)."""
+    expect = r.table(data, "expect", ("target",))
+    target: int | None = -1
+    if "target" in expect:
+        raw = expect["target"]
+        if raw == "none":
+            target = None
+        elif isinstance(raw, int) and not isinstance(raw, bool) and 0 <= raw < objects:
+            target = raw
+        else:
+            r.fail("expect.target", f"is {raw!r}; allowed: an index 0..{objects - 1} "
+                   "into objects, or \"none\"")
+    return target
 
 
 def _build(scenario: Scenario) -> Scenario:
@@ -289,6 +309,60 @@ def _tables_in(layout: HouseLayout, room: str) -> list[Furniture]:
     return [f for f in layout.furniture if f.room == room and f.is_support]
 
 
+@dataclass
+class _Placement:
+    """What a fruit's pose must respect: its room, its tables and the fruit placed before it."""
+
+    spec: ObjectSpec
+    layout: HouseLayout
+    room: Room
+    radius: float
+    tables: list[Furniture]
+    placed: list[PlacedObject]
+    robot_start: tuple[float, float, float]
+
+    def problem(self, x: float, y: float) -> tuple[str, str] | None:
+        """(key suffix, reason) if the pose is not allowed, else None."""
+        spec, radius = self.spec, self.radius
+        if not self.room.bounds.contains(x, y, margin_m=_WALL_MARGIN_M + radius * 0.5):
+            b = self.room.bounds
+            return ("position", f"({x:.2f}, {y:.2f}) is outside the {spec.room} "
+                    f"(x {b.x_min_m}..{b.x_max_m}, y {b.y_min_m}..{b.y_max_m} m, "
+                    f"less {_WALL_MARGIN_M} m from the walls)")
+        if spec.support == "table":
+            if not any(t.footprint.contains(x, y, margin_m=0.03) for t in self.tables):
+                names = ", ".join(f"{t.name} at {t.footprint.centre}" for t in self.tables)
+                return ("position", f"({x:.2f}, {y:.2f}) is not on a table of the {spec.room}; "
+                        f"allowed: {names}")
+        else:
+            for f in self.layout.furniture:
+                if f.footprint.distance_m(x, y) < radius * 0.6:
+                    return ("position", f"({x:.2f}, {y:.2f}) is inside the {f.name}; "
+                            "allowed: free floor, or support = \"table\"")
+        for other in self.placed:
+            gap = math.hypot(x - other.x_m, y - other.y_m)
+            if gap < radius + nominal_footprint_radius_m(other.kind):
+                return ("position", f"({x:.2f}, {y:.2f}) overlaps objects[{other.index}] at "
+                        f"({other.x_m:.2f}, {other.y_m:.2f}); keep them "
+                        f"{radius + nominal_footprint_radius_m(other.kind):.2f} m apart")
+        sx, sy, _ = self.robot_start
+        if math.hypot(x - sx, y - sy) < ROBOT_RADIUS_M + radius:
+            return ("position", f"({x:.2f}, {y:.2f}) is under the robot's start")
+        return None
+
+    def draw(self, rng: np.random.Generator) -> tuple[float, float]:
+        """A random candidate position: on one of the tables, or on the room's floor."""
+        if self.spec.support == "table":
+            t = self.tables[int(rng.integers(len(self.tables)))].footprint
+            x = float(rng.uniform(t.x_min_m + 0.06, t.x_max_m - 0.06))
+            y = float(rng.uniform(t.y_min_m + 0.06, t.y_max_m - 0.06))
+        else:
+            b = self.room.bounds
+            x = float(rng.uniform(b.x_min_m + 0.3, b.x_max_m - 0.3))
+            y = float(rng.uniform(b.y_min_m + 0.3, b.y_max_m - 0.3))
+        return x, y
+
+
 def _place(
     r: _Reader,
     index: int,
@@ -297,6 +371,7 @@ def _place(
     placed: list[PlacedObject],
     rng: np.random.Generator,
 ) -> PlacedObject:
+    """Resolve one object's pose, drawing what the file leaves to the seed, and check it."""
     layout = scenario.layout
     key = f"objects[{index}]"
     room = layout.room(spec.room)
@@ -304,57 +379,16 @@ def _place(
     tables = _tables_in(layout, spec.room)
     if spec.support == "table" and not tables:
         r.fail(f"{key}.support", f"the {spec.room} has no table; allowed: floor")
-
-    def problem(x: float, y: float) -> tuple[str, str] | None:
-        """(key suffix, reason) if the pose is not allowed, else None."""
-        if not room.bounds.contains(x, y, margin_m=_WALL_MARGIN_M + radius * 0.5):
-            b = room.bounds
-            return ("position", f"({x:.2f}, {y:.2f}) is outside the {spec.room} "
-                    f"(x {b.x_min_m}..{b.x_max_m}, y {b.y_min_m}..{b.y_max_m} m, "
-                    f"less {_WALL_MARGIN_M} m from the walls)")
-        if spec.support == "table":
-            if not any(t.footprint.contains(x, y, margin_m=0.03) for t in tables):
-                names = ", ".join(f"{t.name} at {t.footprint.centre}" for t in tables)
-                return ("position", f"({x:.2f}, {y:.2f}) is not on a table of the {spec.room}; "
-                        f"allowed: {names}")
-        else:
-            for f in layout.furniture:
-                if f.footprint.distance_m(x, y) < radius * 0.6:
-                    return ("position", f"({x:.2f}, {y:.2f}) is inside the {f.name}; "
-                            "allowed: free floor, or support = \"table\"")
-        for other in placed:
-            gap = math.hypot(x - other.x_m, y - other.y_m)
-            if gap < radius + nominal_footprint_radius_m(other.kind):
-                return ("position", f"({x:.2f}, {y:.2f}) overlaps objects[{other.index}] at "
-                        f"({other.x_m:.2f}, {other.y_m:.2f}); keep them "
-                        f"{radius + nominal_footprint_radius_m(other.kind):.2f} m apart")
-        sx, sy, _ = scenario.robot_start
-        if math.hypot(x - sx, y - sy) < ROBOT_RADIUS_M + radius:
-            return ("position", f"({x:.2f}, {y:.2f}) is under the robot's start")
-        return None
-
+    where = _Placement(spec, layout, room, radius, tables, placed, scenario.robot_start)
     yaw_rad = math.radians(spec.yaw_deg) if spec.yaw_deg is not None else rng.uniform(-math.pi,
                                                                                       math.pi)
     if spec.position_xy_m is not None:
         x, y = spec.position_xy_m
-        bad = problem(x, y)
+        bad = where.problem(x, y)
         if bad is not None:
             r.fail(f"{key}.{bad[0]}", bad[1])
     else:
-        for _ in range(2000):
-            if spec.support == "table":
-                t = tables[int(rng.integers(len(tables)))].footprint
-                x = float(rng.uniform(t.x_min_m + 0.06, t.x_max_m - 0.06))
-                y = float(rng.uniform(t.y_min_m + 0.06, t.y_max_m - 0.06))
-            else:
-                b = room.bounds
-                x = float(rng.uniform(b.x_min_m + 0.3, b.x_max_m - 0.3))
-                y = float(rng.uniform(b.y_min_m + 0.3, b.y_max_m - 0.3))
-            if problem(x, y) is None and (spec.support == "table" or _clear_of_stops(
-                    layout, room, x, y)):
-                break
-        else:
-            r.fail(key, f"found no free spot for it in the {spec.room}; give a position")
+        x, y = _random_position(r, key, where, rng)
     support_name = None
     base_z = 0.0
     if spec.support == "table":
@@ -373,6 +407,17 @@ def _place(
         yaw_rad=float(yaw_rad),
         instance_seed=int(scenario.seed * 1000 + index),
     )
+
+
+def _random_position(r: _Reader, key: str, where: _Placement, rng: np.random.Generator
+                     ) -> tuple[float, float]:
+    """A drawn position that passes every check (floor fruit also keep clear of the stops)."""
+    for _ in range(2000):
+        x, y = where.draw(rng)
+        if where.problem(x, y) is None and (where.spec.support == "table" or _clear_of_stops(
+                where.layout, where.room, x, y)):
+            return x, y
+    return r.fail(key, f"found no free spot for it in the {where.spec.room}; give a position")
 
 
 def _clear_of_stops(layout: HouseLayout, room: Room, x: float, y: float) -> bool:
