@@ -42,8 +42,9 @@ def test_an_absent_object_ends_not_found_after_the_corner_tour(tmp_path):
     summary = run_fetch(FetchOptions(scenario, tmp_path / "run", snapshots="none"))
     assert summary["outcome"] == "not_found", summary["reason"]
     assert summary["target_reached"] is None and summary["chosen_object"] is None
-    events = (tmp_path / "run" / "events.jsonl").read_text()
-    assert '"behaviour": "Corner 4"' in events  # the whole tour was done
+    events = [json.loads(line) for line in (tmp_path / "run" / "events.jsonl").open()]
+    places = [e["value"] for e in events if e.get("key") == "/search/place" and e["value"]]
+    assert any("corner 4" in p for p in places)  # the whole tour was done
 
 
 def test_the_same_seed_gives_the_same_events(tmp_path):
