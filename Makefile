@@ -7,8 +7,9 @@ PYTHON ?= $(shell command -v python3.11 || command -v python3)
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
-# Debian packages the tests need, installed with apt-get when missing.
-SYSTEM_PACKAGES ?= espeak-ng
+# Debian packages the tests need, installed with apt-get when missing (speech test audio;
+# the web view's browser test).
+SYSTEM_PACKAGES ?= espeak-ng chromium
 DEMO_OUT ?= runs/demo
 
 .PHONY: venv demo test lint typecheck pytest bench clean system-packages

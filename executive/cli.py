@@ -25,16 +25,36 @@ class UsageError(Exception):
     """Bad input from the user: exit code 2 with a one-line message."""
 
 
+class _DefaultsFormatter(argparse.HelpFormatter):
+    """Help that states each option's default, unless it has none or says it already."""
+
+    def _get_help_string(self, action: argparse.Action) -> str:
+        text = action.help or ""
+        if (action.default not in (None, False, argparse.SUPPRESS) and "default" not in text
+                and (action.option_strings or action.nargs in ("?", "*"))):
+            text += " (default: %(default)s)"
+        return text
+
+
 class _Parser(argparse.ArgumentParser):
-    """argparse that reports usage errors as one line and exit code 2."""
+    """argparse that reports usage errors as one line and exit code 2, and states defaults."""
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        kwargs.setdefault("formatter_class", _DefaultsFormatter)
+        super().__init__(*args, **kwargs)
 
     def error(self, message: str) -> None:  # type: ignore[override]
         raise UsageError(f"{self.prog}: {message} (see --help)")
 
 
 def _cmd_scene(args: argparse.Namespace) -> int:
-    from executive.scene import write_scene
+    from executive.scene import describe_scenario, write_scene
 
+    if args.list:
+        print("\n".join(describe_scenario(args.scenario)))
+        return EXIT_OK
+    if not args.out:
+        raise UsageError("imagine scene: give --out DIR for the pictures, or --list")
     files = write_scene(args.scenario, Path(args.out))
     for path in (files.top_down, files.camera, files.lidar):
         print(path)
@@ -226,10 +246,45 @@ def _cmd_parse(args: argparse.Namespace) -> int:
 def _cmd_fetch(args: argparse.Namespace) -> int:
     import json
 
-    from executive.runner import FetchOptions, run_fetch
-    from executive.tree import TreeConfig
+    from rich.console import Console
+
+    scenario, out = _fetch_input(args)
+    console = Console(highlight=False, soft_wrap=True)
+    console.print(f"imagine fetch: {scenario.command_text or scenario.command_audio} "
+                  f"(scenario {scenario.name}, seed {scenario.seed}); run folder {out}")
+    with console.status("loading the models and the map…"):
+        from executive.runner import FetchOptions, run_fetch
+        from executive.services import load_services
+        from executive.tree import TreeConfig
+
+        services = load_services(scenario.layout, audio=scenario.command_audio is not None)
+    console.print("[green]✓[/] loaded the models and the map")
+    options = FetchOptions(scenario, out, snapshots=args.snapshots, unicode=args.unicode,
+                           gui=args.gui, progress=True, view_port=args.view,
+                           on_view=lambda url: console.print(f"web view: {url} (live)"),
+                           tree=TreeConfig(detector=args.detector,
+                                           whole_turn=not args.first_match))
+    summary = run_fetch(options, services)
+    if args.view is not None:
+        console.print(f"the live view closed; see it again: imagine replay {out}")
+    print(f"run folder: {out}")
+    print(json.dumps(summary))
+    return {"fetched": EXIT_OK, "not_found": EXIT_NOT_FOUND}.get(summary["outcome"],
+                                                                 EXIT_FAILED)
+
+
+def _fetch_input(args: argparse.Namespace) -> tuple[Any, Path]:
+    """The scenario with the command line's overrides, and the run folder; checked first."""
+    import os
+
     from sim_world.scenario import load_scenario
 
+    if args.gui and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        raise UsageError("imagine fetch: --gui needs a display and DISPLAY is not set; run "
+                         "without --gui, or watch in a browser with --view PORT")
+    if args.view is not None and not 0 <= args.view <= 65535:
+        raise UsageError(f"imagine fetch: --view {args.view}: a port is 0 to 65535 (0: any "
+                         "free one)")
     scenario = load_scenario(args.scenario)
     if args.seed is not None:
         scenario = scenario.with_seed(args.seed)
@@ -243,14 +298,28 @@ def _cmd_fetch(args: argparse.Namespace) -> int:
     if scenario.command_text is None and scenario.command_audio is None:
         raise UsageError("imagine fetch: give a COMMAND, --audio WAV, or a scenario with one")
     out = Path(args.out) if args.out else Path("runs") / f"fetch-{scenario.name}-{scenario.seed}"
-    summary = run_fetch(FetchOptions(scenario, out, snapshots=args.snapshots,
-                                     unicode=args.unicode, gui=args.gui,
-                                     tree=TreeConfig(detector=args.detector,
-                                                     whole_turn=not args.first_match)))
-    print(f"run folder: {out}")
-    print(json.dumps(summary))
-    return {"fetched": EXIT_OK, "not_found": EXIT_NOT_FOUND}.get(summary["outcome"],
-                                                                 EXIT_FAILED)
+    return scenario, out
+
+
+def _cmd_replay(args: argparse.Namespace) -> int:
+    import threading
+
+    from executive.view import replay_server
+
+    if not 0 <= args.port <= 65535:
+        raise UsageError(f"imagine replay: --port {args.port}: a port is 0 to 65535")
+    try:
+        server = replay_server(Path(args.run_dir), args.port)
+    except ValueError as e:
+        raise UsageError(f"imagine replay: {e}") from e
+    print(f"replay of {args.run_dir}: {server.url} (Ctrl-C stops it)", flush=True)
+    try:
+        threading.Event().wait()
+    except KeyboardInterrupt:
+        pass
+    finally:
+        server.close()
+    return EXIT_OK
 
 
 def _cmd_tree(args: argparse.Namespace) -> int:
@@ -263,7 +332,9 @@ def _cmd_tree(args: argparse.Namespace) -> int:
     if args.format == "dot":
         print(py_trees.display.dot_tree(root).to_string())
     elif args.format == "unicode":
-        print(py_trees.display.unicode_tree(root))
+        from executive.snapshots import unicode_tree
+
+        print(unicode_tree(root))
     else:
         print(py_trees.display.ascii_tree(root))
     return EXIT_OK
@@ -319,9 +390,10 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--debug", action="store_true", help="show tracebacks on errors")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     sub.required = True
-    for add in (_add_fetch_parser, _add_scene_parser, _add_map_parser, _add_hear_parser,
-                _add_parse_parser, _add_picture_parser, _add_dataset_parser, _add_train_parser,
-                _add_classifier_parser, _add_tree_parser, _add_evaluate_parser):
+    for add in (_add_fetch_parser, _add_replay_parser, _add_scene_parser, _add_map_parser,
+                _add_hear_parser, _add_parse_parser, _add_picture_parser, _add_dataset_parser,
+                _add_train_parser, _add_classifier_parser, _add_tree_parser,
+                _add_evaluate_parser):
         add(sub)
     return parser
 
@@ -333,10 +405,14 @@ def _add_fetch_parser(sub: argparse._SubParsersAction[_Parser]) -> None:
     p.add_argument("--scenario", help="scenario TOML (default: the shipped one)")
     p.add_argument("--audio", help="a WAV file of the spoken command")
     p.add_argument("--seed", type=int, help="override the scenario's seed")
-    p.add_argument("--snapshots", choices=("change", "every", "final", "none"), default="change")
-    p.add_argument("--out", help="run folder")
+    p.add_argument("--snapshots", choices=("final", "change", "every", "none"), default="final",
+                   help="final: the path that ran, at the end; change: the whole tree "
+                        "whenever a status changes; every: every tick")
+    p.add_argument("--out", help="run folder (default: runs/fetch-SCENARIO-SEED)")
     p.add_argument("--unicode", action="store_true", help="unicode tree snapshots")
-    p.add_argument("--gui", action="store_true", help="open the pybullet GUI")
+    p.add_argument("--gui", action="store_true", help="open the pybullet GUI (needs a display)")
+    p.add_argument("--view", type=int, metavar="PORT", help="serve a live web view of the run "
+                   "on 127.0.0.1:PORT (0: any free port)")
     p.add_argument("--detector", choices=DETECTORS, default="imagination",
                    help="closed-set: the evaluation's baseline (a classifier of the training "
                         "classes, nothing imagined)")
@@ -344,10 +420,19 @@ def _add_fetch_parser(sub: argparse._SubParsersAction[_Parser]) -> None:
     p.set_defaults(run=_cmd_fetch)
 
 
+def _add_replay_parser(sub: argparse._SubParsersAction[_Parser]) -> None:
+    p = sub.add_parser("replay", help="serve a finished run's web view, with a time slider")
+    p.add_argument("run_dir", metavar="RUN_DIR", help="a run folder (fetch's --out)")
+    p.add_argument("--port", type=int, default=8765, help="port on 127.0.0.1 (0: any free one)")
+    p.set_defaults(run=_cmd_replay)
+
+
 def _add_scene_parser(sub: argparse._SubParsersAction[_Parser]) -> None:
     p = sub.add_parser("scene", help="top-down picture, camera frame and lidar plot")
     p.add_argument("--scenario", help="scenario TOML (default: the shipped one)")
-    p.add_argument("--out", required=True, help="output folder")
+    p.add_argument("--out", help="output folder (required unless --list)")
+    p.add_argument("--list", action="store_true", help="print the rooms, the fruit and where "
+                   "each lies, and the command; no pictures")
     p.set_defaults(run=_cmd_scene)
 
 
@@ -510,6 +595,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             CommandError, AudioError) as e:
         _report(e, debug)
         return EXIT_BAD_INPUT
+    except BrokenPipeError:  # the reader closed the pipe (| head): nothing more to say
+        _silence_stdout()
+        return EXIT_OK
     except OSError as e:
         _report(f"imagine: {e.strerror or e}: {e.filename or ''}".rstrip(": "), debug, e)
         return EXIT_BAD_INPUT
@@ -520,6 +608,15 @@ def main(argv: Sequence[str] | None = None) -> int:
         _report(f"imagine: failed: {type(e).__name__}: {e} (rerun with --debug for the "
                 "traceback)", debug, e)
         return EXIT_FAILED
+
+
+def _silence_stdout() -> None:
+    """Point stdout at /dev/null, so that flushing at exit does not raise again."""
+    import os
+
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(devnull, sys.stdout.fileno())
+    os.close(devnull)
 
 
 def _report(message: object, debug: bool, exc: BaseException | None = None) -> None:

@@ -126,7 +126,10 @@ def _plots(folder: Path, rows: list[dict[str, Any]], probes: list[dict[str, Any]
         rates = [100 * ok / n if n else 0 for ok, n in (_successes(rows, d, s) for s in suites)]
         ax.bar([i + k * width for i in range(len(suites))], rates, width, label=d)
     ax.set_xticks([i + width * (len(detectors) - 1) / 2 for i in range(len(suites))], suites)
-    ax.set_ylabel("success %")
+    ax.set_title("Right outcome per suite (the target fetched, or not_found when absent)",
+                 fontsize=10)
+    ax.set_xlabel("suite")
+    ax.set_ylabel("success (% of runs)")
     ax.set_ylim(0, 100)
     ax.legend()
     fig.tight_layout()
@@ -140,8 +143,9 @@ def _plots(folder: Path, rows: list[dict[str, Any]], probes: list[dict[str, Any]
         if fpr:
             ax.plot(fpr, tpr, label=f"{d} (area {area:.2f})")
     ax.plot([0, 1], [0, 1], ":", color="grey", label="chance")
-    ax.set_xlabel("false positive rate")
-    ax.set_ylabel("true positive rate")
+    ax.set_title("Boxes scored from the room's goal (ROC)", fontsize=10)
+    ax.set_xlabel("false positive rate (share of wrong boxes accepted)")
+    ax.set_ylabel("true positive rate (share of right boxes accepted)")
     ax.legend(loc="lower right")
     fig.tight_layout()
     fig.savefig(folder / "roc.png", dpi=100)
@@ -155,7 +159,9 @@ def _plots(folder: Path, rows: list[dict[str, Any]], probes: list[dict[str, Any]
         ax.bar([i + k * width for i in range(len(PHASE_KEYS))], means, width, label=d)
     ax.set_xticks([i + width * (len(detectors) - 1) / 2 for i in range(len(PHASE_KEYS))],
                   [p.removesuffix("_sim_s") for p in PHASE_KEYS])
-    ax.set_ylabel("mean simulated s")
+    ax.set_title("Time per phase, mean over runs", fontsize=10)
+    ax.set_xlabel("phase")
+    ax.set_ylabel("simulated time (s)")
     ax.legend()
     fig.tight_layout()
     fig.savefig(folder / "phases.png", dpi=100)

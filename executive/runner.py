@@ -11,6 +11,7 @@ the world's ground truth is read here for scoring and pictures, never by the tre
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import math
 import time
@@ -24,8 +25,10 @@ import py_trees
 from py_trees.common import Status
 
 from behaviours import keys
+from executive.progress import PhaseLines
 from executive.run_folder import RunRecorder
 from executive.services import Services, load_services
+from executive.snapshots import ran_snapshot, unicode_tree
 from executive.tree import TreeConfig, create_root
 from perception.matcher import threshold_of
 from sim_world.scenario import Scenario
@@ -48,6 +51,10 @@ class FetchOptions:
         gui: Open the pybullet GUI.
         tree: The tree's settings.
         gif_every: Keep every n-th camera frame in the GIF.
+        progress: Announce the model loading and each phase on the terminal (rich).
+        view_port: Serve the live web view on 127.0.0.1 at this port (0: any free port;
+            None: no view).
+        on_view: Called with the view's address once it serves.
     """
 
     scenario: Scenario
@@ -57,16 +64,20 @@ class FetchOptions:
     gui: bool = False
     tree: TreeConfig = dataclasses.field(default_factory=TreeConfig)
     gif_every: int = 2
+    progress: bool = False
+    view_port: int | None = None
+    on_view: Callable[[str], None] | None = None
 
 
 def _snapshot(root: py_trees.behaviour.Behaviour, unicode: bool,
               snapshot: py_trees.visitors.SnapshotVisitor | None = None) -> str:
-    """The tree with its statuses (with ``snapshot``: as this tick visited it)."""
-    render = py_trees.display.unicode_tree if unicode else py_trees.display.ascii_tree
+    """The whole tree with its statuses (with ``snapshot``: as this tick visited it)."""
+    if unicode:
+        return unicode_tree(root, show_status=True)
     if snapshot is None:
-        return render(root, show_status=True)
-    return render(root, show_status=True, visited=snapshot.visited,
-                  previously_visited=snapshot.previously_visited)
+        return str(py_trees.display.ascii_tree(root, show_status=True))
+    return str(py_trees.display.ascii_tree(root, show_status=True, visited=snapshot.visited,
+                                           previously_visited=snapshot.previously_visited))
 
 
 def _status_changes(snapshot: py_trees.visitors.SnapshotVisitor,
@@ -161,8 +172,10 @@ def run_fetch(options: FetchOptions, services: Services | None = None,
     """
     wall0 = time.perf_counter()
     scenario, config = options.scenario, options.tree
-    services = services or load_services(scenario.layout,
-                                         audio=scenario.command_audio is not None)
+    lines = PhaseLines() if options.progress else None
+    if services is None:
+        with lines.loading("the models and the map") if lines else contextlib.nullcontext():
+            services = load_services(scenario.layout, audio=scenario.command_audio is not None)
     py_trees.blackboard.Blackboard.clear()
     py_trees.blackboard.Blackboard.enable_activity_stream(maximum_size=100_000)
     rng = np.random.default_rng([scenario.seed, 301])
@@ -175,12 +188,13 @@ def run_fetch(options: FetchOptions, services: Services | None = None,
         stack.localiser.start_at(sx, sy, math.radians(syaw))
         bb = _runner_client(scenario, services, stack)
         tree.setup(robot=world.robot, rng=rng)
-        record = _TickRecord(root, bb, recorder, options, echo)
+        recorder.start(root, world, stack)
+        view = _open_view(options, recorder)
+        record = _TickRecord(root, bb, recorder, options, echo, stack, lines)
         tree.visitors.append(record.snapshot)
         steps_per_tick = round(world.config.physics_hz / config.control_hz)
-        recorder.event(world.time_s, "start", command=scenario.command_text,
-                       audio=str(scenario.command_audio) if scenario.command_audio else None,
-                       seed=scenario.seed)
+        recorder.event(world.time_s, "start", command=scenario.command_text, seed=scenario.seed,
+                       audio=str(scenario.command_audio or "") or None)
         try:
             while root.status not in (Status.SUCCESS, Status.FAILURE):
                 tree.tick()
@@ -192,7 +206,10 @@ def run_fetch(options: FetchOptions, services: Services | None = None,
             world.robot.drive(0.0, 0.0)
             tree.shutdown()
             py_trees.blackboard.Blackboard.disable_activity_stream()
-        final = _snapshot(root, options.unicode)
+            for closing in (view, lines):
+                if closing is not None:
+                    closing.close()
+        final = ran_snapshot(root, options.unicode)
         if options.snapshots == "final":
             echo(final)
         summary = _summary(bb, world, options, record)
@@ -209,7 +226,8 @@ def _runner_client(scenario: Scenario, services: Services, stack: Any
     for key in (keys.UTTERANCE, keys.TEXT, keys.IMAGINE, keys.SIMILARITY, keys.PLANNER,
                 keys.LOCALISER, keys.TRANSCRIBER, keys.CLASSIFIER):
         bb.register_key(key, access=py_trees.common.Access.WRITE)
-    for key in (*_WATCHED, keys.POSE, keys.CAMERA, keys.CANDIDATES, keys.REFERENCE):
+    for key in (*_WATCHED, keys.POSE, keys.CAMERA, keys.CANDIDATES, keys.REFERENCE,
+                keys.TRACK):
         bb.register_key(key, access=py_trees.common.Access.READ)
     bb.set(keys.UTTERANCE, scenario.command_audio)
     bb.set(keys.TEXT, scenario.command_text)
@@ -231,12 +249,13 @@ class _TickRecord:
 
     def __init__(self, root: py_trees.behaviour.Behaviour, bb: py_trees.blackboard.Client,
                  recorder: RunRecorder, options: FetchOptions,
-                 echo: Callable[[str], None]) -> None:
+                 echo: Callable[[str], None], stack: Any, lines: PhaseLines | None) -> None:
         self.root, self.bb, self.recorder, self.options, self.echo = (
             root, bb, recorder, options, echo)
+        self.stack = stack
         self.snapshot = py_trees.visitors.SnapshotVisitor()
         self.nodes = {b.id: b for b in root.iterate()}
-        self.phases = _PhaseClock(root)
+        self.phases = _PhaseClock(root, lines)
         self.ticks = 0
         _written_keys()
 
@@ -248,17 +267,25 @@ class _TickRecord:
         for node in changed:
             recorder.event(now, "status", behaviour=node.name, status=node.status.name,
                            message=node.feedback_message)
+        if self.snapshot.changed:
+            recorder.event(now, "tick", tick=self.ticks,
+                           visited=[self.nodes[i].name for i in self.snapshot.visited])
         written = _written_keys()
         for key, value in written.items():
             recorder.event(now, "blackboard", key=key, value=_summarise(value))
+        path = written.get(keys.PATH)
+        if path is not None:
+            recorder.event(now, "path", xy=np.round(np.asarray(path), 3).tolist())
         self.phases.update(now)
         frame = bb.get(keys.CAMERA)
         if frame is not None:
             reference = _get(bb, keys.REFERENCE)
             threshold = (1.0 if reference is None
                          else threshold_of(reference, self.options.tree.match))
-            recorder.frame(frame.rgb, bb.get(keys.CANDIDATES), threshold)
-        recorder.pose(bb.get(keys.POSE), world.robot_pose())
+            recorder.frame(now, frame.rgb, bb.get(keys.CANDIDATES), threshold,
+                           _get(bb, keys.TRACK))
+        recorder.pose(now, self.ticks, bb.get(keys.POSE), world.robot_pose(),
+                      getattr(self.stack.localiser.filter, "particles", None))
         snapshots = self.options.snapshots
         if snapshots == "every" or (snapshots == "change" and changed):
             self.echo(f"--- tick {self.ticks}, t={now:.1f} s" + (
@@ -294,6 +321,19 @@ def _summary(bb: py_trees.blackboard.Client, world: World, options: FetchOptions
     }
 
 
+def _open_view(options: FetchOptions, recorder: RunRecorder) -> Any:
+    """The live web view of this run, if asked for (executive.view)."""
+    if options.view_port is None:
+        return None
+    from executive.view import ImageListFrames, ViewApp, ViewServer
+
+    server = ViewServer(ViewApp(options.out_dir, ImageListFrames(recorder.frames), live=True),
+                        options.view_port)
+    if options.on_view is not None:
+        options.on_view(server.url)
+    return server
+
+
 def _get(bb: py_trees.blackboard.Client, key: str) -> Any:
     try:
         return bb.get(key)
@@ -311,11 +351,12 @@ class _PhaseClock:
     """Simulated and wall time spent in each top-level phase, summed over its runs.
 
     A phase may run more than once (the search and the approach, when the approach loses
-    its object); its status is its last run's.
+    its object); its status is its last run's. ``lines`` is told as phases start and end.
     """
 
-    def __init__(self, root: py_trees.behaviour.Behaviour) -> None:
+    def __init__(self, root: py_trees.behaviour.Behaviour, lines: PhaseLines | None) -> None:
         self.nodes = {b.name: b for b in root.iterate() if b.name in PHASES}
+        self.lines = lines
         self.started: dict[str, tuple[float, float]] = {}
         self.done: dict[str, dict[str, float | str]] = {}
 
@@ -323,8 +364,10 @@ class _PhaseClock:
         wall = time.perf_counter()
         for name, node in self.nodes.items():
             status = node.status
-            if status == Status.RUNNING:
-                self.started.setdefault(name, (now_s, wall))
+            if status == Status.RUNNING and name not in self.started:
+                self.started[name] = (now_s, wall)
+                if self.lines is not None:
+                    self.lines.started(name)
             elif status in (Status.SUCCESS, Status.FAILURE) and (
                     name in self.started or name not in self.done):
                 t0, w0 = self.started.pop(name, (now_s, wall))
@@ -333,6 +376,8 @@ class _PhaseClock:
                 row["wall_s"] = round(float(row["wall_s"]) + wall - w0, 2)
                 row["runs"] = int(row["runs"]) + 1
                 row["status"] = status.name
+                if self.lines is not None:
+                    self.lines.ended(name, status.name, now_s - t0, wall - w0)
 
     def table(self) -> dict[str, dict[str, float | str]]:
         return dict(self.done)

@@ -55,3 +55,31 @@ def write_scene(scenario_path: str | Path | None, out_dir: Path) -> SceneFiles:
     Image.fromarray(frame.rgb).save(files.camera)
     draw_scan(scan).save(files.lidar)
     return files
+
+
+def describe_scenario(scenario_path: str | Path | None) -> list[str]:
+    """What a scenario holds, as lines: its command, the rooms, the fruit and where each lies.
+
+    Reads the file and places its fruit (no simulator).
+
+    Raises:
+        ScenarioError: If the scenario is bad.
+    """
+    from sim_world.scenario import load_scenario
+
+    scenario = load_scenario(scenario_path)
+    x, y, yaw = scenario.robot_start
+    lines = [f"scenario {scenario.name} (seed {scenario.seed})",
+             f"command: {scenario.command_text or scenario.command_audio or '(none)'}",
+             f"robot starts at ({x:.2f}, {y:.2f}), heading {yaw:.0f} deg",
+             "rooms: " + ", ".join(
+                 f"{r.name} ({r.bounds.x_min_m:g}-{r.bounds.x_max_m:g} m x "
+                 f"{r.bounds.y_min_m:g}-{r.bounds.y_max_m:g} m)" for r in scenario.layout.rooms)]
+    for obj in scenario.placed:
+        on = f"on the {obj.support_name}" if obj.support_name else "on the floor"
+        lines.append(f"[{obj.index}] {obj.variant} {obj.kind} in the {obj.room} at "
+                     f"({obj.x_m:.2f}, {obj.y_m:.2f}), {on}")
+    target = scenario.expect_target
+    lines.append("expected: " + (f"object [{target}]" if target is not None and target >= 0
+                                 else "none (the commanded fruit is absent)"))
+    return lines

@@ -9,8 +9,8 @@ from executive.cli import main
 
 
 def test_help_for_every_sub_command(capsys):
-    for cmd in ("fetch", "scene", "map", "hear", "parse", "picture", "dataset", "train", "tree",
-                "evaluate"):
+    for cmd in ("fetch", "replay", "scene", "map", "hear", "parse", "picture", "dataset", "train",
+                "tree", "evaluate"):
         assert main([cmd, "--help"]) == 0
         assert "usage: imagine " + cmd in capsys.readouterr().out
 
@@ -104,3 +104,56 @@ def test_the_cli_offers_every_text_code_and_framing():
                     choices[flag] = tuple(option.choices)
     assert choices["--text-code"] == tuple(TEXT_CODES)
     assert set(choices["--framing"]) == set(FRAMINGS)
+
+
+def test_help_states_the_defaults(capsys):
+    assert main(["fetch", "--help"]) == 0
+    out = " ".join(capsys.readouterr().out.split())
+    assert "(default: final)" in out and "(default: imagination)" in out
+    assert main(["replay", "--help"]) == 0
+    assert "(default: 8765)" in capsys.readouterr().out
+
+
+def test_the_gui_without_a_display_is_refused_at_once(capsys, monkeypatch):
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    assert main(["fetch", "get me an apple from the hall", "--gui"]) == 2
+    captured = capsys.readouterr()
+    assert captured.err.count("\n") == 1 and "DISPLAY" in captured.err and captured.out == ""
+
+
+def test_replay_refuses_a_folder_without_a_run_and_a_bad_port(capsys, tmp_path):
+    assert main(["replay", str(tmp_path)]) == 2
+    assert "no events.jsonl" in capsys.readouterr().err
+    assert main(["replay", str(tmp_path), "--port", "70000"]) == 2
+    assert "--port 70000" in capsys.readouterr().err
+
+
+def test_the_unicode_tree_draws_branches_and_the_ascii_one_does_not(capsys):
+    assert main(["tree", "--format", "unicode"]) == 0
+    unicode = capsys.readouterr().out
+    assert main(["tree"]) == 0
+    ascii_tree = capsys.readouterr().out
+    assert "├── " in unicode and "└── " in unicode and "├" not in ascii_tree
+    assert len(unicode.strip().splitlines()) == len(ascii_tree.strip().splitlines()) <= 120
+
+
+def test_a_closed_pipe_ends_quietly_with_exit_0():
+    run = subprocess.run(f"{sys.executable} -m executive.cli tree | head -1", shell=True,
+                         capture_output=True, text=True, timeout=120, check=False,
+                         executable="/bin/bash")
+    code = subprocess.run(["bash", "-c", f"set -o pipefail; {sys.executable} -m executive.cli "
+                           "tree --format unicode | head -2"], capture_output=True, text=True,
+                          timeout=120, check=False)
+    assert run.stdout.strip() == "/_/ Executive" and run.stderr == ""
+    assert code.returncode == 0 and code.stderr == ""
+
+
+def test_scene_lists_what_a_scenario_holds(capsys):
+    assert main(["scene", "--list"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0] == "scenario kitchen-orange (seed 7)"
+    assert any(line.startswith("[0] fresh orange in the kitchen at (8.20, 2.90)")
+               for line in lines)
+    assert any("on the kitchen table" in line for line in lines)
+    assert lines[-1] == "expected: object [0]"

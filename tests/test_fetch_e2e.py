@@ -92,3 +92,37 @@ def test_an_object_seen_only_from_a_corner_is_found_by_the_tour(tmp_path):
     found = next(e for e in events if e.get("status") == "SUCCESS"
                  and e.get("behaviour", "").startswith("RotateScan"))
     assert found["behaviour"].split()[-1].startswith("c")  # a corner's turn
+
+
+def test_a_mission_says_little_starts_at_once_and_its_live_view_follows_it(tmp_path):
+    # As a user runs it: the console script, a live view on any free port.
+    import subprocess
+    import sys
+    import time
+    import urllib.request
+
+    started = time.perf_counter()
+    process = subprocess.Popen(
+        [sys.executable, "-m", "executive.cli", "fetch", "get me a fresh ripe orange from the "
+         "kitchen", "--out", str(tmp_path / "run"), "--view", "0"],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    lines = [process.stdout.readline()]
+    first_line_s = time.perf_counter() - started
+    while not lines[-1].startswith("web view: "):
+        lines.append(process.stdout.readline())
+        assert lines[-1], "the view's address never came"
+    url = lines[-1].split()[2]
+
+    def tick():
+        with urllib.request.urlopen(url + "api/state", timeout=10) as response:
+            return json.loads(response.read())["tick"]
+
+    seen = [tick()]
+    time.sleep(3.0)
+    seen.append(tick())
+    lines += process.stdout.readlines()
+    assert process.wait(timeout=300) == 0, process.stderr.read()
+    assert first_line_s < 2.0 and lines[0].startswith("imagine fetch: ")
+    assert seen[1] > seen[0], seen  # the page's state follows the mission
+    assert len(lines) <= 300 and json.loads(lines[-1])["outcome"] == "fetched"
+    assert process.stderr.read() == ""
