@@ -43,7 +43,11 @@ def tree_shape(root: py_trees.behaviour.Behaviour) -> dict[str, Any]:
              (py_trees.composites.Parallel, "parallel"),
              (py_trees.decorators.Decorator, "decorator"))
     kind = next((k for cls, k in kinds if isinstance(root, cls)), "behaviour")
-    return {"name": root.name, "kind": kind, "children": [tree_shape(c) for c in root.children]}
+    memory = getattr(root, "memory", True)
+    symbol = {"sequence": "{-}" if memory else "[-]", "selector": "{o}" if memory else "[o]",
+              "parallel": "/_/", "decorator": "-^-"}.get(kind, "-->")
+    return {"name": root.name, "kind": kind, "symbol": symbol,
+            "children": [tree_shape(c) for c in root.children]}
 
 
 class RunRecorder:
