@@ -126,3 +126,23 @@ def test_a_mission_says_little_starts_at_once_and_its_live_view_follows_it(tmp_p
     assert seen[1] > seen[0], seen  # the page's state follows the mission
     assert len(lines) <= 300 and json.loads(lines[-1])["outcome"] == "fetched"
     assert process.stderr.read() == ""
+    replayed = _replayed_dom(tmp_path / "run")
+    if replayed is not None:  # the run folder itself, replayed in a real browser
+        for name in ("RotateScan", "CornerTour", "AlignAndApproach", "LastStretch"):
+            assert f'data-name="{name}"' in replayed, name
+        assert 'data-loaded="1"' in replayed and 'data-drawn="' in replayed
+
+
+def _replayed_dom(run_dir):
+    import shutil
+    import subprocess
+
+    from executive.view import replay_server
+
+    chromium = shutil.which("chromium")
+    if chromium is None:
+        return None
+    with replay_server(run_dir, 0) as server:
+        return subprocess.run([chromium, "--headless", "--no-sandbox", "--disable-gpu",
+                               "--virtual-time-budget=8000", "--dump-dom", server.url],
+                              capture_output=True, text=True, timeout=120, check=False).stdout
