@@ -58,14 +58,23 @@ class Conclude(py_trees.behaviour.Behaviour):
 
     def update(self) -> Status:
         """SUCCESS (the mission is over either way)."""
-        # The deepest failures: a failed node none of whose children failed (a leaf, or a
-        # timeout decorator that cancelled its running child).
+        # The deepest failures on a chain of failures from the steps down: a failed node none
+        # of whose children failed (a leaf, or a timeout that cancelled its running child),
+        # not one under a node that turned its failure into success (a loop's normal end).
         failed = [b for b in self.steps.iterate() if b.status == Status.FAILURE
-                  and not any(c.status == Status.FAILURE for c in b.children)]
+                  and not any(c.status == Status.FAILURE for c in b.children)
+                  and self._failed_up_to_steps(b)]
         where = f"{failed[0].name}: {failed[0].feedback_message}" if failed else "unknown step"
         record(self.bb, Outcome.failed(where))
         self.feedback_message = str(self.bb.get(keys.OUTCOME).kind)
         return Status.SUCCESS
+
+    def _failed_up_to_steps(self, node: py_trees.behaviour.Behaviour) -> bool:
+        while node is not self.steps and node.parent is not None:
+            node = node.parent
+            if node.status != Status.FAILURE:
+                return False
+        return True
 
 
 class Report(py_trees.behaviour.Behaviour):

@@ -627,6 +627,21 @@ def test_conclude_names_the_timeout_that_ended_the_mission():
     assert outcome.kind == "failed" and outcome.reason.startswith("Timeout forever: timed out")
 
 
+def test_conclude_names_the_failure_that_ended_the_steps_not_a_loop_s_normal_end():
+    from behaviours.report import Conclude
+
+    bb = _blackboard()
+    bb.register_key(keys.OUTCOME, access=Access.READ)
+    loop_end = py_trees.decorators.FailureIsSuccess("Tour over", py_trees.behaviours.Failure(
+        name="NextPlace"))
+    steps = py_trees.composites.Sequence("Steps", memory=True, children=[
+        loop_end, py_trees.behaviours.Failure(name="DriveToBox")])
+    mission = py_trees.composites.Selector("Mission", memory=True,
+                                           children=[steps, Conclude(steps)])
+    mission.tick_once()
+    assert bb.get(keys.OUTCOME).reason.startswith("DriveToBox")
+
+
 def test_follow_path_blocked_marks_what_blocks_it_for_the_next_plan():
     # Something the map lacks sits 0.15 m ahead of the lidar: the follower's safety stop
     # holds the robot, and after the blocked limit the returns are marked on the planner.
