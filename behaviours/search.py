@@ -335,7 +335,7 @@ class NextPlace(py_trees.behaviour.Behaviour):
     def update(self) -> Status:
         """SUCCESS with /search/place set; FAILURE with a match or an empty queue."""
         if self.bb.get(keys.MATCH) is not None:
-            self.feedback_message = "a match is in hand"
+            self.feedback_message = "a match is in hand: the tour ends"
             return Status.FAILURE
         sighting = self.bb.get(keys.SIGHTING)
         self.bb.set(keys.SIGHTING, None)
@@ -349,7 +349,7 @@ class NextPlace(py_trees.behaviour.Behaviour):
         elif places:
             place = places.pop(0)
         else:
-            self.feedback_message = "no place left"
+            self.feedback_message = "no place left: the tour ends"
             return Status.FAILURE
         self.bb.set(keys.PLACES, places)
         self.bb.set(keys.PLACE, place)
