@@ -23,7 +23,7 @@ import py_trees
 from py_trees.common import Access, Status
 
 from behaviours import keys
-from behaviours.sensors import _RobotBehaviour
+from behaviours.sensors import _DrivingBehaviour
 from behaviours.track import FollowedObject, TrackConfig
 from navigation.detour import DetourConfig, clearer_side, plan_detour
 from navigation.stall import StallConfig, StallMonitor
@@ -102,7 +102,7 @@ def unzoom(box: Box, zoom: float, width_px: int, height_px: int) -> Box:
     return Box(round(x0), round(y0), max(2, round(box.w / zoom)), max(2, round(box.h / zoom)))
 
 
-class _Approaching(_RobotBehaviour):
+class _Approaching(_DrivingBehaviour):
     """Shared by the approach's behaviours: the track, a plain frame a tick, rejection.
 
     Blackboard variables:
@@ -153,14 +153,6 @@ class _Approaching(_RobotBehaviour):
         if match is not None and match.position_xy is not None:
             self.bb.set(keys.REJECTED, [*self.bb.get(keys.REJECTED), match.position_xy])
 
-    def _odometry(self) -> tuple[float, float, float]:
-        odo = self.bb.get(keys.ODOMETRY)
-        return float(odo.x_m), float(odo.y_m), float(odo.yaw_rad)
-
-    def terminate(self, new_status: Status) -> None:
-        """Stop the wheels however it ended."""
-        if self.robot is not None:
-            self.robot.drive(0.0, 0.0)
 
 
 class StartTrack(_Approaching):

@@ -15,12 +15,12 @@ from typing import Any
 from py_trees.common import Access, Status
 
 from behaviours import keys
-from behaviours.sensors import _RobotBehaviour
+from behaviours.sensors import _DrivingBehaviour
 
 TURN_TOLERANCE_RAD = math.radians(3.0)
 
 
-class _OdometryMotion(_RobotBehaviour):
+class _OdometryMotion(_DrivingBehaviour):
     """A primitive whose goal is ``pick(value of key)``, read when it starts."""
 
     def __init__(self, name: str, key: str, pick: Callable[[Any], Any]) -> None:
@@ -34,14 +34,6 @@ class _OdometryMotion(_RobotBehaviour):
         """Take the goal."""
         self.goal = self.pick(self.bb.get(self.key))
 
-    def _pose(self) -> tuple[float, float, float]:
-        odo = self.bb.get(keys.ODOMETRY)
-        return float(odo.x_m), float(odo.y_m), float(odo.yaw_rad)
-
-    def terminate(self, new_status: Status) -> None:
-        """Stop the wheels however it ended."""
-        if self.robot is not None:
-            self.robot.drive(0.0, 0.0)
 
 
 class TurnTo(_OdometryMotion):
@@ -63,7 +55,7 @@ class TurnTo(_OdometryMotion):
 
     def update(self) -> Status:
         """RUNNING while turning; SUCCESS facing the goal."""
-        x, y, yaw = self._pose()
+        x, y, yaw = self._odometry()
         heading = (float(self.goal) if isinstance(self.goal, float | int)
                    else math.atan2(self.goal[1] - y, self.goal[0] - x))
         error = math.remainder(heading - yaw, math.tau)
@@ -98,13 +90,13 @@ class DriveOnHeading(_OdometryMotion):
     def initialise(self) -> None:
         """Take the distance; measure from here."""
         super().initialise()
-        x, y, _ = self._pose()
+        x, y, _ = self._odometry()
         self.start_xy = (x, y)
 
     def update(self) -> Status:
         """RUNNING while driving; SUCCESS after the distance or short of an obstacle."""
         assert self.start_xy is not None
-        x, y, _ = self._pose()
+        x, y, _ = self._odometry()
         done = math.dist((x, y), self.start_xy)
         blocked = self.clear_m is not None and self.bb.get(keys.SCAN).ahead_m() <= self.clear_m
         if done >= float(self.goal) or blocked:

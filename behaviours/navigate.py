@@ -16,7 +16,7 @@ import py_trees
 from py_trees.common import Access, Status
 
 from behaviours import keys
-from behaviours.sensors import _RobotBehaviour
+from behaviours.sensors import _DrivingBehaviour
 from navigation.goal_sampling import GoalSamplingError, sample_goal
 from navigation.particle_filter import SensorModel
 from navigation.pure_pursuit import FollowStatus, PurePursuit
@@ -111,7 +111,7 @@ class PlanPath(py_trees.behaviour.Behaviour):
         return Status.SUCCESS
 
 
-class FollowPath(_RobotBehaviour):
+class FollowPath(_DrivingBehaviour):
     """Pure pursuit along the planned path on the localiser's pose.
 
     When the way stays blocked, the laser returns close ahead (something the map lacks, such
@@ -194,8 +194,3 @@ class FollowPath(_RobotBehaviour):
         points = np.stack([lx + ranges[near] * np.cos(yaw + angles[near]),
                            ly + ranges[near] * np.sin(yaw + angles[near])], axis=1)
         return int(planner.mark_obstacles(points))
-
-    def terminate(self, new_status: Status) -> None:
-        """Stop the wheels however it ended (preempted included)."""
-        if self.robot is not None:
-            self.robot.drive(0.0, 0.0)

@@ -23,7 +23,7 @@ import py_trees
 from py_trees.common import Access, Status
 
 from behaviours import keys
-from behaviours.sensors import _RobotBehaviour
+from behaviours.sensors import _DrivingBehaviour
 from navigation.search_places import PlaceKind, SearchPlace, look_out, near_any, search_places
 from perception.geometry import box_bearing, box_position, extents_in
 from perception.matcher import Candidate, Match, MatchConfig, best_match, score_frame, threshold_of
@@ -71,7 +71,7 @@ localisation's error. A pose estimate itself further than this outside the room 
 localiser, and boxes are then not placed against the room at all."""
 
 
-class RotateScan(_RobotBehaviour):
+class RotateScan(_DrivingBehaviour):
     """One full turn in place, matching every frame; then back to the best match.
 
     Args:
@@ -267,10 +267,6 @@ class RotateScan(_RobotBehaviour):
         self.feedback_message = f"turned {math.degrees(self.turned_rad):.0f} deg{top}"
         return Status.RUNNING
 
-    def terminate(self, new_status: Status) -> None:
-        """Stop the wheels however it ended."""
-        if self.robot is not None:
-            self.robot.drive(0.0, 0.0)
 
 
 

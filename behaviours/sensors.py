@@ -43,6 +43,27 @@ class _RobotBehaviour(py_trees.behaviour.Behaviour):
         return self.robot
 
 
+class _DrivingBehaviour(_RobotBehaviour):
+    """A behaviour that drives the robot: its odometry pose, and the wheels stopped at the end.
+
+    Blackboard variables:
+        /sensors/odometry [r]
+    """
+
+    def __init__(self, name: str) -> None:
+        super().__init__(name)
+        self.bb.register_key(keys.ODOMETRY, access=Access.READ)
+
+    def _odometry(self) -> tuple[float, float, float]:
+        odo = self.bb.get(keys.ODOMETRY)
+        return float(odo.x_m), float(odo.y_m), float(odo.yaw_rad)
+
+    def terminate(self, new_status: Status) -> None:
+        """Stop the wheels however it ended (preempted included)."""
+        if self.robot is not None:
+            self.robot.drive(0.0, 0.0)
+
+
 class Camera2BB(_RobotBehaviour):
     """Renders a frame when one was requested; otherwise writes None.
 

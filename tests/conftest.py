@@ -1,4 +1,4 @@
-"""Shared fixtures: a fresh asset cache per session, worlds built from small layouts."""
+"""Shared fixtures: a fresh asset cache per session, a clear blackboard per test."""
 
 from __future__ import annotations
 
@@ -16,3 +16,13 @@ def _asset_cache(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Path]:
     mp.setenv("RCI_CACHE_DIR", str(path))
     yield path
     mp.undo()
+
+
+@pytest.fixture(autouse=True)
+def _clear_blackboard() -> Iterator[None]:
+    """Every test starts and ends with an empty py_trees blackboard."""
+    import py_trees
+
+    py_trees.blackboard.Blackboard.clear()
+    yield
+    py_trees.blackboard.Blackboard.clear()

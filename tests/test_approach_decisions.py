@@ -20,13 +20,6 @@ ANGLES = np.radians(np.arange(-90, 91, dtype=np.float64))
 FX = 160 / math.tan(math.radians(40))
 
 
-@pytest.fixture(autouse=True)
-def _clear_blackboard():
-    py_trees.blackboard.Blackboard.clear()
-    yield
-    py_trees.blackboard.Blackboard.clear()
-
-
 class _Camera:
     fx_px = fy_px = FX
     cx_px = 160.0

@@ -32,13 +32,6 @@ OBJECT = (*OBJECT_XY, OBJECT_RADIUS_M)
 FX = 160 / math.tan(math.radians(40))
 
 
-@pytest.fixture(autouse=True)
-def _clear_blackboard():
-    py_trees.blackboard.Blackboard.clear()
-    yield
-    py_trees.blackboard.Blackboard.clear()
-
-
 class StubSimilarity:
     """Scores a crop by its share of orange pixels (the real model is tested elsewhere)."""
 

@@ -89,9 +89,10 @@ def test_an_object_seen_only_from_a_corner_is_found_by_the_tour(tmp_path):
     events = [json.loads(line) for line in (tmp_path / "run" / "events.jsonl").open()]
     ends = {(e["behaviour"], e["status"]) for e in events if e.get("event") == "status"}
     assert ("RotateScan", "FAILURE") in ends and ("RotateScan x2", "FAILURE") in ends
-    found = next(e for e in events if e.get("status") == "SUCCESS"
+    found = next(k for k, e in enumerate(events) if e.get("status") == "SUCCESS"
                  and e.get("behaviour", "").startswith("RotateScan"))
-    assert found["behaviour"].split()[-1].startswith("c")  # a corner's turn
+    place = [e["value"] for e in events[:found] if e.get("key") == "/search/place"][-1]
+    assert "label='corner " in place  # a corner's turn
 
 
 def test_a_mission_says_little_starts_at_once_and_its_live_view_follows_it(tmp_path):
@@ -117,7 +118,11 @@ def test_a_mission_says_little_starts_at_once_and_its_live_view_follows_it(tmp_p
         with urllib.request.urlopen(url + "api/state", timeout=10) as response:
             return json.loads(response.read())["tick"]
 
+    deadline = time.perf_counter() + 120.0
     seen = [tick()]
+    while seen[0] < 1 and time.perf_counter() < deadline:  # imagining takes the first tick
+        time.sleep(0.5)
+        seen[0] = tick()
     time.sleep(3.0)
     seen.append(tick())
     lines += process.stdout.readlines()
