@@ -64,6 +64,9 @@ class Conclude(py_trees.behaviour.Behaviour):
         failed = [b for b in self.steps.iterate() if b.status == Status.FAILURE
                   and not any(c.status == Status.FAILURE for c in b.children)
                   and self._failed_up_to_steps(b)]
+        limit = self.steps.parent  # the mission's time limit, which stops the steps it ends
+        if not failed and limit is not None and limit.status == Status.FAILURE:
+            failed = [limit]
         where = f"{failed[0].name}: {failed[0].feedback_message}" if failed else "unknown step"
         record(self.bb, Outcome.failed(where))
         self.feedback_message = str(self.bb.get(keys.OUTCOME).kind)

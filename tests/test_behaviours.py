@@ -620,6 +620,21 @@ def test_conclude_names_the_timeout_that_ended_the_mission():
     assert outcome.kind == "failed" and outcome.reason.startswith("Timeout forever: timed out")
 
 
+def test_conclude_names_the_mission_limit_that_stopped_the_steps():
+    from behaviours.report import Conclude
+
+    bb = _blackboard()
+    bb.register_key(keys.OUTCOME, access=Access.READ)
+    steps = py_trees.composites.Sequence("Steps", memory=True, children=[
+        py_trees.behaviours.Running(name="forever")])
+    mission = py_trees.composites.Selector("Mission", memory=True, children=[
+        SimTimeout(steps, 1.0, name="MissionLimit"), Conclude(steps)])
+    for t in (0.0, 0.5, 1.0):
+        bb.set(keys.TIME_S, t)
+        mission.tick_once()
+    assert bb.get(keys.OUTCOME).reason.startswith("MissionLimit: timed out")
+
+
 def test_conclude_names_the_failure_that_ended_the_steps_not_a_loop_s_normal_end():
     from behaviours.report import Conclude
 
