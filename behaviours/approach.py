@@ -23,6 +23,7 @@ import py_trees
 from py_trees.common import Access, Status
 
 from behaviours import keys
+from behaviours.motion import TURN_TOLERANCE_RAD, turn_rate
 from behaviours.sensors import _DrivingBehaviour
 from behaviours.track import FollowedObject, TrackConfig
 from navigation.detour import DetourConfig, clearer_side, plan_detour
@@ -383,9 +384,9 @@ class LookForObject(_Approaching):
         yaw = self._odometry()[2]
         while self.headings:
             error = math.remainder(self.headings[0] - yaw, math.tau)
-            if abs(error) > math.radians(3.0):
+            if abs(error) > TURN_TOLERANCE_RAD:
                 c = self.config
-                self._robot.drive(0.0, max(-c.turn_radps, min(c.turn_radps, 2.0 * error)))
+                self._robot.drive(0.0, turn_rate(error, c.turn_radps))
                 self.feedback_message = f"looking round, {math.degrees(error):+.0f} deg"
                 return Status.RUNNING
             self.headings.pop(0)

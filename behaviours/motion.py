@@ -20,6 +20,11 @@ from behaviours.sensors import _DrivingBehaviour
 TURN_TOLERANCE_RAD = math.radians(3.0)
 
 
+def turn_rate(error_rad: float, max_radps: float) -> float:
+    """The turn rate towards a heading ``error_rad`` away: twice the error, capped."""
+    return max(-max_radps, min(max_radps, 2.0 * error_rad))
+
+
 class _OdometryMotion(_DrivingBehaviour):
     """A primitive whose goal is ``pick(value of key)``, read when it starts."""
 
@@ -63,7 +68,7 @@ class TurnTo(_OdometryMotion):
             self._robot.drive(0.0, 0.0)
             self.feedback_message = "facing it"
             return Status.SUCCESS
-        self._robot.drive(0.0, max(-self.turn_radps, min(self.turn_radps, 2.0 * error)))
+        self._robot.drive(0.0, turn_rate(error, self.turn_radps))
         self.feedback_message = f"turning, {math.degrees(error):+.0f} deg to go"
         return Status.RUNNING
 

@@ -23,6 +23,7 @@ import py_trees
 from py_trees.common import Access, Status
 
 from behaviours import keys
+from behaviours.motion import turn_rate
 from behaviours.sensors import _DrivingBehaviour
 from navigation.search_places import PlaceKind, SearchPlace, look_out, near_any, search_places
 from perception.geometry import box_bearing, box_position, extents_in
@@ -205,7 +206,7 @@ class RotateScan(_DrivingBehaviour):
         error = math.remainder(heading - yaw, math.tau)
         if abs(error) > self.heading_tolerance_rad:
             self.confirming = 0
-            w = max(-self.angular_radps, min(self.angular_radps, 2.0 * error))
+            w = turn_rate(error, self.angular_radps)
             self._robot.drive(0.0, w)
             self.feedback_message = (f"back to the best match ({best_score:.2f}), "
                                      f"{math.degrees(error):+.0f} deg to go")
