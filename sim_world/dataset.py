@@ -9,7 +9,9 @@ apples are left out on purpose: imagining them from words is the test of imagina
 Format (any folder in it can be trained on)::
 
     DIR/images/00000.png ...
-    DIR/captions.jsonl      one line per image: {"path", "captions", "class", "attributes"}
+    DIR/masks/00000.png     the fruit's mask (255 on the fruit), optional in other sets
+    DIR/captions.jsonl      one line per image: {"path", "mask", "captions", "class",
+                            "attributes"}
     DIR/dataset.json        how it was made
 
 Captions are generated from each image's attributes (colour, texture, shape, size,
@@ -47,6 +49,10 @@ TRAINING_CLASSES: dict[str, tuple[str, str]] = {
 }
 HELD_OUT: tuple[tuple[str, str], ...] = (("orange", "greenish"), ("banana", "reddish"),
                                          ("apple", "yellow"))
+HELD_OUT_HUES: dict[tuple[str, str], str] = {("orange", "greenish"): "green",
+                                             ("banana", "reddish"): "red",
+                                             ("apple", "yellow"): "yellow"}
+"""The hue band (perception.colours.IMAGINED_BANDS) each held-out pair must be drawn in."""
 
 # Recoloured fruit (an option of the data set, off by default): a fresh fruit of one kind with
 # its peel turned to a colour the world never gives that kind, captioned with that colour, so
@@ -190,6 +196,22 @@ def heldout_captions(a: Attributes) -> list[str]:
         f"picture {_article(a.colour)} {a.colour} {a.kind} on the floor",
         f"the {a.kind} I want is {a.colour} and {a.freshness}",
     ]
+
+
+def heldout_pair_captions(kind: str, variant: str) -> list[str]:
+    """Descriptions of a held-out pair of kind and colour.
+
+    Each of its colour phrases in the held-out phrasings (:func:`heldout_captions`) and in
+    the short one a person says ("a yellow apple").
+    """
+    out = []
+    for colour in _COLOURS[(kind, variant)]:
+        a = Attributes(kind, variant, colour, _TEXTURES[kind][0], _SHAPES[kind][0], "fresh",
+                       "medium-sized")
+        # "an orange with a greenish tinge", not "an orange orange with ..."
+        short = colour if colour.startswith(kind) else f"{colour} {kind}"
+        out += [*heldout_captions(a), f"{_article(short)} {short}"]
+    return out
 
 
 def captions_by_class(phrase: Callable[[Attributes], list[str]] | None = None, draws: int = 3,
@@ -416,6 +438,15 @@ class FruitStudio:
 
         ``framing`` is how the fruit is framed (see :class:`DatasetConfig`).
         """
+        return self.shoot_with_mask(rng, size_px, supersample, framing)[0]
+
+    def shoot_with_mask(self, rng: np.random.Generator, size_px: int, supersample: int = 2,
+                        framing: str = "sphere") -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`shoot`, and the fruit's mask.
+
+        The mask is (H, W) uint8: 255 where the fruit covers a pixel, its share of the
+        supersampled pixels where it covers part of one.
+        """
         p = self._p
         assert self._body is not None, "place a fruit first"
         yaw = rng.uniform(-math.pi, math.pi)
@@ -455,9 +486,8 @@ class FruitStudio:
         proj = p.computeProjectionMatrixFOV(fov, 1.0, 0.01, 10.0)
         az, el = rng.uniform(0, 2 * math.pi), rng.uniform(math.radians(30), math.radians(85))
         side = size_px * supersample
-        _, _, rgba, _, _ = p.getCameraImage(
+        _, _, rgba, _, seg = p.getCameraImage(
             side, side, view, proj, renderer=pybullet.ER_TINY_RENDERER,
-            flags=pybullet.ER_NO_SEGMENTATION_MASK,
             lightDirection=[math.cos(az) * math.cos(el), math.sin(az) * math.cos(el),
                             math.sin(el)],
             lightColor=(1.0 - rng.uniform(0, 0.2, 3)).tolist(),
@@ -466,9 +496,11 @@ class FruitStudio:
             lightSpecularCoeff=float(rng.uniform(0.0, 0.2)), shadow=1,
         )
         img = Image.fromarray(np.asarray(rgba, dtype=np.uint8).reshape(side, side, 4)[..., :3])
+        covered = np.asarray(seg).reshape(side, side) == self._body
+        mask = covered.reshape(size_px, supersample, size_px, supersample).mean(axis=(1, 3))
         if supersample > 1:
             img = img.resize((size_px, size_px), Image.Resampling.LANCZOS)
-        return np.asarray(img)
+        return np.asarray(img), np.round(mask * 255).astype(np.uint8)
 
 
 @dataclass(frozen=True)
@@ -509,8 +541,8 @@ def render_dataset(out_dir: Path, config: DatasetConfig | None = None,
     Lines of captions.jsonl are flushed as they are written, so a crash keeps what was done.
     """
     config = config or DatasetConfig()
-    images = out_dir / "images"
-    images.mkdir(parents=True, exist_ok=True)
+    for sub in ("images", "masks"):
+        (out_dir / sub).mkdir(parents=True, exist_ok=True)
     training, recoloured, tinged = _plans(config)
     total = config.images
     done = 0
@@ -525,12 +557,14 @@ def render_dataset(out_dir: Path, config: DatasetConfig | None = None,
                     if k % config.views_per_instance == 0:
                         size_ratio = studio.place(plan.kind, plan.variant, plan.seed_base + k,
                                                   plan.hue_deg)
-                    pixels = studio.shoot(rng, config.size_px, config.supersample,
-                                          config.framing)
-                    rel = f"images/{done:05d}.png"
+                    pixels, mask = studio.shoot_with_mask(rng, config.size_px,
+                                                          config.supersample, config.framing)
+                    rel, mask_rel = f"images/{done:05d}.png", f"masks/{done:05d}.png"
                     Image.fromarray(pixels).save(out_dir / rel)
+                    Image.fromarray(mask).save(out_dir / mask_rel)
                     attrs = attributes_for(plan.kind, plan.words, size_ratio, rng)
-                    lines.write(json.dumps({"path": rel, "captions": captions_for(attrs),
+                    lines.write(json.dumps({"path": rel, "mask": mask_rel,
+                                            "captions": captions_for(attrs),
                                             "class": plan.name,
                                             "attributes": attrs.as_dict()}) + "\n")
                     lines.flush()
