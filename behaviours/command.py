@@ -101,9 +101,8 @@ class Imagine(py_trees.behaviour.Behaviour):
         count: Pictures to imagine.
         pool: Pictures drawn, of which the ``count`` the description's colour words, then
             the imaginer's critic, fit best are kept
-            (perception.imagination.keep_said_colours); None: ``count``. The imaginer paints
-            a kept picture the one hue the words give the whole object when it does not show
-            it (perception.imagination.paint_said_colour).
+            (perception.imagination.keep_said_colours); None: ``count``. The pictures are
+            the generator's own, never recoloured.
 
     Blackboard variables:
         /mission/description [r]

@@ -3,16 +3,23 @@
 Prints, as one JSON object on its last line:
 - ``imagine_1_ms``, ``imagine_8_ms``: median time of ``Imaginer.imagine`` for 1 and 8
   pictures (text embedding cached, as in a mission that imagines one description).
-- ``classifier_real_accuracy``: the fruit classifier on its held-out split of real renders.
+- ``classifier_real_accuracy``: the fruit classifier on real renders: its held-out split of
+  ``--data``, or, by default, a small set rendered here with a seed training never used.
 - ``imagined_class_accuracy``: share of imagined pictures that the classifier puts in the
   caption's class, over captions phrased as training never phrases them (8 classes x
   3 attribute draws x 3 phrasings x 8 pictures); ``imagined_kind_accuracy`` counts only
   apple / banana / orange.
 - ``hues``: median dominant hue (degrees) and its colour word for the colour checks and the
   held-out combinations ("an orange with a greenish tinge", "a reddish banana", ...).
-- ``train_minutes``: from the shipped checkpoint's sidecar.
+- ``heldout_hue_share``: the median, over the three held-out pairs (greenish orange, reddish
+  banana, yellow apple; sim_world.dataset.HELD_OUT), of the median share per picture of its
+  coloured pixels in the pair's hue band (DESIGN.md, "Imagined colour"), over 16 phrasings x
+  32 draws each, as the generator draws them (no pool, no critic); ``heldout_pairs`` per
+  pair; ``heldout_kind_accuracy``: the share of those draws the classifier gives the pair's
+  kind.
+- ``train_minutes``: from the checkpoint's sidecar.
 
-    .venv/bin/python benchmarks/imagination.py [--data runs/dataset] [--classifier FILE]
+    .venv/bin/python benchmarks/imagination.py [--data runs/dataset] [--checkpoint FILE]
 """
 
 from __future__ import annotations
@@ -21,6 +28,7 @@ import argparse
 import json
 import statistics
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -30,12 +38,23 @@ import numpy as np
 sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__).parent.resolve()]
 
 from executive.services import shipped_classifier  # noqa: E402
-from perception.colours import dominant_colours, hue_name  # noqa: E402
+from perception.colours import dominant_colours, hue_name, imagined_colour_share  # noqa: E402
 from perception.fruit_classifier import FruitClassifier, split  # noqa: E402
 from perception.gan_scores import class_accuracy  # noqa: E402
 from perception.gan_training import load_captioned_images  # noqa: E402
 from perception.imagination import Imaginer  # noqa: E402
-from sim_world.dataset import captions_by_class, heldout_captions  # noqa: E402
+from sim_world.dataset import (  # noqa: E402
+    HELD_OUT_HUES,
+    DatasetConfig,
+    captions_by_class,
+    heldout_captions,
+    heldout_pair_captions,
+    render_dataset,
+)
+
+HELD_OUT_DRAWS = 32
+REAL_PER_CLASS = 40
+REAL_SEED = 1000  # no training set is rendered with it
 
 COLOUR_CHECKS = {
     "a green apple": "green",
@@ -60,35 +79,65 @@ def _hue(images) -> tuple[float, str]:
     return round(median, 1), max(set(words), key=words.count)
 
 
+def heldout_figures(imaginer: Imaginer, classifier: FruitClassifier) -> dict:
+    """The held-out pairs' hue shares and kind accuracy, as drawn."""
+    rng = np.random.default_rng(2)
+    pairs, kinds_right, pictures = {}, 0, 0
+    for (kind, variant), hue in HELD_OUT_HUES.items():
+        images = [im for text in heldout_pair_captions(kind, variant)
+                  for im in imaginer.imagine(text, HELD_OUT_DRAWS, rng)]
+        shares = [imagined_colour_share(im, hue) for im in images]
+        right = sum(label.split()[-1] == kind for label in classifier.predict(images))
+        kinds_right += right
+        pictures += len(images)
+        pairs[f"{variant} {kind}"] = {"hue": hue, "share": round(statistics.median(shares), 3),
+                                      "kind_accuracy": round(right / len(images), 3)}
+    return {"heldout_hue_share": round(statistics.median(p["share"] for p in pairs.values()), 3),
+            "heldout_kind_accuracy": round(kinds_right / pictures, 4),
+            "heldout_pairs": pairs}
+
+
+def real_accuracy(classifier: FruitClassifier, data_dir: Path | None) -> float:
+    """The classifier on its held-out split of ``data_dir``, or on fresh renders."""
+    if data_dir is None:
+        with tempfile.TemporaryDirectory() as tmp:
+            render_dataset(Path(tmp), DatasetConfig(per_class=REAL_PER_CLASS, seed=REAL_SEED))
+            data = load_captioned_images(Path(tmp))
+        test_idx = np.arange(len(data.classes))
+    else:
+        data = load_captioned_images(data_dir)
+        _, test_idx = split(data, 0.2, int(classifier.info.get("seed", 0)))
+    real = data.images[test_idx].permute(0, 2, 3, 1).numpy()
+    predicted = classifier.predict(list(real))
+    return float(np.mean([p == data.classes[i] for p, i in zip(predicted, test_idx,
+                                                               strict=True)]))
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--data", default="runs/dataset")
+    parser.add_argument("--data", default=None, help="a rendered set whose held-out split "
+                        "the classifier is scored on (default: render a small one here)")
     parser.add_argument("--classifier", default=None, help="default: the shipped classifier")
     parser.add_argument("--checkpoint", default=None, help="default: the shipped TI-GAN")
     args = parser.parse_args()
     imaginer = Imaginer(Path(args.checkpoint) if args.checkpoint else None)
     rng = np.random.default_rng(0)
-    # The generator's own pictures throughout (paint=False): these figures measure it.
-    imaginer.imagine("a fresh red round apple", 8, rng, paint=False)  # warm up
+    # The generator's own pictures throughout (no critic): these figures measure it.
+    imaginer.imagine("a fresh red round apple", 8, rng)  # warm up
     t1, t8 = [], []
     for _ in range(20):
         t0 = time.perf_counter()
-        imaginer.imagine("a fresh red round apple", 1, rng, paint=False)
+        imaginer.imagine("a fresh red round apple", 1, rng)
         t1.append((time.perf_counter() - t0) * 1e3)
         t0 = time.perf_counter()
-        imaginer.imagine("a fresh red round apple", 8, rng, paint=False)
+        imaginer.imagine("a fresh red round apple", 8, rng)
         t8.append((time.perf_counter() - t0) * 1e3)
     classifier_path = Path(args.classifier) if args.classifier else shipped_classifier()
     classifier = FruitClassifier.load(classifier_path)
-    data = load_captioned_images(Path(args.data))
-    _, test_idx = split(data, 0.2, int(classifier.info.get("seed", 0)))
-    real = data.images[test_idx].permute(0, 2, 3, 1).numpy()
-    predicted = classifier.predict(list(real))
-    real_acc = float(np.mean([p == data.classes[i] for p, i in zip(predicted, test_idx,
-                                                                    strict=True)]))
+    real_acc = real_accuracy(classifier, Path(args.data) if args.data else None)
     quality = class_accuracy(imaginer, classifier, captions_by_class(heldout_captions), 8,
                              seed=1)
-    hues = {text: dict(zip(("hue_deg", "word"), _hue(imaginer.imagine(text, 8, rng, paint=False)),
+    hues = {text: dict(zip(("hue_deg", "word"), _hue(imaginer.imagine(text, 8, rng)),
                            strict=True)) for text in COLOUR_CHECKS}
     info = imaginer.info
     result = {
@@ -99,11 +148,13 @@ def main() -> None:
         "imagined_kind_accuracy": quality["kind_accuracy"],
         "imagined_class_accuracy_per_class": quality["per_class"],
         "hues": hues,
+        **heldout_figures(imaginer, classifier),
         "colour_checks_passed": all(hues[t]["word"] == want for t, want in COLOUR_CHECKS.items()
                                     if want is not None),
         "train_minutes": info.get("train_minutes"),
         "checkpoint_steps": info.get("steps"),
         "checkpoint_width": info.get("spec", {}).get("width"),
+        "checkpoint_model": info.get("spec", {}).get("model"),
     }
     print(json.dumps(result))
 

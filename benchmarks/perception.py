@@ -50,12 +50,10 @@ import numpy as np
 # benchmarks/sim_world.py would shadow the sim_world package: drop this folder from the path.
 sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__).parent.resolve()]
 
-from executive.services import shipped_classifier  # noqa: E402
+from executive.services import shipped_imaginer  # noqa: E402
 from executive.tree import IMAGINE_POOL  # noqa: E402
 from perception.command import words_of  # noqa: E402
-from perception.fruit_classifier import FruitClassifier  # noqa: E402
 from perception.geometry import Extent, SizePrior, box_extent  # noqa: E402
-from perception.imagination import Imaginer  # noqa: E402
 from perception.matcher import IMAGINED_THRESHOLD, Imagined, imagined_colours, score_frame  # noqa: E402
 from perception.proposals import (  # noqa: E402
     Box,
@@ -217,7 +215,7 @@ def main() -> None:
                              "104 onwards checks them)")
     args = parser.parse_args()
 
-    imaginer = Imaginer(critic=FruitClassifier.load(shipped_classifier()))
+    imaginer = shipped_imaginer()
     rng = np.random.default_rng(0)
     imagined = {key: imaginer.imagine(text, 4, np.random.default_rng(1), pool=IMAGINE_POOL)
                 for key, text in DESCRIPTIONS.items()}

@@ -131,15 +131,18 @@ def _cmd_train(args: argparse.Namespace) -> int:
     if out.suffix != ".safetensors":
         raise UsageError(f"imagine train: --out {out} must end in .safetensors")
     try:
-        spec = GanSpec(model=args.model, width=args.width, text_code=args.text_code,
-                       text_dim=text_dim(args.text_code))
+        text_code = args.text_code or ("kind+colour" if args.model == "factorised"
+                                       else "sentence")
+        spec = GanSpec(model=args.model, width=args.width, text_code=text_code,
+                       text_dim=text_dim(text_code))
         config = TrainConfig(spec=spec, steps=args.steps, batch=args.batch, seed=args.seed,
                              bf16=not args.fp32, sample_every=args.sample_every,
                              checkpoint_every=args.sample_every, aux_weight=args.aux_weight,
                              augment_translation=0.125 if args.diffaugment else 0.0,
                              augment_cutout=0.25 if args.diffaugment else 0.0,
                              keep_exports=args.keep_exports, ema_decay=args.ema_decay,
-                             hard_negatives=args.hard_negatives)
+                             hard_negatives=args.hard_negatives,
+                             rebuild_weight=args.rebuild_weight)
     except ValueError as e:
         raise UsageError(f"imagine train: {e}") from e
     if args.aux_weight < 0:
@@ -173,7 +176,7 @@ def _cmd_picture(args: argparse.Namespace) -> int:
     import numpy as np
     from PIL import Image
 
-    from executive.services import shipped_classifier
+    from executive.services import shipped_classifier, shipped_kind_classifier
     from perception.fruit_classifier import FruitClassifier
     from perception.imagination import DescriptionError, Imaginer, check_description, grid
 
@@ -189,10 +192,11 @@ def _cmd_picture(args: argparse.Namespace) -> int:
         text = check_description(args.description)
     except DescriptionError as e:
         raise UsageError(f"imagine picture: {e}") from e
-    critic = None if args.as_drawn else FruitClassifier.load(shipped_classifier())
-    imaginer = Imaginer(Path(args.checkpoint) if args.checkpoint else None, critic=critic)
-    images = imaginer.imagine(text, args.n, np.random.default_rng(args.seed), pool=args.pool,
-                              paint=not args.as_drawn)
+    checkpoint = Path(args.checkpoint) if args.checkpoint else None
+    imaginer = (Imaginer(checkpoint) if args.as_drawn else Imaginer(
+        checkpoint, critic=FruitClassifier.load(shipped_classifier()),
+        kinds=FruitClassifier.load(shipped_kind_classifier())))
+    images = imaginer.imagine(text, args.n, np.random.default_rng(args.seed), pool=args.pool)
     out.parent.mkdir(parents=True, exist_ok=True)
     picture = Image.fromarray(grid(images, columns=min(8, args.n)))
     picture.resize((picture.width * args.scale, picture.height * args.scale),
@@ -215,7 +219,7 @@ def _cmd_classifier(args: argparse.Namespace) -> int:
     with bar:
         task = bar.add_task(label, total=args.epochs, status="")
         model = train_classifier(data, args.epochs, args.seed, report=lambda e, n, loss: (
-            bar.update(task, completed=e, status=f"loss {loss:.3f}")))
+            bar.update(task, completed=e, status=f"loss {loss:.3f}")), kinds=args.kinds)
     out.parent.mkdir(parents=True, exist_ok=True)
     sidecar = model.save(out)
     print(out)
@@ -466,9 +470,9 @@ def _add_picture_parser(sub: argparse._SubParsersAction[_Parser]) -> None:
     p.add_argument("--pool", type=int, metavar="N", help="draw N and keep the -n that the "
                    "description's colour words, then the classifier, fit best, as a mission "
                    "does (default: keep every draw)")
-    p.add_argument("--as-drawn", action="store_true", help="the generator's pictures as they "
-                   "are: no object painted the hue the words give it, no classifier ranking")
-    p.add_argument("--checkpoint", help="a generator .safetensors (default: the shipped TI-GAN)")
+    p.add_argument("--as-drawn", action="store_true", help="every draw as it comes: no "
+                   "classifier keeping the described kind and ranking the pool")
+    p.add_argument("--checkpoint", help="a generator .safetensors (default: the shipped one)")
     p.set_defaults(run=_cmd_picture)
 
 
@@ -498,7 +502,9 @@ def _add_train_parser(sub: argparse._SubParsersAction[_Parser]) -> None:
     p = sub.add_parser("train", help="train a text-to-image GAN")
     p.add_argument("--data", default="runs/dataset", help="folder with images/ and "
                    "captions.jsonl (default: runs/dataset)")
-    p.add_argument("--model", choices=("tigan", "gancls"), default="tigan")
+    p.add_argument("--model", choices=("tigan", "gancls", "factorised"), default="tigan",
+                   help="tigan: the paper's generator; gancls: Reed et al.'s baseline; "
+                   "factorised: background, shape and appearance stages with separate codes")
     p.add_argument("--width", type=float, default=0.25, help="channel multiplier")
     p.add_argument("--steps", type=int, default=3000,
                    help="optimiser steps (3000 took 42 min on a 2-core CPU)")
@@ -512,9 +518,14 @@ def _add_train_parser(sub: argparse._SubParsersAction[_Parser]) -> None:
     p.add_argument("--hard-negatives", type=float, default=0.5, help="share of the "
                    "discriminator's mismatched captions taken from the two classes whose "
                    "captions read most alike (0: any other class)")
-    p.add_argument("--text-code", choices=("sentence", "sentence+colour"), default="sentence",
-                   help="the generator's text input: the description's sentence embedding, "
-                   "or that and its colour words' embedding")
+    p.add_argument("--text-code", choices=("sentence", "sentence+colour", "kind+colour"),
+                   default=None,
+                   help="the generator's text input: the description's sentence embedding; "
+                   "that and its colour words' embedding; or the embeddings of the words "
+                   "without the colours and of the colour words (default: kind+colour for "
+                   "factorised, else sentence)")
+    p.add_argument("--rebuild-weight", type=float, default=10.0, help="factorised: weight of "
+                   "the appearance stage rebuilding real pictures' colours from their shading")
     p.add_argument("--keep-exports", action="store_true", help="keep every interval's "
                    "exported generator beside the samples (to choose one afterwards)")
     p.add_argument("--diffaugment", action="store_true", help="DiffAugment what the "
@@ -533,6 +544,9 @@ def _add_classifier_parser(sub: argparse._SubParsersAction[_Parser]) -> None:
                    "captions.jsonl (default: runs/dataset)")
     p.add_argument("--epochs", type=int, default=30)
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--kinds", action="store_true", help="a kind classifier: apple, banana or "
+                   "orange from grey pictures, blind to colour (judges imagined fruit in "
+                   "colours their kind never had)")
     p.add_argument("--out", required=True, help="FILE.safetensors + FILE.json")
     p.set_defaults(run=_cmd_classifier)
 

@@ -60,6 +60,17 @@ def shipped_classifier() -> Path:
     return shipped_checkpoint().with_name("fruit_classifier.safetensors")
 
 
+def shipped_kind_classifier() -> Path:
+    """The packaged kind classifier (grey pictures; perception.fruit_classifier)."""
+    return shipped_checkpoint().with_name("kind_classifier.safetensors")
+
+
+def shipped_imaginer() -> Imaginer:
+    """The shipped generator with the shipped classifiers as its critic and kind judge."""
+    return Imaginer(critic=FruitClassifier.load(shipped_classifier()),
+                    kinds=FruitClassifier.load(shipped_kind_classifier()))
+
+
 def load_services(layout: HouseLayout, audio: bool = False) -> Services:
     """The process's services for a house, loaded on first call.
 
@@ -70,9 +81,9 @@ def load_services(layout: HouseLayout, audio: bool = False) -> Services:
         from sim_world.scenario import load_scenario
 
         grid = cached_house_map(load_scenario(layout=layout))
-        classifier = FruitClassifier.load(shipped_classifier())
-        services = Services(Imaginer(critic=classifier), DeepSimilarity(), grid, layout,
-                            classifier=classifier)
+        imaginer = shipped_imaginer()
+        services = Services(imaginer, DeepSimilarity(), grid, layout,
+                            classifier=imaginer.critic)
         _LOADED[layout.name] = services
     if audio and services.transcriber is None:
         services.transcriber = Transcriber(layout.room_aliases)

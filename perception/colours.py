@@ -247,3 +247,32 @@ def named_share(image: NDArray[np.uint8], names: frozenset[str],
     if mask is None:
         mask = object_mask(image)[0]
     return float(np.isin(hue_names(image)[mask], list(names)).mean())
+
+
+IMAGINED_BANDS: dict[str, tuple[tuple[float, float], ...]] = {
+    "red": ((0.0, 15.0), (340.0, 360.0)), "orange": ((15.0, 40.0),),
+    "yellow": ((40.0, 70.0),), "green": ((70.0, 170.0),)}
+"""Hue bands (degrees, lower bound included) of the imagined-colour check (DESIGN.md,
+"Imagined colour")."""
+
+
+def imagined_colour_share(image: NDArray[np.uint8], hue: str) -> float:
+    """Share of an imagined picture's coloured pixels in the band of ``hue``.
+
+    DESIGN.md's "Imagined colour": the central half of the tile, pixels with HSV saturation
+    above 0.3 and value above 0.2; 0.0 when none is that coloured.
+    """
+    if hue not in IMAGINED_BANDS:
+        raise ValueError(f"unknown hue {hue!r}; allowed: {', '.join(IMAGINED_BANDS)}")
+    h, w = image.shape[:2]
+    centre = np.ascontiguousarray(image[h // 4: h - h // 4, w // 4: w - w // 4],
+                                  dtype=np.float32) / 255.0
+    hsv = cv2.cvtColor(centre, cv2.COLOR_RGB2HSV)
+    coloured = (hsv[..., 1] > 0.3) & (hsv[..., 2] > 0.2)
+    if not coloured.any():
+        return 0.0
+    hues = hsv[..., 0][coloured]
+    inside = np.zeros(hues.shape, dtype=bool)
+    for lower, upper in IMAGINED_BANDS[hue]:
+        inside |= (hues >= lower) & (hues < upper)
+    return float(inside.mean())

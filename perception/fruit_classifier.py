@@ -4,6 +4,11 @@ It measures the GAN (does an imagined "green apple" look like one?) and is the c
 detector of the evaluation: trained on the fixed classes alone, without imagination. Four
 conv-BN-ReLU-pool stages (16, 32, 64, 128 channels), global average pooling, dropout and a
 linear layer; Adam, random flips and small shifts. Saved as safetensors with a JSON sidecar.
+
+A **kind classifier** (``train_classifier(..., kinds=True)``, ``imagine classifier --kinds``)
+is the same network trained on apple / banana / orange from grey pictures: blind to colour by
+construction, it judges the kind of a fruit drawn in a colour no training picture of its kind
+had (a red banana), which a classifier of the coloured classes takes for another fruit.
 """
 
 from __future__ import annotations
@@ -47,6 +52,17 @@ class SmallCNN(nn.Module):
         return self.head(self.features(x).mean(dim=(2, 3)))
 
 
+def grey(x: torch.Tensor) -> torch.Tensor:
+    """RGB batches (B, 3, H, W) as their BT.601 luma in all three channels."""
+    weights = x.new_tensor([0.299, 0.587, 0.114]).view(1, 3, 1, 1)
+    return (x * weights).sum(dim=1, keepdim=True).expand(-1, 3, -1, -1).contiguous()
+
+
+def kind_of(name: str) -> str:
+    """The kind a class name ends with ("green apple" -> "apple")."""
+    return name.split()[-1]
+
+
 def _to_tensor(images: NDArray[np.uint8] | list[NDArray[np.uint8]]) -> torch.Tensor:
     """A batch in [-1, 1]; a list may hold images of any sizes (each is resized to 64 x 64)."""
     if isinstance(images, list):
@@ -80,6 +96,8 @@ class FruitClassifier:
         if x.shape[-2:] != (64, 64):
             x = F.interpolate(x, size=(64, 64), mode="bilinear", antialias=True,
                               align_corners=False)
+        if self.info.get("input") == "grey":
+            x = grey(x)
         with torch.inference_mode():
             return torch.softmax(self.net(x), dim=1).numpy()
 
@@ -133,13 +151,20 @@ def split(data: CaptionedImages, held_out_share: float, seed: int
 
 def train_classifier(data: CaptionedImages, epochs: int = 30, seed: int = 0,
                      held_out_share: float = 0.2,
-                     report: Callable[[int, int, float], None] | None = None) -> FruitClassifier:
-    """Train on a stratified split; the held-out accuracy goes into ``info``."""
+                     report: Callable[[int, int, float], None] | None = None,
+                     kinds: bool = False) -> FruitClassifier:
+    """Train on a stratified split; the held-out accuracy goes into ``info``.
+
+    ``kinds``: a kind classifier (see the module), on grey pictures.
+    """
     torch.manual_seed(seed)
     rng = np.random.default_rng(seed)
-    names = data.class_names
-    labels = torch.tensor([names.index(c) for c in data.classes])
+    targets = [kind_of(c) for c in data.classes] if kinds else data.classes
+    names = list(dict.fromkeys(targets))
+    labels = torch.tensor([names.index(c) for c in targets])
     images = data.images.float() / 127.5 - 1
+    if kinds:
+        images = grey(images)
     train_idx, test_idx = split(data, held_out_share, seed)
     net = SmallCNN(len(names))
     opt = torch.optim.Adam(net.parameters(), 2e-3, weight_decay=1e-4)
@@ -169,5 +194,6 @@ def train_classifier(data: CaptionedImages, epochs: int = 30, seed: int = 0,
     accuracy = float((predicted == labels[test_idx]).float().mean())
     info = {"dataset": str(data.source), "epochs": epochs, "seed": seed,
             "train_images": len(train_idx), "held_out_images": len(test_idx),
-            "held_out_accuracy": round(accuracy, 4)}
+            "held_out_accuracy": round(accuracy, 4),
+            **({"input": "grey", "labels": "kind"} if kinds else {})}
     return FruitClassifier(net, names, info)

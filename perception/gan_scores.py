@@ -48,7 +48,7 @@ def inception_style_score(p: NDArray[np.float32], splits: int = 5) -> tuple[floa
 def class_accuracy(imaginer: Imaginer, classifier: FruitClassifier,
                    captions: dict[str, list[str]], per_caption: int = 8, seed: int = 0
                    ) -> dict[str, Any]:
-    """How often the classifier gives imagined pictures their caption's class (as drawn, unpainted).
+    """How often the classifier gives imagined pictures their caption's class (as drawn).
 
     Args:
         imaginer: The generator under test.
@@ -66,8 +66,7 @@ def class_accuracy(imaginer: Imaginer, classifier: FruitClassifier,
     per_class = {}
     for name, texts in captions.items():
         labels = [label for text in texts
-                  for label in classifier.predict(imaginer.imagine(text, per_caption, rng,
-                                                                    paint=False))]
+                  for label in classifier.predict(imaginer.imagine(text, per_caption, rng))]
         good = sum(label == name for label in labels)
         kind_hits += sum(label.split()[-1] == name.split()[-1] for label in labels)
         per_class[name] = round(good / len(labels), 3)
@@ -114,7 +113,7 @@ def gan_scores(generators: dict[str, Path | None], captions: list[str], data_dir
         imaginer = Imaginer(path)
         rng = np.random.default_rng(0)
         images = [im for caption in captions
-                  for im in imaginer.imagine(caption, per_caption, rng, paint=False)]
+                  for im in imaginer.imagine(caption, per_caption, rng)]
         score, spread = inception_style_score(classifier.probabilities(images))
         out[name] = {
             "inception_style_score": round(score, 3), "spread": round(spread, 3),

@@ -16,15 +16,9 @@ import numpy as np
 import torch
 from numpy.typing import NDArray
 
-from perception.colours import (
-    WORD_HUES,
-    hue_centre,
-    named_share,
-    object_mask,
-    recoloured,
-)
+from perception.colours import WORD_HUES, named_share
 from perception.errors import CheckpointError
-from perception.fruit_classifier import FruitClassifier
+from perception.fruit_classifier import FruitClassifier, kind_of
 from perception.gan_models import GanSpec, spec_of
 from perception.gan_training import load_generator
 from perception.text_encoder import TextEncoder, colour_words, text_codes
@@ -49,6 +43,9 @@ def check_description(text: str) -> str:
     return " ".join(text.split())
 
 
+KIND_ROUNDS = 4
+"""Pools an imaginer with a critic draws at most to find pictures of the described kind."""
+
 CA_SCALE = 0.5
 """How far the text code strays from the caption's mean when imagining (1: StackGAN's draw).
 
@@ -68,13 +65,16 @@ class Imaginer:
             (:func:`keep_said_colours`): of those that show the words' hues equally, the
             likelier the class the description asks for (:func:`described_class`), the
             better. None: the generator's order.
+        kinds: A kind classifier (:mod:`perception.fruit_classifier`) that keeps draws of
+            the described kind only; None: the critic judges kinds, if there is one.
 
     Raises:
         CheckpointError: If the checkpoint is missing, corrupt or of the wrong kind.
     """
 
     def __init__(self, checkpoint: Path | None = None, expect: GanSpec | None = None,
-                 ca_scale: float = CA_SCALE, critic: FruitClassifier | None = None) -> None:
+                 ca_scale: float = CA_SCALE, critic: FruitClassifier | None = None,
+                 kinds: FruitClassifier | None = None) -> None:
         if not 0.0 <= ca_scale <= 2.0:
             raise ValueError(f"ca_scale {ca_scale}: allowed 0..2")
         self.ca_scale = ca_scale
@@ -84,6 +84,7 @@ class Imaginer:
         self.spec: GanSpec = spec_of(self.generator)
         self._encoder: TextEncoder | None = None
         self.critic = critic
+        self.kinds = kinds
 
     def _encode(self, texts: list[str]) -> torch.Tensor:
         if self._encoder is None:
@@ -92,9 +93,9 @@ class Imaginer:
             self._encoder = shared_encoder()
         return torch.from_numpy(text_codes(self._encoder, texts, self.spec.text_code))
 
-    def imagine(self, text: str, n: int, rng: np.random.Generator, pool: int | None = None,
-                paint: bool = True) -> list[NDArray[np.uint8]]:
-        """``n`` pictures of ``text``: (64, 64, 3) uint8 RGB each.
+    def imagine(self, text: str, n: int, rng: np.random.Generator, pool: int | None = None
+                ) -> list[NDArray[np.uint8]]:
+        """``n`` pictures of ``text``, as the generator draws them: (64, 64, 3) uint8 RGB each.
 
         Args:
             text: The description, e.g. "a fresh ripe orange".
@@ -103,9 +104,11 @@ class Imaginer:
             pool: Draw this many (n..64) and keep the n that the description's colour words,
                 then the critic, fit best (:func:`keep_said_colours`); None or n: keep every
                 draw. A description with nothing to choose by (no hue, and no class the
-                critic knows) draws only n, the pictures it would without a pool.
-            paint: Paint a kept picture whose object does not show the one hue the words
-                give the whole object (:func:`paint_said_colour`); False: as drawn.
+                critic knows) draws only n, the pictures it would without a pool. With a
+                kind judge (``kinds``, else the critic), a draw it takes for another kind
+                than the description's is never kept while the pool holds enough of the
+                right kind; another pool is drawn when it does not (:data:`KIND_ROUNDS`
+                pools at most, then the last pool as drawn).
 
         Raises:
             DescriptionError: If the text is empty.
@@ -120,16 +123,27 @@ class Imaginer:
         wanted = None if self.critic is None else described_class(text, self.critic.classes)
         if not said_hues(text) and wanted is None:
             pool = n  # nothing to choose by: draw only what is kept
+        from perception.command import object_of
+
+        judge = self.kinds or self.critic
+        kind = None if judge is None else object_of(text)
         drawn = self._draw(text, pool, rng)
+        if judge is not None and kind is not None:
+            right: list[NDArray[np.uint8]] = []
+            for round_ in range(KIND_ROUNDS):
+                if round_:
+                    drawn = self._draw(text, pool, rng)
+                right += [im for im, name in zip(drawn, judge.predict(drawn), strict=True)
+                          if kind_of(name) == kind]
+                if len(right) >= n:
+                    drawn = right
+                    break
+            # Else the generator cannot draw the kind: the last pool, ranked as usual.
         likelihood = None
         if self.critic is not None and wanted is not None and pool > n:
-            column = self.critic.classes.index(wanted)
-            likelihood = self.critic.probabilities(drawn)[:, column].tolist()
-        kept = keep_said_colours(drawn, text, n, likelihood=likelihood)
-        hue = said_colour(text)
-        if not paint or hue is None:
-            return kept
-        return [paint_said_colour(image, hue) for image in kept]
+            likelihood = self.critic.probabilities(drawn)[
+                :, self.critic.classes.index(wanted)].tolist()
+        return keep_said_colours(drawn, text, n, likelihood=likelihood)
 
     def _draw(self, text: str, n: int, rng: np.random.Generator) -> list[NDArray[np.uint8]]:
         embedding = self._encode([text]).expand(n, -1)
@@ -154,9 +168,9 @@ def said_hues(text: str) -> frozenset[str]:
 
 SAID_SHARE = 0.5
 """A draw with this share of its object in the hues the words name shows them; among such
-draws the critic's order stands (the generator's, without a critic), and a picture that
-shows it is not painted (:func:`paint_said_colour`). Without the bound the ranking goes on
-among draws that all show the hue, to the most extreme (the greenest, darkest) pictures. A
+draws the critic's order stands (the generator's, without a critic). Without the bound the
+ranking goes on among draws that all show the hue, to the most extreme (the greenest,
+darkest) pictures. A
 tinge covers well under half of the fruit, so draws of a tinged description stay under the
 bound and are ranked all the way."""
 
@@ -232,25 +246,6 @@ def said_colour(text: str) -> str | None:
     return next(iter(hues)) if len(hues) == 1 else None
 
 
-def paint_said_colour(image: NDArray[np.uint8], hue: str, enough: float = SAID_SHARE
-                      ) -> NDArray[np.uint8]:
-    """The picture with its object painted ``hue`` unless it already shows it.
-
-    The generator draws a kind in the colours it was trained on: a banana it never saw red
-    comes out yellow or orange-brown whatever the words say (README, Imagination), because
-    MiniLM carries kinds far more than colours (DESIGN.md). The words do say the colour, so
-    the object's pixels (:func:`perception.colours.object_mask`) whose share in ``hue`` is
-    under ``enough`` (:data:`SAID_SHARE`) get the middle of its hue band
-    (:func:`perception.colours.hue_centre`), keeping their saturation and value: the
-    generator's shape, shading and texture with the words' hue. A picture that shows the hue
-    on at least ``enough`` of its object is returned as drawn.
-    """
-    mask = object_mask(image)[0]
-    if named_share(image, frozenset({hue}), mask) >= enough:
-        return image
-    return recoloured(image, mask, hue_centre(hue))
-
-
 def grid(images: list[NDArray[np.uint8]], columns: int = 8) -> NDArray[np.uint8]:
     """Tile images (H, W, 3) into one picture, row by row."""
     if not images:
@@ -266,5 +261,5 @@ def grid(images: list[NDArray[np.uint8]], columns: int = 8) -> NDArray[np.uint8]
 
 
 __all__ = ["CheckpointError", "DescriptionError", "Imaginer", "described_class", "grid",
-           "keep_said_colours", "paint_said_colour", "said_colour", "said_hues",
+           "keep_said_colours", "said_colour", "said_hues",
            "shipped_checkpoint"]

@@ -35,8 +35,7 @@ def test_the_scoring_captions_cover_every_class_in_held_out_phrasings():
 
 def test_class_accuracy_counts_classes_and_kinds_per_picture():
     class Imaginer:  # pictures that carry their caption, as the generator drew them
-        def imagine(self, text, n, rng, paint=True):
-            assert paint is False  # the generator is measured, not the painted hue
+        def imagine(self, text, n, rng):
             return [text] * n
 
     class Classifier:  # right for apples; a banana always taken for a rotten banana

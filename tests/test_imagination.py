@@ -12,10 +12,8 @@ from perception.colours import (
     hue_centre,
     hue_name,
     named_share,
-    object_mask,
 )
 from perception.errors import CheckpointError
-from perception.fruit_classifier import FruitClassifier, SmallCNN
 from perception.gan_models import GanSpec, build
 from perception.gan_training import export_generator
 from perception.imagination import (
@@ -25,7 +23,6 @@ from perception.imagination import (
     described_class,
     grid,
     keep_said_colours,
-    paint_said_colour,
     said_colour,
     said_hues,
     shipped_checkpoint,
@@ -58,7 +55,6 @@ def test_imagine_returns_seeded_uint8_pictures(tiny_checkpoint):
 
 
 def test_the_text_code_s_spread_is_scaled(tiny_checkpoint):
-    import torch
 
     from perception.gan_models import ConditioningAugmentation
 
@@ -200,9 +196,9 @@ def test_the_draws_kept_are_those_the_colour_words_name():
 
 def test_a_pool_of_draws_is_checked_and_kept_from(tiny_checkpoint):
     imaginer = Imaginer(tiny_checkpoint)
-    images = imaginer.imagine("a green apple", 2, np.random.default_rng(0), pool=8, paint=False)
+    images = imaginer.imagine("a green apple", 2, np.random.default_rng(0), pool=8)
     assert len(images) == 2 and images[0].shape == (64, 64, 3)
-    pool = imaginer.imagine("a green apple", 8, np.random.default_rng(0), paint=False)
+    pool = imaginer.imagine("a green apple", 8, np.random.default_rng(0))
     shares = sorted((named_share(p, frozenset({"green"})) for p in pool), reverse=True)
     assert sorted(named_share(p, frozenset({"green"})) for p in images) == sorted(shares[:2])
     with pytest.raises(ValueError, match=r"pool must be 2\.\.64"):
@@ -237,37 +233,6 @@ def test_the_whole_object_s_colour_is_the_one_the_words_give_it():
     assert said_colour("the rotten banana") is None
 
 
-def test_an_object_that_does_not_show_the_said_hue_is_painted_it():
-    yellow = _disc((230, 200, 40))
-    painted = paint_said_colour(yellow, "red")
-    mask = object_mask(yellow)[0]
-    assert named_share(painted, frozenset({"red"})) > 0.95
-    assert named_share(yellow, frozenset({"red"})) == 0.0
-    np.testing.assert_array_equal(painted[~mask], yellow[~mask])  # the background as drawn
-    # The shading is the generator's: each pixel's brightest channel (HSV value) is kept.
-    np.testing.assert_allclose(painted[mask].max(axis=1), yellow[mask].max(axis=1), atol=1)
-    # A picture that already shows the hue over half its object is returned as drawn.
-    green = _disc((90, 170, 40))
-    assert paint_said_colour(green, "green") is green
-
-
-def test_the_imaginer_paints_what_its_pool_could_not_draw(tiny_checkpoint):
-    imaginer = Imaginer(tiny_checkpoint)
-    drawn = imaginer.imagine("a yellow apple", 2, np.random.default_rng(1), pool=4, paint=False)
-    painted = imaginer.imagine("a yellow apple", 2, np.random.default_rng(1), pool=4)
-    assert [named_share(x, frozenset({"yellow"})) < 0.5 for x in drawn] == [True, True]
-    for before, after in zip(drawn, painted, strict=True):
-        np.testing.assert_array_equal(after, paint_said_colour(before, "yellow"))
-        assert not np.array_equal(after, before)
-    # A tinge names part of the object: the pictures are the pool's, unpainted.
-    tinged = imaginer.imagine("an orange with a greenish tinge", 2, np.random.default_rng(1),
-                              pool=4)
-    kept = imaginer.imagine("an orange with a greenish tinge", 2, np.random.default_rng(1),
-                            pool=4, paint=False)
-    for x, y in zip(tinged, kept, strict=True):
-        np.testing.assert_array_equal(x, y)
-
-
 CLASSES = ["fresh apple", "rotten apple", "fresh banana", "rotten banana", "fresh orange",
            "rotten orange", "green apple", "green banana"]
 
@@ -296,13 +261,72 @@ def test_draws_equal_in_the_said_hues_are_ranked_by_the_critic():
         keep_said_colours(draws, "a green apple", 1, likelihood=[0.1, 0.2, 0.3])
 
 
-def test_a_critic_keeps_the_draws_likeliest_to_be_the_described_class(tiny_checkpoint):
-    torch.manual_seed(0)
-    critic = FruitClassifier(SmallCNN(len(CLASSES)).eval(), CLASSES, {})
-    drawn = Imaginer(tiny_checkpoint).imagine("the rotten banana", 8, np.random.default_rng(2))
-    kept = Imaginer(tiny_checkpoint, critic=critic).imagine(
+class _KindCritic:
+    """A critic that gives the draws of each call a kind by position: ``kinds(call)[j]``."""
+
+    classes = CLASSES
+
+    def __init__(self, kinds):
+        self.kinds, self.calls = kinds, 0
+
+    def probabilities(self, images):
+        p = np.zeros((len(images), len(CLASSES)), np.float32)
+        for j, kind in enumerate(self.kinds(self.calls)[:len(images)]):
+            p[j, CLASSES.index(f"rotten {kind}")] = 0.5 + j / 100  # later draws likelier
+            p[j, CLASSES.index(f"fresh {kind}")] = 0.4
+        self.calls += 1
+        return p
+
+    def predict(self, images):
+        return [CLASSES[k] for k in self.probabilities(images).argmax(axis=1)]
+
+
+class _ImageCritic:
+    """A critic that reads each picture: banana if its red sum is odd, rotten as it is bright."""
+
+    classes = CLASSES
+
+    @staticmethod
+    def kind(image):
+        return "banana" if int(image[..., 0].sum()) % 2 else "orange"
+
+    def probabilities(self, images):
+        p = np.zeros((len(images), len(CLASSES)), np.float32)
+        for j, image in enumerate(images):
+            p[j, CLASSES.index(f"rotten {self.kind(image)}")] = 0.5 + image.mean() / 1000
+            p[j, CLASSES.index(f"fresh {self.kind(image)}")] = 0.4
+        return p
+
+    def predict(self, images):
+        return [CLASSES[k] for k in self.probabilities(images).argmax(axis=1)]
+
+
+def test_a_critic_keeps_the_likeliest_draws_of_the_described_kind(tiny_checkpoint):
+    drawn = Imaginer(tiny_checkpoint)._draw("the rotten banana", 8, np.random.default_rng(2))
+    kept = Imaginer(tiny_checkpoint, critic=_ImageCritic()).imagine(
         "the rotten banana", 2, np.random.default_rng(2), pool=8)
-    p = critic.probabilities(drawn)[:, CLASSES.index("rotten banana")]
-    best = sorted(np.argsort(-p)[:2].tolist())
-    for i, image in zip(best, kept, strict=True):
+    bananas = [i for i, d in enumerate(drawn) if _ImageCritic.kind(d) == "banana"]
+    assert 2 <= len(bananas) < 8
+    # Of the bananas, the two likeliest to be rotten, in the order drawn.
+    best = sorted(sorted(bananas, key=lambda i: -drawn[i].mean())[:2])
+    for image, i in zip(kept, best, strict=True):
         np.testing.assert_array_equal(image, drawn[i])
+
+
+def test_a_kept_picture_is_never_of_another_kind_while_a_pool_can_give_it(tiny_checkpoint):
+    rng = np.random.default_rng(4)
+    plain = Imaginer(tiny_checkpoint)
+    first, second = (plain._draw("a reddish fresh banana", 4, rng) for _ in range(2))
+    # The first pool holds one banana, the second three: a second pool is drawn.
+    critic = _KindCritic(lambda call: ["apple", "banana", "orange", "apple"] if call == 0
+                         else ["banana", "banana", "orange", "banana"])
+    kept = Imaginer(tiny_checkpoint, critic=critic).imagine(
+        "a reddish fresh banana", 3, np.random.default_rng(4), pool=4)
+    assert critic.calls == 3 and len(kept) == 3  # two pools judged, then ranked
+    bananas = [first[1], second[0], second[1], second[3]]
+    assert all(any(np.array_equal(k, b) for b in bananas) for k in kept)
+    # A generator that never draws the kind: the last pool's likeliest, not a hang.
+    never = _KindCritic(lambda call: ["apple"] * 4)
+    kept = Imaginer(tiny_checkpoint, critic=never).imagine(
+        "a reddish fresh banana", 2, np.random.default_rng(4), pool=4)
+    assert len(kept) == 2 and never.calls == 5  # four pools judged, the last ranked
