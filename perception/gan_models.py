@@ -23,6 +23,13 @@ the replicated compressed text at 4x4.
 
 Conditioning augmentation (Zhang et al., StackGAN, 2017) samples the text code from a
 Gaussian predicted from the embedding; :func:`kl_loss` regularises it.
+
+The factorised generator (:class:`FactorisedGenerator`; FineGAN, Singh et al. 2019, and
+MixNMatch, Li et al. 2020) draws a picture in three stages with separate codes: the object's
+outline and shading from the words without their colours (the TI-GAN generator, two output
+channels), its colours from the colour words alone (:class:`AppearanceStage`), and a
+background from noise. No layer sees both a kind and a colour word, so kinds and colours
+that training never paired compose.
 """
 
 from __future__ import annotations
@@ -184,15 +191,21 @@ def kl_loss(mu: torch.Tensor, logvar: torch.Tensor) -> torch.Tensor:
 class TIGenerator(nn.Module):
     """The TI-GAN generator (see the module docstring)."""
 
-    def __init__(self, spec: GanSpec) -> None:
+    def __init__(self, spec: GanSpec, noise_dim: int | None = None, text_dim: int | None = None,
+                 out_channels: int = 3) -> None:
+        """The paper's generator, or a stage of a larger one.
+
+        ``noise_dim``, ``text_dim``: the inputs' sizes (default: the spec's); with
+        ``out_channels`` other than 3 the output is raw (no tanh).
+        """
         super().__init__()
         c = spec.channels
         self.spec = spec
-        self.ca = ConditioningAugmentation(spec.text_dim, spec.ca_dim)
+        self.ca = ConditioningAugmentation(text_dim or spec.text_dim, spec.ca_dim)
         # No BatchNorm on these two: over a batch of similar captions the text features
         # barely vary, and dividing by that spread makes the generator feed on batch
         # statistics (varied pictures in training mode, one picture in eval mode).
-        self.noise_fc = nn.Sequential(nn.Linear(spec.noise_dim, 8 * 8 * c(128)),
+        self.noise_fc = nn.Sequential(nn.Linear(noise_dim or spec.noise_dim, 8 * 8 * c(128)),
                                       nn.LeakyReLU(0.2))
         self.text_fc = nn.Sequential(nn.Linear(spec.ca_dim, 8 * 8 * c(128)), nn.LeakyReLU(0.2))
         self.stem = nn.Sequential(nn.Conv2d(2 * c(128), c(64), 3, 1, 1), nn.PReLU(c(64)))
@@ -205,7 +218,8 @@ class TIGenerator(nn.Module):
                     spec.norm2d(c_out), nn.PReLU(c_out)]
             c_in = c_out
         self.up = nn.Sequential(*ups)
-        self.out = nn.Sequential(nn.Conv2d(c_in, 3, 3, 1, 1), nn.Tanh())
+        last = nn.Conv2d(c_in, out_channels, 3, 1, 1)
+        self.out = nn.Sequential(last, nn.Tanh()) if out_channels == 3 else last
 
     def forward(self, noise: torch.Tensor, text: torch.Tensor, sample_ca: bool = True,
                 ca_scale: float = 1.0) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
@@ -226,13 +240,15 @@ class TIGenerator(nn.Module):
 class TIDiscriminator(nn.Module):
     """The TI-GAN discriminator (see the module docstring)."""
 
-    def __init__(self, spec: GanSpec, aux_classes: int = 0) -> None:
+    def __init__(self, spec: GanSpec, aux_classes: int = 0, in_channels: int = 3,
+                 text_dim: int | None = None) -> None:
         super().__init__()
         c = spec.channels
         self.text_channels = c(16)
-        self.text_proj = nn.Sequential(nn.Linear(spec.text_dim, self.text_channels),
+        self.text_proj = nn.Sequential(nn.Linear(text_dim or spec.text_dim, self.text_channels),
                                        nn.LeakyReLU(0.2))
-        self.stem = nn.Sequential(nn.Conv2d(3 + self.text_channels, c(64), 3, 1, 1, bias=False),
+        self.stem = nn.Sequential(nn.Conv2d(in_channels + self.text_channels, c(64), 3, 1, 1,
+                                            bias=False),
                                   nn.BatchNorm2d(c(64)), nn.LeakyReLU(0.2))
         widths = [c(64), c(64), c(128), c(256), c(512)]
         self.cells = nn.ModuleList(DiscResidualCell(a, b) for a, b in pairwise(widths))
@@ -310,9 +326,231 @@ class ClsDiscriminator(nn.Module):
         return self.joint(torch.cat([x, t], dim=1)).flatten()
 
 
+def shape_picture(mask: torch.Tensor, shading: torch.Tensor) -> torch.Tensor:
+    """What the shape stage's critic sees: (B, 2, H, W), the mask and the shading on it.
+
+    Both inputs are (B, 1, H, W) in [0, 1]; the output is in [-1, 1], the shading zero off
+    the object, so that the critic judges outline and shading, never the background.
+    """
+    return torch.cat([2 * mask - 1, (2 * shading - 1) * mask], dim=1)
+
+
+def relative_shading(shading: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+    """Shading over its mean on the object, halved and clipped to [0, 1] (B, 1, H, W).
+
+    How much lighter or darker each pixel is than the object as a whole, not how light the
+    object is: a yellow banana's shading is much lighter than a red apple's, and a painting
+    fed the raw luma could not make a red banana without making it pink.
+    """
+    mean = (shading * mask).sum(dim=(2, 3), keepdim=True) / (
+        mask.sum(dim=(2, 3), keepdim=True) + 1e-3)
+    return (0.5 * shading / (mean + 1e-3)).clamp(0, 1)
+
+
+def luminance(images: torch.Tensor) -> torch.Tensor:
+    """(B, 1, H, W) luma in [0, 1] of (B, 3, H, W) RGB images in [-1, 1] (BT.601)."""
+    weights = images.new_tensor([0.299, 0.587, 0.114]).view(1, 3, 1, 1)
+    return ((images + 1) / 2 * weights).sum(dim=1, keepdim=True)
+
+
+@dataclass
+class Stages:
+    """One factorised draw, stage by stage; pictures (B, C, 64, 64).
+
+    Attributes:
+        mask: The object's mask in [0, 1] (shape stage).
+        shading: Its grey shading in [0, 1] (shape stage).
+        background: The scene behind it, RGB in [-1, 1] (background stage).
+        object: The object's colours, RGB in [-1, 1] (appearance stage).
+        image: ``mask * object + (1 - mask) * background``.
+        mu, logvar: The shape stage's conditioning-augmentation Gaussian.
+    """
+
+    mask: torch.Tensor
+    shading: torch.Tensor
+    background: torch.Tensor
+    object: torch.Tensor
+    image: torch.Tensor
+    mu: torch.Tensor
+    logvar: torch.Tensor
+
+
+class BackgroundStage(nn.Module):
+    """Noise to a 64x64 background: nearest up-sampling and conv-norm-PReLU from 4x4."""
+
+    def __init__(self, spec: GanSpec, noise_dim: int) -> None:
+        super().__init__()
+        c = spec.channels
+        self.fc = nn.Sequential(nn.Linear(noise_dim, 4 * 4 * c(256)), nn.LeakyReLU(0.2))
+        layers: list[nn.Module] = []
+        c_in = c(256)
+        for c_out in (c(256), c(128), c(64), c(32)):
+            layers += [nn.Upsample(scale_factor=2, mode="nearest"),
+                       nn.Conv2d(c_in, c_out, 3, 1, 1, bias=False), spec.norm2d(c_out),
+                       nn.PReLU(c_out)]
+            c_in = c_out
+        self.net = nn.Sequential(*layers, nn.Conv2d(c_in, 3, 3, 1, 1), nn.Tanh())
+        self.side = spec.channels(256)
+
+    def forward(self, noise: torch.Tensor) -> torch.Tensor:
+        """(B, 3, 64, 64) in [-1, 1]."""
+        return self.net(self.fc(noise).view(noise.shape[0], self.side, 4, 4))
+
+
+class AppearanceStage(nn.Module):
+    """The object's colours from the appearance words, laid on the shape stage's shading.
+
+    A colour field is drawn from the appearance code and noise at 8x8, through a TI-GAN
+    residual cell with self-attention, and up-sampled; then each pixel's colour is a 1x1-conv
+    function of the field there, the shading and the mask, whose hidden layers the code
+    scales and shifts (FiLM, Perez et al. 2018). The field never sees the shape, and the
+    painting sees it only one pixel at a time, so that a colour word paints any kind's shape
+    alike. The code is the words' embedding itself, not a conditioning-augmentation draw:
+    the draw's noise drowned the words, and the painting learned one colour for every fruit.
+    """
+
+    def __init__(self, spec: GanSpec, noise_dim: int, text_dim: int) -> None:
+        super().__init__()
+        c = spec.channels
+        self.code = nn.Sequential(nn.Linear(text_dim, spec.ca_dim), nn.LeakyReLU(0.2))
+        self.fc = nn.Sequential(nn.Linear(spec.ca_dim + noise_dim, 8 * 8 * c(64)),
+                                nn.LeakyReLU(0.2))
+        self.cell = GenResidualCell(c(64), spec)
+        self.field = nn.Sequential(nn.Upsample(scale_factor=8, mode="bilinear"),
+                                   nn.Conv2d(c(64), c(32), 3, 1, 1), nn.PReLU(c(32)))
+        hidden = c(64)
+        self.paint_in = nn.Conv2d(c(32) + 2, hidden, 1)
+        self.paint_mid = nn.Conv2d(hidden, hidden, 1)
+        self.film = nn.Linear(spec.ca_dim, 4 * hidden)
+        self.paint_out = nn.Sequential(nn.Conv2d(hidden, 3, 1), nn.Tanh())
+        self.width, self.hidden = spec.channels(64), hidden
+
+    def reset_parameters(self) -> None:
+        """PyTorch's default initialisation of its layers (DCGAN's tiny one starves FiLM)."""
+        for m in self.modules():
+            if isinstance(m, nn.Conv2d | nn.Linear):
+                m.reset_parameters()
+
+    def forward(self, text: torch.Tensor, noise: torch.Tensor, shading: torch.Tensor,
+                mask: torch.Tensor) -> torch.Tensor:
+        """RGB (B, 3, 64, 64) in [-1, 1]."""
+        code = self.code(text)
+        x = self.fc(torch.cat([code, noise], dim=1)).view(noise.shape[0], self.width, 8, 8)
+        field = self.field(self.cell(x))
+        g1, b1, g2, b2 = self.film(code)[:, :, None, None].chunk(4, dim=1)
+        h = nn.functional.leaky_relu(self.paint_in(torch.cat([field, shading, mask], dim=1))
+                                     * (1 + g1) + b1, 0.2)
+        h = nn.functional.leaky_relu(self.paint_mid(h) * (1 + g2) + b2, 0.2)
+        return self.paint_out(h)
+
+
+class FactorisedGenerator(nn.Module):
+    """Background, shape and appearance stages with separate codes (FineGAN, MixNMatch).
+
+    The text input is the ``kind+colour`` code: the description without its colour words,
+    then its colour words (:func:`perception.text_encoder.text_codes`). The shape stage, the
+    TI-GAN generator with two output channels (mask and shading), reads the first half,
+    conditioning-augmented; the appearance stage reads the colour words, or, where the
+    description names no colour, the first half (a plain "fresh orange" is its kind's
+    colour); the background stage reads noise alone. The noise vector is split between the
+    stages (:data:`NOISE_SPLIT`).
+    """
+
+    NOISE_SPLIT = (0.64, 0.24)
+    """Shares of the noise vector for the shape and background stages; the rest is the
+    appearance stage's."""
+
+    def __init__(self, spec: GanSpec) -> None:
+        super().__init__()
+        if spec.text_code != "kind+colour":
+            raise ValueError(f"the factorised generator reads the kind+colour text code, not "
+                             f"{spec.text_code!r}")
+        self.spec = spec
+        n_shape = round(spec.noise_dim * self.NOISE_SPLIT[0])
+        n_back = round(spec.noise_dim * self.NOISE_SPLIT[1])
+        self.noise_split = (n_shape, n_back, spec.noise_dim - n_shape - n_back)
+        half = spec.text_dim // 2
+        self.shape = TIGenerator(spec, noise_dim=n_shape, text_dim=half, out_channels=2)
+        self.background = BackgroundStage(spec, n_back)
+        self.appearance = AppearanceStage(spec, self.noise_split[2], spec.text_dim)
+
+    def appearance_text(self, text: torch.Tensor) -> torch.Tensor:
+        """The appearance stage's input: the colour words' code, the kind's where none."""
+        kind, colour = text.chunk(2, dim=1)
+        unsaid = (colour.abs().sum(dim=1, keepdim=True) == 0).to(text.dtype)
+        return torch.cat([colour, kind * unsaid], dim=1)
+
+    def paint(self, text: torch.Tensor, noise: torch.Tensor, shading: torch.Tensor,
+              mask: torch.Tensor) -> torch.Tensor:
+        """The appearance stage alone on a given shading and mask.
+
+        Training rebuilds real pictures with it; ``noise`` is the appearance stage's share.
+        The painting reads the shading relative to its mean (:func:`relative_shading`).
+        """
+        return self.appearance(self.appearance_text(text), noise,
+                               relative_shading(shading, mask), mask)
+
+    def stages(self, noise: torch.Tensor, text: torch.Tensor, sample_ca: bool = True,
+               ca_scale: float = 1.0) -> Stages:
+        """Every stage's output for one batch."""
+        z_shape, z_back, z_look = noise.split(self.noise_split, dim=1)
+        kind = text[:, : self.spec.text_dim // 2]
+        raw, mu_s, logvar_s = self.shape(z_shape, kind, sample_ca, ca_scale)
+        mask, shading = torch.sigmoid(raw[:, :1]), torch.sigmoid(raw[:, 1:])
+        background = self.background(z_back)
+        colours = self.paint(text, z_look, shading, mask)
+        image = mask * colours + (1 - mask) * background
+        return Stages(mask, shading, background, colours, image, mu_s, logvar_s)
+
+    def forward(self, noise: torch.Tensor, text: torch.Tensor, sample_ca: bool = True,
+                ca_scale: float = 1.0) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """Images (B, 3, 64, 64) in [-1, 1], and the CA means and log-variances."""
+        s = self.stages(noise, text, sample_ca, ca_scale)
+        return s.image, s.mu, s.logvar
+
+
+class BackgroundCritic(nn.Module):
+    """An unconditional DCGAN critic of backgrounds (64x64 RGB to one logit)."""
+
+    def __init__(self, spec: GanSpec) -> None:
+        super().__init__()
+        c = spec.channels
+        layers: list[nn.Module] = []
+        c_in = 3
+        for c_out in (c(64), c(128), c(256), c(256)):
+            layers += [nn.Conv2d(c_in, c_out, 4, 2, 1), nn.LeakyReLU(0.2)]
+            c_in = c_out
+        self.net = nn.Sequential(*layers, nn.Conv2d(c_in, 1, 4))
+
+    def forward(self, image: torch.Tensor) -> torch.Tensor:
+        """(B,) logits."""
+        return self.net(image).flatten()
+
+
+class FactorisedCritics(nn.Module):
+    """The factorised generator's critics, one module (one optimiser, one state file).
+
+    ``shape``: a TI-GAN discriminator of (mask, shading) pictures (:func:`shape_picture`)
+    and the kind half of the text code, with the matching-aware loss and a class head of
+    the kind-and-freshness classes; ``background``: :class:`BackgroundCritic`. The
+    appearance stage is taught by rebuilding real pictures from their shading and mask.
+    """
+
+    def __init__(self, spec: GanSpec, aux_classes: int = 0) -> None:
+        super().__init__()
+        self.shape = TIDiscriminator(spec, aux_classes, in_channels=2,
+                                     text_dim=spec.text_dim // 2)
+        self.background = BackgroundCritic(spec)
+
+    def forward(self, image: torch.Tensor, text: torch.Tensor) -> torch.Tensor:
+        """The shape critic's logit for (shape picture, kind code) pairs."""
+        return self.shape(image, text)
+
+
 MODELS: dict[str, tuple[type[nn.Module], type[nn.Module]]] = {
     "tigan": (TIGenerator, TIDiscriminator),
     "gancls": (ClsGenerator, ClsDiscriminator),
+    "factorised": (FactorisedGenerator, FactorisedCritics),
 }
 
 
@@ -333,12 +571,15 @@ def build(spec: GanSpec, aux_classes: int = 0) -> tuple[nn.Module, nn.Module]:
             generator does not depend on it, so exported generators do not record it.
     """
     g_cls, d_cls = MODELS[spec.model]
-    if aux_classes and d_cls is not TIDiscriminator:
-        raise ValueError(f"an auxiliary class head exists for tigan only, not {spec.model}")
+    if aux_classes and d_cls is ClsDiscriminator:
+        raise ValueError(f"an auxiliary class head exists for tigan and factorised only, not "
+                         f"{spec.model}")
     generator = g_cls(spec)
-    discriminator = TIDiscriminator(spec, aux_classes) if aux_classes else d_cls(spec)
+    discriminator = d_cls(spec, aux_classes) if aux_classes else d_cls(spec)  # type: ignore[call-arg]
     for net in (generator, discriminator):
         net.apply(_init)
+    if isinstance(generator, FactorisedGenerator):
+        generator.appearance.reset_parameters()
     if spec.spectral_norm:
         _spectral_norm(discriminator)
     return generator, discriminator

@@ -58,12 +58,15 @@ class CaptionedImages:
         captions: Per image, its captions.
         classes: Per image, its class name.
         source: The folder.
+        masks: (N, 1, 64, 64) uint8 object masks (255 on the object), where every line of
+            captions.jsonl names one; else None.
     """
 
     images: torch.Tensor
     captions: list[list[str]]
     classes: list[str]
     source: Path
+    masks: torch.Tensor | None = None
 
     @property
     def class_names(self) -> list[str]:
@@ -81,7 +84,7 @@ def load_captioned_images(folder: Path, size_px: int = 64) -> CaptionedImages:
     if not index.is_file():
         raise DatasetError(f"{folder}: no captions.jsonl; make one with `imagine dataset --out "
                            f"{folder}` or give a folder with images/ and captions.jsonl")
-    images, captions, classes = [], [], []
+    images, captions, classes, masks = [], [], [], []
     for n, line in enumerate(index.read_text().splitlines(), start=1):
         if not line.strip():
             continue
@@ -99,8 +102,10 @@ def load_captioned_images(folder: Path, size_px: int = 64) -> CaptionedImages:
                 if rgb.size != (size_px, size_px):
                     rgb = rgb.resize((size_px, size_px), Image.Resampling.LANCZOS)
                 images.append(np.asarray(rgb))
+            if isinstance(row.get("mask"), str):
+                masks.append(_read_mask(folder / row["mask"], size_px))
         except (OSError, ValueError) as e:
-            raise DatasetError(f"{index}:{n}: cannot read image {rel} ({e})") from e
+            raise DatasetError(f"{index}:{n}: cannot read image {rel} or its mask ({e})") from e
         captions.append([str(c) for c in caps])
         classes.append(str(cls))
     if len(images) < 2:
@@ -108,7 +113,18 @@ def load_captioned_images(folder: Path, size_px: int = 64) -> CaptionedImages:
     if len(set(classes)) < 2:
         raise DatasetError(f"{index}: needs at least two classes for mismatched captions")
     tensor = torch.from_numpy(np.stack(images)).permute(0, 3, 1, 2).contiguous()
-    return CaptionedImages(tensor, captions, classes, folder)
+    mask_tensor = (torch.from_numpy(np.stack(masks))[:, None].contiguous()
+                   if len(masks) == len(images) else None)
+    return CaptionedImages(tensor, captions, classes, folder, mask_tensor)
+
+
+def _read_mask(path: Path, size_px: int) -> np.ndarray:
+    """(size_px, size_px) uint8 mask from a greyscale image file."""
+    with Image.open(path) as img:
+        grey = img.convert("L")
+        if grey.size != (size_px, size_px):
+            grey = grey.resize((size_px, size_px), Image.Resampling.BILINEAR)
+        return np.asarray(grey)
 
 
 @dataclass(frozen=True)
@@ -153,6 +169,9 @@ class TrainConfig:
             uniform draw). With uniform draws most mismatches differ in kind, which the
             discriminator tells from the picture alone, and few teach it the words that
             separate a rotten apple from a fresh one.
+        rebuild_weight: Weight of the factorised generator's appearance stage rebuilding
+            real pictures from their shading, mask and colour words
+            (:mod:`perception.gan_factorised_training`).
     """
 
     spec: GanSpec = field(default_factory=GanSpec)
@@ -176,6 +195,7 @@ class TrainConfig:
     keep_exports: bool = False
     ema_decay: float = 0.999
     hard_negatives: float = 0.5
+    rebuild_weight: float = 10.0
 
     def aux_classes(self, data: CaptionedImages) -> int:
         """Size of the discriminator's class head for this data (0: no head)."""
@@ -544,6 +564,10 @@ def train(data: CaptionedImages, out: Path, config: TrainConfig,
     Raises:
         CheckpointError: If ``resume`` is unusable.
     """
+    if config.spec.model == "factorised":
+        from perception.gan_factorised_training import train_factorised
+
+        return train_factorised(data, out, config, resume, report)
     run = _setup(data, out, config, resume)
     t_last = time.perf_counter()
     for step in range(run.start_step + 1, config.steps + 1):
@@ -643,6 +667,8 @@ def _info(run: _Run, step: int) -> dict[str, Any]:
             "augment_translation": config.augment_translation,
             "augment_cutout": config.augment_cutout, "ema_decay": config.ema_decay,
             "hard_negatives": config.hard_negatives, "mismatch": "any caption",
+            **({"rebuild_weight": config.rebuild_weight}
+               if config.spec.model == "factorised" else {}),
             "losses": run.losses}
 
 

@@ -16,13 +16,16 @@ import numpy as np
 from numpy.typing import NDArray
 
 EMBEDDING_DIM = 384
-TEXT_CODES = {"sentence": 1, "sentence+colour": 2}
+TEXT_CODES = {"sentence": 1, "sentence+colour": 2, "kind+colour": 2}
 """How a description becomes the generator's text input, and how many embeddings wide it is:
 ``sentence``: the description's embedding; ``sentence+colour``: that, then the embedding of
 its colour words alone (:func:`colour_words`; zeros when it names none). MiniLM separates
 kinds far more than colours (DESIGN.md), so in one sentence embedding a colour word never
 seen with a kind ("an orange with a greenish tinge") moves the vector little; the second part
-carries the colour words on their own, where "greenish" lies near "green"."""
+carries the colour words on their own, where "greenish" lies near "green".
+``kind+colour``: the embedding of the description without its colour words
+(:func:`kind_words`), then that of the colour words: the factorised generator's shape stage
+reads the first, its appearance stage the second, so that no input ties a colour to a kind."""
 
 
 class TextEncoderError(RuntimeError):
@@ -82,6 +85,17 @@ def colour_words(text: str) -> str:
     return " ".join(w for w in words_of(text) if w in COLOUR_WORDS)
 
 
+def kind_words(text: str) -> str:
+    """``text`` without its colour words (:func:`colour_words`), in order.
+
+    "a fresh red round apple" -> "a fresh round apple"; "an orange with a greenish tinge"
+    -> "an orange with a tinge".
+    """
+    from perception.command import COLOUR_WORDS, words_of
+
+    return " ".join(w for w in words_of(text) if w not in COLOUR_WORDS)
+
+
 def text_dim(code: str) -> int:
     """Width of the generator's text input for a text code (see :data:`TEXT_CODES`)."""
     if code not in TEXT_CODES:
@@ -92,7 +106,7 @@ def text_dim(code: str) -> int:
 def text_codes(encoder: TextEncoder, texts: Sequence[str], code: str) -> NDArray[np.float32]:
     """(N, text_dim(code)) float32: the generator's text input for each text."""
     width = text_dim(code)
-    sentences = encoder.encode(texts)
+    sentences = encoder.encode([kind_words(t) for t in texts] if code == "kind+colour" else texts)
     if code == "sentence":
         return sentences
     colours = np.zeros((len(texts), EMBEDDING_DIM), dtype=np.float32)

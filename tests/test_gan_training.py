@@ -175,3 +175,83 @@ def test_hard_mismatches_come_from_the_nearest_class():
     assert 0.2 < far.float().mean().item() < 0.3  # half uniform, of which half is class 2
     with pytest.raises(ValueError, match="must be in"):
         MismatchSampler(labels, embeddings, counts, hard_share=1.5)
+
+
+@pytest.fixture(scope="module")
+def masked_data(tmp_path_factory):
+    """Discs and bars with their masks: two kinds in two colours each, one pair left out."""
+    folder = tmp_path_factory.mktemp("masked")
+    (folder / "images").mkdir()
+    (folder / "masks").mkdir()
+    rows = []
+    yy, xx = np.mgrid[:64, :64]
+    shapes = {"apple": (xx - 32) ** 2 + (yy - 32) ** 2 < 14 ** 2,
+              "banana": (abs(xx - 32) < 24) & (abs(yy - 32) < 6)}
+    colours = {"red": (200, 30, 30), "green": (30, 200, 30)}
+    pairs = [("fresh apple", "apple", "red"), ("green apple", "apple", "green"),
+             ("green banana", "banana", "green")]
+    for i in range(9):
+        name, kind, colour = pairs[i % 3]
+        pixels = np.full((64, 64, 3), 90 + 5 * i, np.uint8)
+        pixels[shapes[kind]] = colours[colour]
+        Image.fromarray(pixels).save(folder / "images" / f"{i}.png")
+        Image.fromarray(shapes[kind].astype(np.uint8) * 255).save(folder / "masks" / f"{i}.png")
+        rows.append({"path": f"images/{i}.png", "mask": f"masks/{i}.png",
+                     "captions": [f"a {colour} {kind}", f"one {colour} {kind}"], "class": name})
+    (folder / "captions.jsonl").write_text("".join(json.dumps(r) + "\n" for r in rows))
+    return load_captioned_images(folder)
+
+
+def _factorised_config(steps):
+    from perception.text_encoder import text_dim
+
+    spec = GanSpec("factorised", width=0.0625, text_code="kind+colour",
+                   text_dim=text_dim("kind+colour"))
+    return TrainConfig(spec=spec, steps=steps, batch=4, sample_every=2, checkpoint_every=2,
+                       bf16=False)
+
+
+def test_masks_are_read_beside_their_images(masked_data, tiny_data):
+    assert masked_data.masks is not None and masked_data.masks.shape == (9, 1, 64, 64)
+    assert masked_data.masks[0, 0, 32, 32] == 255 and masked_data.masks[0, 0, 0, 0] == 0
+    assert tiny_data.masks is None  # a set without masks still loads
+
+
+def test_the_factorised_generator_trains_exports_and_resumes(masked_data, tmp_path):
+    out = tmp_path / "f.safetensors"
+    seen = []
+    info = train(masked_data, out, _factorised_config(2),
+                 report=lambda s, n, losses: seen.append(losses))
+    assert {"rebuild", "g_class", "d"} <= set(seen[-1]) and info["rebuild_weight"] == 10.0
+    generator, loaded = load_generator(out)
+    assert loaded["spec"]["model"] == "factorised" and not generator.training
+    steps = []
+    train(masked_data, out, _factorised_config(3), resume=tmp_path / "f.state.safetensors",
+          report=lambda s, n, losses: steps.append(s))
+    assert steps == [3]
+
+
+def test_the_appearance_stage_learns_colour_words_apart_from_kinds(masked_data, tmp_path):
+    """Rebuilding real pictures alone teaches "red" on a bar it never saw red."""
+    import dataclasses as dc
+
+    from perception.gan_models import luminance
+    from perception.text_encoder import shared_encoder, text_codes
+
+    config = dc.replace(_factorised_config(60), lr=1e-3, sample_every=1000,
+                        checkpoint_every=1000, ema_decay=0.0)
+    out = tmp_path / "c.safetensors"
+    train(masked_data, out, config)
+    generator, _ = load_generator(out)
+    bar = masked_data.masks[2:3].float() / 255  # a banana's outline
+    text = torch.from_numpy(text_codes(shared_encoder(), ["a red banana"], "kind+colour"))
+    grey = luminance(masked_data.images[2:3].float() / 127.5 - 1)
+    with torch.inference_mode():
+        painted = generator.paint(text, torch.zeros(1, generator.noise_split[2]), grey, bar)
+    on = painted[0][:, bar[0, 0] > 0.5].mean(dim=1)
+    assert on[0] > on[1] + 0.2  # more red than green where the bar is
+
+
+def test_the_factorised_generator_needs_masks(tiny_data, tmp_path):
+    with pytest.raises(DatasetError, match="object mask"):
+        train(tiny_data, tmp_path / "x.safetensors", _factorised_config(1))
