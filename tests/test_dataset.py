@@ -8,6 +8,7 @@ from perception.errors import DatasetError
 from perception.gan_training import load_captioned_images
 from sim_world.dataset import (
     HELD_OUT,
+    HELD_OUT_HUES,
     RECOLOURED_CLASSES,
     RECOLOURS,
     TINGED_CLASSES,
@@ -17,6 +18,7 @@ from sim_world.dataset import (
     captions_for,
     frame_fruit,
     heldout_captions,
+    heldout_pair_captions,
     mesh_points,
     projected_box,
     render_dataset,
@@ -86,11 +88,30 @@ def test_render_a_small_set_in_the_documented_format(tmp_path):
         img = np.asarray(Image.open(tmp_path / r["path"]))
         assert img.shape == (64, 64, 3) and img.std() > 5
         assert r["attributes"]["kind"] in r["captions"][0]
+        # The mask covers the fruit: its pixels are the picture's coloured ones.
+        mask = np.asarray(Image.open(tmp_path / r["mask"])) > 127
+        assert mask.shape == (64, 64) and 0.01 < mask.mean() < 0.7
+        spread = img.astype(int).max(axis=2) - img.astype(int).min(axis=2)
+        assert spread[mask].mean() > 2 * spread[~mask].mean()  # fruit saturated, backdrop muted
     meta = json.loads((tmp_path / "dataset.json").read_text())
     assert meta["images"] == 4 and ["orange", "greenish"] in meta["held_out"]
     data = load_captioned_images(tmp_path)
     assert data.images.shape == (4, 3, 64, 64) and data.class_names == ["fresh apple",
                                                                         "green banana"]
+    assert data.masks is not None and data.masks.shape == (4, 1, 64, 64)
+
+
+def test_the_held_out_pairs_are_phrased_as_no_training_caption_is():
+    assert set(HELD_OUT_HUES) == set(HELD_OUT)
+    trained = {c for name, (kind, variant) in TRAINING_CLASSES.items() for draw in range(20)
+               for c in captions_for(attributes_for(kind, variant, 1.0,
+                                                    np.random.default_rng(draw)))}
+    for kind, variant in HELD_OUT:
+        captions = heldout_pair_captions(kind, variant)
+        assert len(captions) == 16 and all(kind in c for c in captions)
+        assert not set(captions) & trained
+    assert "an orange with a greenish tinge" in heldout_pair_captions("orange", "greenish")
+    assert "a yellow apple" in heldout_pair_captions("apple", "yellow")
 
 
 def test_a_projected_framing_set_says_so_and_an_unknown_framing_is_refused(tmp_path):

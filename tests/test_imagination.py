@@ -11,9 +11,11 @@ from perception.colours import (
     dominant_colours,
     hue_centre,
     hue_name,
+    imagined_colour_share,
     named_share,
 )
 from perception.errors import CheckpointError
+from perception.fruit_classifier import FruitClassifier, SmallCNN
 from perception.gan_models import GanSpec, build
 from perception.gan_training import export_generator
 from perception.imagination import (
@@ -137,6 +139,45 @@ def test_colour_words_are_the_description_s_colours_and_never_the_fruit():
     assert colour_words("a fresh ripe orange") == ""
     assert colour_words("a vivid orange orange with pitted skin") == "vivid"
     assert colour_words("A crisp, sunny yellow banana") == "sunny yellow"
+
+
+def test_the_kind_code_is_the_description_without_its_colour_words():
+    from perception.text_encoder import EMBEDDING_DIM, kind_words, shared_encoder, text_codes
+
+    assert kind_words("an orange with a greenish tinge") == "an orange with a tinge"
+    assert kind_words("A fresh red round apple") == "a fresh round apple"
+    encoder = shared_encoder()
+    codes = text_codes(encoder, ["a reddish fresh banana", "a fresh banana"], "kind+colour")
+    # Both say the same kind; only the first says a colour.
+    np.testing.assert_array_equal(codes[0, :EMBEDDING_DIM], codes[1, :EMBEDDING_DIM])
+    np.testing.assert_array_equal(codes[0, EMBEDDING_DIM:], encoder.encode(["reddish"])[0])
+    assert not codes[1, EMBEDDING_DIM:].any()
+
+
+def test_an_imagined_colour_is_judged_in_the_tile_s_centre_on_coloured_pixels():
+    tile = np.full((64, 64, 3), 128, np.uint8)  # grey: not coloured
+    tile[16:48, 16:32] = (40, 170, 40)  # green, hue 120
+    tile[16:48, 32:48] = (230, 140, 20)  # orange, hue 32
+    tile[:8] = (200, 20, 20)  # red, but outside the centre
+    assert imagined_colour_share(tile, "green") == pytest.approx(0.5)
+    assert imagined_colour_share(tile, "red") == 0.0
+    assert imagined_colour_share(np.full((64, 64, 3), 128, np.uint8), "green") == 0.0
+    with pytest.raises(ValueError, match="unknown hue 'blue'"):
+        imagined_colour_share(tile, "blue")
+
+
+def test_a_kind_classifier_is_blind_to_colour():
+    from perception.fruit_classifier import grey
+
+    torch.manual_seed(0)
+    kinds = FruitClassifier(SmallCNN(3).eval(), ["apple", "banana", "orange"],
+                            {"input": "grey", "labels": "kind"})
+    rng = np.random.default_rng(0)
+    image = rng.integers(0, 255, (64, 64, 3), dtype=np.uint8)
+    as_grey = (grey(torch.from_numpy(image).permute(2, 0, 1)[None].float())[0]
+               .permute(1, 2, 0).round().clamp(0, 255).byte().numpy())
+    np.testing.assert_allclose(kinds.probabilities([image]), kinds.probabilities([as_grey]),
+                               atol=2e-3)
 
 
 def test_the_colour_code_is_the_sentence_then_its_colour_words(tmp_path):
