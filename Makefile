@@ -34,7 +34,7 @@ system-packages:
 		$$SUDO apt-get update -q && $$SUDO apt-get install -y -q $$missing; fi
 
 demo: venv
-	$(BIN)/imagine fetch "get me a fresh ripe orange from the kitchen" --snapshots final --out $(DEMO_OUT)
+	$(BIN)/imagine fetch "get me a fresh ripe orange from the kitchen" --snapshots final --out $(DEMO_OUT) --force
 	@echo "run folder: $(DEMO_OUT)/"
 
 lint: venv

@@ -289,20 +289,61 @@ def _fetch_input(args: argparse.Namespace) -> tuple[Any, Path]:
     if args.view is not None and not 0 <= args.view <= 65535:
         raise UsageError(f"imagine fetch: --view {args.view}: a port is 0 to 65535 (0: any "
                          "free one)")
+    if args.seed is not None and args.seed < 0:
+        raise UsageError(f"imagine fetch: --seed {args.seed}: a seed is 0 or more")
     scenario = load_scenario(args.scenario)
     if args.seed is not None:
         scenario = scenario.with_seed(args.seed)
     if args.audio:
-        audio = Path(args.audio)
-        if not audio.is_file():
-            raise UsageError(f"imagine fetch: --audio {audio}: no such file")
-        scenario = dataclasses.replace(scenario, command_audio=audio, command_text=None)
-    elif args.text:
+        scenario = dataclasses.replace(scenario, command_audio=Path(args.audio),
+                                       command_text=None)
+    elif args.text is not None:
         scenario = scenario.with_command(args.text)
     if scenario.command_text is None and scenario.command_audio is None:
         raise UsageError("imagine fetch: give a COMMAND, --audio WAV, or a scenario with one")
+    _check_command(scenario)
     out = Path(args.out) if args.out else Path("runs") / f"fetch-{scenario.name}-{scenario.seed}"
+    _clear_run_folder(out, args.force)
     return scenario, out
+
+
+RUN_FILES = ("events.jsonl", "summary.json", "tree.json")
+"""Files only a run folder holds: a folder with none of them is never cleared."""
+
+
+def _clear_run_folder(out: Path, force: bool) -> None:
+    """Refuse a folder that holds anything, unless ``force`` and it is a run folder."""
+    import shutil
+
+    if out.exists() and not out.is_dir():
+        raise UsageError(f"imagine fetch: --out {out} is a file; give a folder")
+    if not out.is_dir() or not any(out.iterdir()):
+        return
+    if not force:
+        raise UsageError(f"imagine fetch: {out} already holds a run; give --force to clear it "
+                         "first, or another --out")
+    if not any((out / name).exists() for name in RUN_FILES):
+        raise UsageError(f"imagine fetch: {out} is not empty and holds no run "
+                         f"({', '.join(RUN_FILES)}); it is not cleared even with --force")
+    shutil.rmtree(out)
+
+
+def _check_command(scenario: Any) -> None:
+    """Refuse a command the mission could not act on before any work starts."""
+    from perception.command import CommandError, parse_command
+
+    if scenario.command_audio is not None:
+        from perception.speech import AudioError, read_wav
+
+        try:
+            read_wav(scenario.command_audio)
+        except AudioError as e:
+            raise UsageError(f"imagine fetch: --audio {e}") from e
+        return
+    try:
+        parse_command(scenario.command_text, scenario.layout.room_aliases)
+    except CommandError as e:
+        raise UsageError(f"imagine fetch: {e}") from e
 
 
 def _cmd_replay(args: argparse.Namespace) -> int:
@@ -412,7 +453,10 @@ def _add_fetch_parser(sub: argparse._SubParsersAction[_Parser]) -> None:
     p.add_argument("--snapshots", choices=("final", "change", "every", "none"), default="final",
                    help="final: the path that ran, at the end; change: the whole tree "
                         "whenever a status changes; every: every tick")
-    p.add_argument("--out", help="run folder (default: runs/fetch-SCENARIO-SEED)")
+    p.add_argument("--out", help="run folder (default: runs/fetch-SCENARIO-SEED); one that "
+                   "already holds a run is refused unless --force")
+    p.add_argument("--force", action="store_true", help="clear a run folder that already "
+                   "holds a run before this one writes there")
     p.add_argument("--unicode", action="store_true", help="unicode tree snapshots")
     p.add_argument("--gui", action="store_true", help="open the pybullet GUI (needs a display)")
     p.add_argument("--view", type=int, metavar="PORT", help="serve a live web view of the run "

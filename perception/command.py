@@ -126,6 +126,15 @@ def _singular(word: str) -> str:
     return word
 
 
+MAX_COMMAND_CHARS = 500
+"""Longer commands are refused (DESIGN.md, "Precise meanings")."""
+
+
+def rooms_named(words: list[str], rooms: Mapping[str, str]) -> set[str]:
+    """Every canonical room that some room name or alias in ``words`` names."""
+    return {canonical for alias, canonical in rooms.items() if _find(words, words_of(alias)) >= 0}
+
+
 def find_room(words: list[str], rooms: Mapping[str, str]) -> tuple[str, int, int] | None:
     """The canonical room, and the word span it takes, of the longest room phrase in words."""
     best: tuple[str, int, int] | None = None
@@ -173,15 +182,22 @@ def parse_command(text: str, rooms: Mapping[str, str]) -> Command:
         The command.
 
     Raises:
-        CommandError: No room, an unknown room, or no object word; the message lists what
-            is known.
+        CommandError: An empty or over-long command, no room, an unknown room, two rooms,
+            or no object word; the message lists what is known.
     """
+    if len(text) > MAX_COMMAND_CHARS:
+        raise CommandError(f"the command is {len(text)} characters long; say it in at most "
+                           f"{MAX_COMMAND_CHARS}")
     words = words_of(text)
     known_rooms = ", ".join(sorted(set(rooms.values())))
     if not words:
         raise CommandError("the command is empty; say e.g. 'get me a red apple from the "
                            f"kitchen' (rooms: {known_rooms})")
     found = find_room(words, rooms)
+    named = rooms_named(words, rooms)
+    if len(named) > 1:
+        raise CommandError(f"{text!r} names {len(named)} rooms ({', '.join(sorted(named))}); "
+                           "say one room to search")
     if found is None:
         after = [words[i + 1:] for i, w in enumerate(words) if w in ROOM_PREPOSITIONS]
         tail = [w for w in (after[-1] if after else []) if w not in (*ARTICLES, "please")]

@@ -126,17 +126,25 @@ def command_grammar(rooms: Iterable[str]) -> str:
     return "\n".join(rules) + "\n"
 
 
+MAX_AUDIO_S = 30.0
+"""Longer recordings are refused before recognition (DESIGN.md, "Precise meanings")."""
+
+
 def read_wav(path: Path) -> np.ndarray:
     """A WAV file as 16 kHz mono int16, padded with silence at both ends.
 
     Raises:
-        AudioError: Missing, not a WAV, not 16-bit PCM, empty, or silence only.
+        AudioError: Missing, not a WAV, not 16-bit PCM, cut off mid-sample, longer than
+            :data:`MAX_AUDIO_S`, empty, or silence only.
     """
     if not path.is_file():
         raise AudioError(f"{path}: no such audio file")
     try:
         with wave.open(str(path), "rb") as w:
             channels, width, rate = w.getnchannels(), w.getsampwidth(), w.getframerate()
+            if rate > 0 and w.getnframes() / rate > MAX_AUDIO_S:
+                raise AudioError(f"{path}: {w.getnframes() / rate:.0f} s of audio; a command "
+                                 f"is at most {MAX_AUDIO_S:.0f} s")
             frames = w.readframes(w.getnframes())
     except (wave.Error, EOFError) as e:
         why = f" ({e})" if str(e) else ""
@@ -146,6 +154,9 @@ def read_wav(path: Path) -> np.ndarray:
                          "(e.g. `sox in.wav -b 16 out.wav`)")
     if not 8000 <= rate <= 192000:
         raise AudioError(f"{path}: sample rate {rate} Hz; allowed 8000..192000")
+    if len(frames) % (width * channels):
+        raise AudioError(f"{path}: the file ends in the middle of a sample (cut off?); "
+                         "record or copy it again")
     samples = np.frombuffer(frames, dtype="<i2").astype(np.float32) / 32768.0
     if samples.size < channels:
         raise AudioError(f"{path}: the file holds no audio")

@@ -157,3 +157,79 @@ def test_scene_lists_what_a_scenario_holds(capsys):
                for line in lines)
     assert any("on the kitchen table" in line for line in lines)
     assert lines[-1] == "expected: object [0]"
+
+
+def _one_error(capsys, *words):
+    captured = capsys.readouterr()
+    assert captured.out == "" and captured.err.count("\n") == 1, captured
+    assert "Traceback" not in captured.err
+    for word in words:
+        assert word in captured.err, captured.err
+    return captured.err
+
+
+@pytest.mark.parametrize(("command", "says"), [
+    ("", "empty"),
+    ("   ", "empty"),
+    ("bring the apple from the kitchen or the bedroom", "2 rooms"),
+    ("get me an apple from the attic", "unknown room"),
+    ("get me a spoon from the kitchen", "no object"),
+    ("get me an apple from the kitchen " + "please " * 80, "at most 500"),
+])
+def test_fetch_refuses_a_command_it_could_not_act_on_before_any_work(capsys, tmp_path,
+                                                                       command, says):
+    assert main(["fetch", command, "--out", str(tmp_path / "run")]) == 2
+    _one_error(capsys, says)
+    assert not (tmp_path / "run").exists()
+
+
+def test_fetch_refuses_a_negative_seed(capsys):
+    assert main(["fetch", "get me an apple from the hall", "--seed", "-1"]) == 2
+    _one_error(capsys, "--seed -1")
+
+
+def _wav(path, seconds, cut=False):
+    import wave
+
+    samples = (np.sin(np.arange(int(16000 * seconds)) / 5) * 8000).astype("<i2").tobytes()
+    with wave.open(str(path), "wb") as w:
+        w.setnchannels(1)
+        w.setsampwidth(2)
+        w.setframerate(16000)
+        w.writeframes(samples)
+    if cut:
+        data = path.read_bytes()
+        path.write_bytes(data[:-1])  # the last sample's second byte gone
+    return path
+
+
+@pytest.mark.parametrize(("seconds", "cut", "says"), [
+    (1.0, True, "middle of a sample"),
+    (31.0, False, "at most 30 s"),
+])
+def test_fetch_refuses_audio_it_could_not_hear_before_any_work(capsys, tmp_path, seconds, cut,
+                                                                says):
+    wav = _wav(tmp_path / "a.wav", seconds, cut)
+    assert main(["fetch", "--audio", str(wav), "--out", str(tmp_path / "run")]) == 2
+    _one_error(capsys, says)
+
+
+def test_fetch_refuses_an_old_run_folder_unless_forced_and_clears_only_a_run(capsys, tmp_path):
+    from executive import cli
+
+    old = tmp_path / "old"
+    old.mkdir()
+    (old / "summary.json").write_text("{}")
+    (old / "camera.gif").write_text("old")
+    assert main(["fetch", "get me an apple from the hall", "--out", str(old)]) == 2
+    _one_error(capsys, "--force")
+    other = tmp_path / "notes"
+    other.mkdir()
+    (other / "mine.txt").write_text("keep me")
+    assert main(["fetch", "get me an apple from the hall", "--out", str(other), "--force"]) == 2
+    _one_error(capsys, "holds no run")
+    assert (other / "mine.txt").read_text() == "keep me"
+    # With --force a run folder is cleared before the mission starts.
+    _, out = cli._fetch_input(cli.build_parser().parse_args(
+        ["fetch", "get me an apple from the hall", "--out", str(old), "--force"]))
+    assert out == old and not old.exists()

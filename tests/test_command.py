@@ -43,11 +43,17 @@ def test_the_commands_of_the_issue(text, room, description, action):
     ("get me an apple from the garage", r"unknown room 'garage'.*known rooms: bedroom"),
     ("get me something from the kitchen", r"no object .*known objects: apple, orange, banana"),
     ("   ", r"the command is empty"),
+    ("an apple from the kitchen or the bedroom", r"names 2 rooms \(bedroom, kitchen\); say one"),
+    ("an apple from the hall" + "!" * 500, r"522 characters long; say it in at most 500"),
 ])
 def test_bad_commands_say_what_is_known(text, message):
     with pytest.raises(CommandError, match=message) as caught:
         parse_command(text, ROOMS)
     assert "\n" not in str(caught.value)
+
+
+def test_two_names_of_one_room_are_one_room():
+    assert parse_command("an apple from the lounge, the living room", ROOMS).room == "living room"
 
 
 def _cased(text, flips):
