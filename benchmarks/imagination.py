@@ -1,4 +1,4 @@
-"""Imagination figures on this machine: speed and quality of the shipped TI-GAN.
+"""Imagination figures on this machine: speed and quality of the shipped generator.
 
 Prints, as one JSON object on its last line:
 - ``imagine_1_ms``, ``imagine_8_ms``: median time of ``Imaginer.imagine`` for 1 and 8
@@ -118,7 +118,7 @@ def main() -> None:
     parser.add_argument("--data", default=None, help="a rendered set whose held-out split "
                         "the classifier is scored on (default: render a small one here)")
     parser.add_argument("--classifier", default=None, help="default: the shipped classifier")
-    parser.add_argument("--checkpoint", default=None, help="default: the shipped TI-GAN")
+    parser.add_argument("--checkpoint", default=None, help="default: the shipped generator")
     args = parser.parse_args()
     imaginer = Imaginer(Path(args.checkpoint) if args.checkpoint else None)
     rng = np.random.default_rng(0)

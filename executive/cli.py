@@ -176,8 +176,7 @@ def _cmd_picture(args: argparse.Namespace) -> int:
     import numpy as np
     from PIL import Image
 
-    from executive.services import shipped_classifier, shipped_kind_classifier
-    from perception.fruit_classifier import FruitClassifier
+    from executive.services import shipped_imaginer
     from perception.imagination import DescriptionError, Imaginer, check_description, grid
 
     out = Path(args.out)
@@ -193,9 +192,7 @@ def _cmd_picture(args: argparse.Namespace) -> int:
     except DescriptionError as e:
         raise UsageError(f"imagine picture: {e}") from e
     checkpoint = Path(args.checkpoint) if args.checkpoint else None
-    imaginer = (Imaginer(checkpoint) if args.as_drawn else Imaginer(
-        checkpoint, critic=FruitClassifier.load(shipped_classifier()),
-        kinds=FruitClassifier.load(shipped_kind_classifier())))
+    imaginer = Imaginer(checkpoint) if args.as_drawn else shipped_imaginer(checkpoint)
     images = imaginer.imagine(text, args.n, np.random.default_rng(args.seed), pool=args.pool)
     out.parent.mkdir(parents=True, exist_ok=True)
     picture = Image.fromarray(grid(images, columns=min(8, args.n)))
@@ -514,8 +511,9 @@ def _add_picture_parser(sub: argparse._SubParsersAction[_Parser]) -> None:
     p.add_argument("--pool", type=int, metavar="N", help="draw N and keep the -n that the "
                    "description's colour words, then the classifier, fit best, as a mission "
                    "does (default: keep every draw)")
-    p.add_argument("--as-drawn", action="store_true", help="every draw as it comes: no "
-                   "classifier keeping the described kind and ranking the pool")
+    p.add_argument("--as-drawn", action="store_true", help="the generator's pictures as it "
+                   "draws them: no classifier keeping the kind or ranking the pool, no hue "
+                   "painted on the TI-GAN's")
     p.add_argument("--checkpoint", help="a generator .safetensors (default: the shipped one)")
     p.set_defaults(run=_cmd_picture)
 
@@ -623,7 +621,7 @@ def _add_evaluate_parser(sub: argparse._SubParsersAction[_Parser]) -> None:
     p.add_argument("--imagine-pool", type=int, metavar="N", help="the imagination robot "
                    "draws N pictures and keeps the 4 its description's colour words fit best "
                    "(4: keeps every draw; default: the tree's)")
-    p.add_argument("--gan-scores", metavar="GANCLS", help="also score the shipped TI-GAN "
+    p.add_argument("--gan-scores", metavar="GANCLS", help="also score the shipped generator "
                    "against this GAN-CLS generator (the paper's Table 2)")
     p.add_argument("--data", default="runs/dataset", help="captioned renders for the GAN "
                    "scores' real images (default: runs/dataset)")

@@ -411,7 +411,7 @@ class EvaluateOptions:
         threshold: The imagination robot's match threshold (None: its default).
         first_match: Search turns stop at their first match (see :class:`RunSpec`).
         imagine_pool: Pictures the imagination robot draws (see :class:`RunSpec`).
-        gancls: A GAN-CLS generator to score against the shipped TI-GAN (the paper's
+        gancls: A GAN-CLS generator to score against the shipped generator (the paper's
             Table 2), or None to skip the GAN scores.
         data_dir: The captioned renders the GAN scores' real images come from.
     """
@@ -490,7 +490,7 @@ def write_gan_scores(out_dir: Path, gancls: Path, data_dir: Path) -> Path:
     from perception.gan_scores import gan_scores
     from sim_world.dataset import heldout_caption_set
 
-    scores = gan_scores({"TI-GAN (shipped)": None, "GAN-CLS": gancls}, heldout_caption_set(),
+    scores = gan_scores({"shipped generator": None, "GAN-CLS": gancls}, heldout_caption_set(),
                         data_dir, shipped_classifier())
     path = out_dir / "gan_scores.json"
     path.write_text(json.dumps(scores, indent=2) + "\n")

@@ -65,10 +65,20 @@ def shipped_kind_classifier() -> Path:
     return shipped_checkpoint().with_name("kind_classifier.safetensors")
 
 
-def shipped_imaginer() -> Imaginer:
-    """The shipped generator with the shipped classifiers as its critic and kind judge."""
-    return Imaginer(critic=FruitClassifier.load(shipped_classifier()),
-                    kinds=FruitClassifier.load(shipped_kind_classifier()))
+def shipped_imaginer(checkpoint: Path | None = None) -> Imaginer:
+    """A generator (default: the shipped one) as a mission uses it.
+
+    The shipped classifier ranks its draws. The factorised generator draws unseen kind and
+    colour pairs itself, and the kind classifier keeps only draws of the described kind; the
+    TI-GAN cannot, and the colour words' hue is painted on its pictures
+    (perception.imagination.paint_said_colour).
+    """
+    imaginer = Imaginer(checkpoint, critic=FruitClassifier.load(shipped_classifier()))
+    if imaginer.spec.model == "factorised":
+        imaginer.kinds = FruitClassifier.load(shipped_kind_classifier())
+    else:
+        imaginer.paint = True
+    return imaginer
 
 
 def load_services(layout: HouseLayout, audio: bool = False) -> Services:

@@ -86,7 +86,7 @@ def frechet_distance(a: NDArray[np.float32], b: NDArray[np.float32]) -> float:
 
 def gan_scores(generators: dict[str, Path | None], captions: list[str], data_dir: Path,
                classifier_path: Path, per_caption: int = 8) -> dict[str, Any]:
-    """Scores of each named generator (None: the shipped TI-GAN), and of the real renders.
+    """Scores of each named generator (None: the shipped generator), and of the real renders.
 
     Args:
         generators: Name to exported generator.

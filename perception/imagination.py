@@ -16,7 +16,7 @@ import numpy as np
 import torch
 from numpy.typing import NDArray
 
-from perception.colours import WORD_HUES, named_share
+from perception.colours import WORD_HUES, hue_centre, named_share, object_mask, recoloured
 from perception.errors import CheckpointError
 from perception.fruit_classifier import FruitClassifier, kind_of
 from perception.gan_models import GanSpec, spec_of
@@ -31,7 +31,7 @@ class DescriptionError(ValueError):
 
 
 def shipped_checkpoint() -> Path:
-    """The trained TI-GAN that ships inside the package."""
+    """The trained generator a mission uses, shipped inside the package (the TI-GAN)."""
     return Path(str(resources.files("perception") / "checkpoints" / SHIPPED_CHECKPOINT))
 
 
@@ -58,7 +58,7 @@ class Imaginer:
     """Draws pictures of descriptions with a trained generator.
 
     Args:
-        checkpoint: A generator checkpoint (default: the shipped TI-GAN).
+        checkpoint: A generator checkpoint (default: the shipped one).
         expect: If given, the checkpoint must be this architecture and width.
         ca_scale: See :data:`CA_SCALE`.
         critic: A classifier of the training classes that ranks a pool's draws
@@ -66,7 +66,10 @@ class Imaginer:
             likelier the class the description asks for (:func:`described_class`), the
             better. None: the generator's order.
         kinds: A kind classifier (:mod:`perception.fruit_classifier`) that keeps draws of
-            the described kind only; None: the critic judges kinds, if there is one.
+            the described kind only; None: every kind is kept.
+        paint: Paint a kept picture whose object does not show the one hue the words give
+            the whole object (:func:`paint_said_colour`): the rule a generator that cannot
+            draw unseen pairs (the TI-GAN) needs, never the factorised generator's.
 
     Raises:
         CheckpointError: If the checkpoint is missing, corrupt or of the wrong kind.
@@ -74,7 +77,7 @@ class Imaginer:
 
     def __init__(self, checkpoint: Path | None = None, expect: GanSpec | None = None,
                  ca_scale: float = CA_SCALE, critic: FruitClassifier | None = None,
-                 kinds: FruitClassifier | None = None) -> None:
+                 kinds: FruitClassifier | None = None, paint: bool = False) -> None:
         if not 0.0 <= ca_scale <= 2.0:
             raise ValueError(f"ca_scale {ca_scale}: allowed 0..2")
         self.ca_scale = ca_scale
@@ -85,6 +88,7 @@ class Imaginer:
         self._encoder: TextEncoder | None = None
         self.critic = critic
         self.kinds = kinds
+        self.paint = paint
 
     def _encode(self, texts: list[str]) -> torch.Tensor:
         if self._encoder is None:
@@ -105,7 +109,7 @@ class Imaginer:
                 then the critic, fit best (:func:`keep_said_colours`); None or n: keep every
                 draw. A description with nothing to choose by (no hue, and no class the
                 critic knows) draws only n, the pictures it would without a pool. With a
-                kind judge (``kinds``, else the critic), a draw it takes for another kind
+                kind judge (``kinds``), a draw it takes for another kind
                 than the description's is never kept while the pool holds enough of the
                 right kind; another pool is drawn when it does not (:data:`KIND_ROUNDS`
                 pools at most, then the last pool as drawn).
@@ -125,7 +129,7 @@ class Imaginer:
             pool = n  # nothing to choose by: draw only what is kept
         from perception.command import object_of
 
-        judge = self.kinds or self.critic
+        judge = self.kinds
         kind = None if judge is None else object_of(text)
         drawn = self._draw(text, pool, rng)
         if judge is not None and kind is not None:
@@ -143,7 +147,9 @@ class Imaginer:
         if self.critic is not None and wanted is not None and pool > n:
             likelihood = self.critic.probabilities(drawn)[
                 :, self.critic.classes.index(wanted)].tolist()
-        return keep_said_colours(drawn, text, n, likelihood=likelihood)
+        kept = keep_said_colours(drawn, text, n, likelihood=likelihood)
+        hue = said_colour(text) if self.paint else None
+        return kept if hue is None else [paint_said_colour(image, hue) for image in kept]
 
     def _draw(self, text: str, n: int, rng: np.random.Generator) -> list[NDArray[np.uint8]]:
         embedding = self._encode([text]).expand(n, -1)
@@ -168,9 +174,9 @@ def said_hues(text: str) -> frozenset[str]:
 
 SAID_SHARE = 0.5
 """A draw with this share of its object in the hues the words name shows them; among such
-draws the critic's order stands (the generator's, without a critic). Without the bound the
-ranking goes on among draws that all show the hue, to the most extreme (the greenest,
-darkest) pictures. A
+draws the critic's order stands (the generator's, without a critic), and a picture that
+shows it is not painted (:func:`paint_said_colour`). Without the bound the ranking goes on
+among draws that all show the hue, to the most extreme (the greenest, darkest) pictures. A
 tinge covers well under half of the fruit, so draws of a tinged description stay under the
 bound and are ranked all the way."""
 
@@ -246,6 +252,24 @@ def said_colour(text: str) -> str | None:
     return next(iter(hues)) if len(hues) == 1 else None
 
 
+def paint_said_colour(image: NDArray[np.uint8], hue: str, enough: float = SAID_SHARE
+                      ) -> NDArray[np.uint8]:
+    """The picture with its object painted ``hue`` unless it already shows it.
+
+    The TI-GAN draws a kind in the colours it was trained on: a banana it never saw red comes
+    out yellow or orange-brown whatever the words say, because MiniLM carries kinds far more
+    than colours (DESIGN.md). This rule gives the object's pixels
+    (:func:`perception.colours.object_mask`), where under ``enough`` (:data:`SAID_SHARE`) of
+    them show ``hue``, the middle of its hue band (:func:`perception.colours.hue_centre`),
+    keeping their saturation and value. A picture that shows the hue on at least ``enough``
+    of its object is returned as drawn.
+    """
+    mask = object_mask(image)[0]
+    if named_share(image, frozenset({hue}), mask) >= enough:
+        return image
+    return recoloured(image, mask, hue_centre(hue))
+
+
 def grid(images: list[NDArray[np.uint8]], columns: int = 8) -> NDArray[np.uint8]:
     """Tile images (H, W, 3) into one picture, row by row."""
     if not images:
@@ -261,5 +285,5 @@ def grid(images: list[NDArray[np.uint8]], columns: int = 8) -> NDArray[np.uint8]
 
 
 __all__ = ["CheckpointError", "DescriptionError", "Imaginer", "described_class", "grid",
-           "keep_said_colours", "said_colour", "said_hues",
+           "keep_said_colours", "paint_said_colour", "said_colour", "said_hues",
            "shipped_checkpoint"]

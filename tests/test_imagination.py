@@ -13,6 +13,7 @@ from perception.colours import (
     hue_name,
     imagined_colour_share,
     named_share,
+    object_mask,
 )
 from perception.errors import CheckpointError
 from perception.fruit_classifier import FruitClassifier, SmallCNN
@@ -25,6 +26,7 @@ from perception.imagination import (
     described_class,
     grid,
     keep_said_colours,
+    paint_said_colour,
     said_colour,
     said_hues,
     shipped_checkpoint,
@@ -121,6 +123,19 @@ def test_the_shipped_checkpoint_describes_itself_and_imagines():
     assert imaginer.spec.width == info["spec"]["width"]
     images = imaginer.imagine("a green apple", 2, np.random.default_rng(0))
     assert images[0].std() > 5  # a picture, not a flat field
+
+
+def test_the_factorised_generator_ships_beside_and_is_used_without_the_painter():
+    from executive.services import shipped_imaginer
+
+    path = shipped_checkpoint().with_name("factorised.safetensors")
+    info = json.loads(path.with_suffix(".json").read_text())
+    assert info["spec"]["model"] == "factorised" and info["train_minutes"] <= 90
+    factorised = shipped_imaginer(path)
+    assert factorised.kinds is not None and not factorised.paint
+    assert factorised.imagine("a red banana", 2, np.random.default_rng(0))[0].std() > 5
+    tigan = shipped_imaginer()
+    assert tigan.kinds is None and tigan.paint  # the TI-GAN draws no unseen pair itself
 
 
 def test_dominant_colours_leave_the_background_out():
@@ -274,6 +289,37 @@ def test_the_whole_object_s_colour_is_the_one_the_words_give_it():
     assert said_colour("the rotten banana") is None
 
 
+def test_an_object_that_does_not_show_the_said_hue_is_painted_it():
+    yellow = _disc((230, 200, 40))
+    painted = paint_said_colour(yellow, "red")
+    mask = object_mask(yellow)[0]
+    assert named_share(painted, frozenset({"red"})) > 0.95
+    assert named_share(yellow, frozenset({"red"})) == 0.0
+    np.testing.assert_array_equal(painted[~mask], yellow[~mask])  # the background as drawn
+    # The shading is the generator's: each pixel's brightest channel (HSV value) is kept.
+    np.testing.assert_allclose(painted[mask].max(axis=1), yellow[mask].max(axis=1), atol=1)
+    # A picture that already shows the hue over half its object is returned as drawn.
+    green = _disc((90, 170, 40))
+    assert paint_said_colour(green, "green") is green
+
+
+def test_the_imaginer_paints_what_its_pool_could_not_draw(tiny_checkpoint):
+    imaginer, painter = Imaginer(tiny_checkpoint), Imaginer(tiny_checkpoint, paint=True)
+    drawn = imaginer.imagine("a yellow apple", 2, np.random.default_rng(1), pool=4)
+    painted = painter.imagine("a yellow apple", 2, np.random.default_rng(1), pool=4)
+    assert [named_share(x, frozenset({"yellow"})) < 0.5 for x in drawn] == [True, True]
+    for before, after in zip(drawn, painted, strict=True):
+        np.testing.assert_array_equal(after, paint_said_colour(before, "yellow"))
+        assert not np.array_equal(after, before)
+    # A tinge names part of the object: the pictures are the pool's, unpainted.
+    tinged = painter.imagine("an orange with a greenish tinge", 2, np.random.default_rng(1),
+                             pool=4)
+    kept = imaginer.imagine("an orange with a greenish tinge", 2, np.random.default_rng(1),
+                            pool=4)
+    for x, y in zip(tinged, kept, strict=True):
+        np.testing.assert_array_equal(x, y)
+
+
 CLASSES = ["fresh apple", "rotten apple", "fresh banana", "rotten banana", "fresh orange",
            "rotten orange", "green apple", "green banana"]
 
@@ -344,7 +390,7 @@ class _ImageCritic:
 
 def test_a_critic_keeps_the_likeliest_draws_of_the_described_kind(tiny_checkpoint):
     drawn = Imaginer(tiny_checkpoint)._draw("the rotten banana", 8, np.random.default_rng(2))
-    kept = Imaginer(tiny_checkpoint, critic=_ImageCritic()).imagine(
+    kept = Imaginer(tiny_checkpoint, critic=_ImageCritic(), kinds=_ImageCritic()).imagine(
         "the rotten banana", 2, np.random.default_rng(2), pool=8)
     bananas = [i for i, d in enumerate(drawn) if _ImageCritic.kind(d) == "banana"]
     assert 2 <= len(bananas) < 8
@@ -361,13 +407,13 @@ def test_a_kept_picture_is_never_of_another_kind_while_a_pool_can_give_it(tiny_c
     # The first pool holds one banana, the second three: a second pool is drawn.
     critic = _KindCritic(lambda call: ["apple", "banana", "orange", "apple"] if call == 0
                          else ["banana", "banana", "orange", "banana"])
-    kept = Imaginer(tiny_checkpoint, critic=critic).imagine(
+    kept = Imaginer(tiny_checkpoint, critic=critic, kinds=critic).imagine(
         "a reddish fresh banana", 3, np.random.default_rng(4), pool=4)
     assert critic.calls == 3 and len(kept) == 3  # two pools judged, then ranked
     bananas = [first[1], second[0], second[1], second[3]]
     assert all(any(np.array_equal(k, b) for b in bananas) for k in kept)
     # A generator that never draws the kind: the last pool's likeliest, not a hang.
     never = _KindCritic(lambda call: ["apple"] * 4)
-    kept = Imaginer(tiny_checkpoint, critic=never).imagine(
+    kept = Imaginer(tiny_checkpoint, critic=never, kinds=never).imagine(
         "a reddish fresh banana", 2, np.random.default_rng(4), pool=4)
     assert len(kept) == 2 and never.calls == 5  # four pools judged, the last ranked
