@@ -1,7 +1,7 @@
 """GAN scores (the paper's Table 2) with our backbones: our generators against GAN-CLS.
 
 Prints, as one JSON object on its last line, perception.gan_scores.gan_scores for the shipped
-generator (factorised), the paper's TI-GAN (the earlier shipped checkpoint) and a GAN-CLS
+TI-GAN, the factorised generator shipped beside it, and a GAN-CLS
 trained with the same budget (`imagine train --model gancls --steps 3000 --batch 32 --data
 DIR --out FILE`; ``--gancls`` names FILE; left out, with a note, where the file is missing),
 and the real renders' own row. Not comparable with the paper's Inception-v3 numbers (see the
@@ -28,12 +28,15 @@ from sim_world.dataset import heldout_caption_set  # noqa: E402
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--tigan", default=str(shipped_checkpoint().with_name(
-        "tigan.safetensors")), help="default: the TI-GAN shipped beside the generator")
+    parser.add_argument("--factorised", default=str(shipped_checkpoint().with_name(
+        "factorised.safetensors")), help="default: the factorised generator shipped beside "
+        "the TI-GAN")
+    parser.add_argument("--tigan", default=None, help="default: the shipped TI-GAN")
     parser.add_argument("--gancls", default="runs/train_cls7/gancls.safetensors")
     parser.add_argument("--data", default="runs/dataset")
     args = parser.parse_args()
-    generators: dict[str, Path | None] = {"factorised": None, "tigan": Path(args.tigan)}
+    generators: dict[str, Path | None] = {"factorised": Path(args.factorised),
+                                          "tigan": Path(args.tigan) if args.tigan else None}
     missing = [name for name, path in (("gancls", Path(args.gancls)),) if not path.is_file()]
     if not missing:
         generators["gancls"] = Path(args.gancls)

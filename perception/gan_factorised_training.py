@@ -30,7 +30,15 @@ import torch
 import torch.nn.functional as F
 
 from perception.errors import DatasetError
-from perception.gan_models import build, kl_loss, luminance, shape_picture
+from perception.gan_models import (
+    FactorisedCritics,
+    FactorisedGenerator,
+    Stages,
+    build,
+    kl_loss,
+    luminance,
+    shape_picture,
+)
 from perception.gan_training import (
     CaptionedImages,
     MismatchSampler,
@@ -124,15 +132,18 @@ def _setup(data: CaptionedImages, out: Path, config: TrainConfig, resume: Path |
     shapes = [shape_class(c) for c in data.classes]
     names = list(dict.fromkeys(shapes))
     generator, critics = build(config.spec, len(names) if config.aux_weight > 0 else 0)
+    assert isinstance(generator, FactorisedGenerator)
     # The appearance stage learns a regression, at a higher rate than the adversarial stages.
     painting = {id(p) for p in generator.appearance.parameters()}
-    opt_g = torch.optim.Adam(
-        [{"params": [p for p in generator.parameters() if id(p) not in painting]},
-         {"params": list(generator.appearance.parameters()),
-          "lr": config.lr * APPEARANCE_LR_FACTOR}], config.lr, betas=(config.beta1, 0.999))
+    groups: list[dict[str, Any]] = [
+        {"params": [p for p in generator.parameters() if id(p) not in painting]},
+        {"params": list(generator.appearance.parameters()),
+         "lr": config.lr * APPEARANCE_LR_FACTOR}]
+    opt_g = torch.optim.Adam(groups, config.lr, betas=(config.beta1, 0.999))
     opt_d = torch.optim.Adam(critics.parameters(), config.lr_d or config.lr,
                              betas=(config.beta1, 0.999))
-    start_step, elapsed, saved_average = 0, 0.0, {}
+    start_step, elapsed = 0, 0.0
+    saved_average: dict[str, torch.Tensor] = {}
     if resume is not None:
         start_step, elapsed, saved_average = _resume(resume, config, generator, critics,
                                                      opt_g, opt_d)
@@ -176,6 +187,14 @@ def _draw(run: _Run) -> _Draw:
                  torch.from_numpy(feed.labels[idx]))
 
 
+def _networks(run: _Run) -> tuple[FactorisedGenerator, FactorisedCritics]:
+    """The run's generator and critics, as the factorised classes they are."""
+    generator, critics = run.nets.generator, run.nets.discriminator
+    assert isinstance(generator, FactorisedGenerator)
+    assert isinstance(critics, FactorisedCritics)
+    return generator, critics
+
+
 def _step(run: _Run, step: int) -> dict[str, float]:
     """One update of the critics and one of the generator, then the moving average's."""
     config, nets, feed = run.config, run.nets, run.feed
@@ -183,9 +202,9 @@ def _step(run: _Run, step: int) -> dict[str, float]:
     half = config.spec.text_dim // 2
     kind_right, kind_wrong = b.right[:, :half], b.wrong[:, :half]
     real_shape = shape_picture(b.mask, luminance(b.real))
-    critics = nets.discriminator
+    generator, critics = _networks(run)
     with torch.autocast("cpu", dtype=torch.bfloat16, enabled=config.bf16):
-        fake = nets.generator.stages(b.noise, b.right, sample_ca=config.augment_text)
+        fake = generator.stages(b.noise, b.right, sample_ca=config.augment_text)
         fake_shape = shape_picture(fake.mask, fake.shading)
         d_real, c_real = critics.shape.score(real_shape, kind_right)
         d_wrong, _ = critics.shape.score(real_shape, kind_wrong)
@@ -211,11 +230,11 @@ def _step(run: _Run, step: int) -> dict[str, float]:
             "d_fake": round(torch.sigmoid(d_fake.float()).mean().item(), 3)}
 
 
-def _update_generator(run: _Run, b: _Draw, fake: Any, kind_right: torch.Tensor
+def _update_generator(run: _Run, b: _Draw, fake: Stages, kind_right: torch.Tensor
                       ) -> dict[str, float]:
     """The generator's update: shape and background adversarially, appearance by rebuilding."""
     config, nets, feed = run.config, run.nets, run.feed
-    critics, generator = nets.discriminator, nets.generator
+    generator, critics = _networks(run)
     bce = F.binary_cross_entropy_with_logits
     z_look = b.noise[:, -generator.noise_split[2]:]
     with torch.autocast("cpu", dtype=torch.bfloat16, enabled=config.bf16):
@@ -240,10 +259,10 @@ def _update_generator(run: _Run, b: _Draw, fake: Any, kind_right: torch.Tensor
     return out
 
 
-def _mode_seeking_loss(run: _Run, b: _Draw, fake: Any, kind_right: torch.Tensor
+def _mode_seeking_loss(run: _Run, b: _Draw, fake: Stages, kind_right: torch.Tensor
                        ) -> torch.Tensor:
     """MSGAN's term on the shape stage: a second noise should give another outline."""
-    config, generator = run.config, run.nets.generator
+    config, (generator, _) = run.config, _networks(run)
     n_shape = generator.noise_split[0]
     noise2 = torch.randn(run.feed.batch, n_shape)
     with torch.autocast("cpu", dtype=torch.bfloat16, enabled=config.bf16):

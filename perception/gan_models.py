@@ -575,7 +575,7 @@ def build(spec: GanSpec, aux_classes: int = 0) -> tuple[nn.Module, nn.Module]:
         raise ValueError(f"an auxiliary class head exists for tigan and factorised only, not "
                          f"{spec.model}")
     generator = g_cls(spec)
-    discriminator = d_cls(spec, aux_classes) if aux_classes else d_cls(spec)  # type: ignore[call-arg]
+    discriminator = d_cls(spec, aux_classes) if aux_classes else d_cls(spec)
     for net in (generator, discriminator):
         net.apply(_init)
     if isinstance(generator, FactorisedGenerator):
