@@ -184,6 +184,8 @@ def _cmd_picture(args: argparse.Namespace) -> int:
         raise UsageError(f"imagine picture: --out {out} must end in .png")
     if not 1 <= args.n <= 64:
         raise UsageError(f"imagine picture: -n {args.n}: allowed 1..64")
+    if not 1 <= args.scale <= 16:
+        raise UsageError(f"imagine picture: --scale {args.scale}: allowed 1..16")
     if args.pool is not None and not args.n <= args.pool <= 64:
         raise UsageError(f"imagine picture: --pool {args.pool}: allowed {args.n}..64 (at "
                          f"least the -n {args.n} pictures kept)")
@@ -383,11 +385,15 @@ def _cmd_tree(args: argparse.Namespace) -> int:
 
 
 def _cmd_evaluate(args: argparse.Namespace) -> int:
+    import math
 
     from executive.evaluate import EvaluateOptions, EvaluationError, evaluate, plan_of
 
     if args.workers is not None and args.workers < 1:
         raise UsageError(f"imagine evaluate: --workers {args.workers}: need 1 or more")
+    if not (math.isfinite(args.timeout_s) and args.timeout_s > 0):
+        raise UsageError(f"imagine evaluate: --timeout-s {args.timeout_s}: give a number of "
+                         "seconds above 0")
     detectors = DETECTORS if args.detector == "both" else (args.detector,)
     options = EvaluateOptions(tuple(args.suites), Path(args.out), seeds=args.seeds,
                               seed_offset=args.seed_offset, workers=args.workers,

@@ -233,3 +233,15 @@ def test_fetch_refuses_an_old_run_folder_unless_forced_and_clears_only_a_run(cap
     _, out = cli._fetch_input(cli.build_parser().parse_args(
         ["fetch", "get me an apple from the hall", "--out", str(old), "--force"]))
     assert out == old and not old.exists()
+
+
+@pytest.mark.parametrize("value", ["0", "-5", "nan", "inf"])
+def test_evaluate_refuses_a_timeout_that_is_no_time(capsys, tmp_path, value):
+    assert main(["evaluate", "absent", "--timeout-s", value, "--out", str(tmp_path / "e")]) == 2
+    _one_error(capsys, "--timeout-s")
+
+
+@pytest.mark.parametrize("scale", ["0", "-1", "17"])
+def test_picture_refuses_a_scale_out_of_range(capsys, tmp_path, scale):
+    assert main(["picture", "an apple", "--scale", scale, "--out", str(tmp_path / "a.png")]) == 2
+    _one_error(capsys, "--scale")
