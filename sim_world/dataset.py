@@ -440,6 +440,15 @@ class FruitStudio:
         """
         return self.shoot_with_mask(rng, size_px, supersample, framing)[0]
 
+    def _backdrop(self, rng: np.random.Generator) -> None:
+        """Muted floor and wall (a grey with a mild tint), as in photographs of fruit."""
+        floor = np.clip(rng.uniform(0.3, 0.9) + rng.normal(0, 0.06, 3), 0, 1)
+        wall = np.clip(rng.uniform(0.4, 0.95) + rng.normal(0, 0.05, 3), 0, 1)
+        self._p.changeVisualShape(self._floor, -1, rgbaColor=[*floor, 1])
+        self._p.changeVisualShape(self._wall, -1, rgbaColor=[*wall, 1])
+        self._p.resetBasePositionAndOrientation(self._wall, [0, rng.uniform(0.3, 1.2), 0],
+                                                [0, 0, 0, 1])
+
     def shoot_with_mask(self, rng: np.random.Generator, size_px: int, supersample: int = 2,
                         framing: str = "sphere") -> tuple[np.ndarray, np.ndarray]:
         """:meth:`shoot`, and the fruit's mask.
@@ -452,12 +461,7 @@ class FruitStudio:
         yaw = rng.uniform(-math.pi, math.pi)
         p.resetBasePositionAndOrientation(self._body, [0, 0, self._half[2]],
                                           p.getQuaternionFromEuler([0, 0, yaw]))
-        # Muted backgrounds (a grey with a mild tint), as in photographs of fruit on tables.
-        floor = np.clip(rng.uniform(0.3, 0.9) + rng.normal(0, 0.06, 3), 0, 1)
-        wall = np.clip(rng.uniform(0.4, 0.95) + rng.normal(0, 0.05, 3), 0, 1)
-        p.changeVisualShape(self._floor, -1, rgbaColor=[*floor, 1])
-        p.changeVisualShape(self._wall, -1, rgbaColor=[*wall, 1])
-        p.resetBasePositionAndOrientation(self._wall, [0, rng.uniform(0.3, 1.2), 0], [0, 0, 0, 1])
+        self._backdrop(rng)
         fov = 40.0
         if framing == "elongated":
             framing = "projected" if max(self._half) >= ELONGATED * min(self._half) else "sphere"
