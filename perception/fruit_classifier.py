@@ -28,6 +28,7 @@ from safetensors.torch import load_file, save_file
 from torch import nn
 
 from perception.errors import CheckpointError
+from perception.gan_models import luminance
 from perception.gan_training import CaptionedImages
 
 FORMAT = "robot-can-imagine/classifier/v1"
@@ -53,9 +54,8 @@ class SmallCNN(nn.Module):
 
 
 def grey(x: torch.Tensor) -> torch.Tensor:
-    """RGB batches (B, 3, H, W) as their BT.601 luma in all three channels."""
-    weights = x.new_tensor([0.299, 0.587, 0.114]).view(1, 3, 1, 1)
-    return (x * weights).sum(dim=1, keepdim=True).expand(-1, 3, -1, -1).contiguous()
+    """RGB batches (B, 3, H, W) in [-1, 1] as their luma in all three channels, in [-1, 1]."""
+    return (2 * luminance(x) - 1).expand(-1, 3, -1, -1).contiguous()
 
 
 def kind_of(name: str) -> str:
