@@ -18,7 +18,6 @@ Training states, exports, samples and resuming are those of :mod:`perception.gan
 
 from __future__ import annotations
 
-import copy
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -49,8 +48,9 @@ from perception.gan_training import (
     _Feed,
     _info,
     _Networks,
-    _resume,
     _Run,
+    _start,
+    moving_average,
     update_average,
 )
 
@@ -83,8 +83,8 @@ def inpainted_backgrounds(images: torch.Tensor, masks: torch.Tensor) -> torch.Te
 class _FactorisedFeed(_Feed):
     """The feed, with what the stages learn from besides the pictures."""
 
-    masks: torch.Tensor | None = None  # (N, 1, H, W) in [0, 1]
-    backgrounds: torch.Tensor | None = None  # (N, 3, H, W) in [-1, 1]
+    masks: torch.Tensor  # (N, 1, H, W) in [0, 1]
+    backgrounds: torch.Tensor  # (N, 3, H, W) in [-1, 1]
 
 
 @dataclass
@@ -128,7 +128,6 @@ def train_factorised(data: CaptionedImages, out: Path, config: TrainConfig,
 
 def _setup(data: CaptionedImages, out: Path, config: TrainConfig, resume: Path | None) -> _Run:
     torch.manual_seed(config.seed)
-    rng = np.random.default_rng(config.seed)
     shapes = [shape_class(c) for c in data.classes]
     names = list(dict.fromkeys(shapes))
     generator, critics = build(config.spec, len(names) if config.aux_weight > 0 else 0)
@@ -142,17 +141,10 @@ def _setup(data: CaptionedImages, out: Path, config: TrainConfig, resume: Path |
     opt_g = torch.optim.Adam(groups, config.lr, betas=(config.beta1, 0.999))
     opt_d = torch.optim.Adam(critics.parameters(), config.lr_d or config.lr,
                              betas=(config.beta1, 0.999))
-    start_step, elapsed = 0, 0.0
-    saved_average: dict[str, torch.Tensor] = {}
-    if resume is not None:
-        start_step, elapsed, saved_average = _resume(resume, config, generator, critics,
+    rng, start_step, elapsed, saved_average = _start(config, resume, generator, critics,
                                                      opt_g, opt_d)
-        rng = np.random.default_rng([config.seed, start_step])
-        torch.manual_seed(config.seed + start_step)
-    average = copy.deepcopy(generator) if config.ema_decay > 0 else None
-    if average is not None and saved_average:
-        average.load_state_dict(saved_average)
-    nets = _Networks(generator, critics, opt_g, opt_d, average, len(names))
+    nets = _Networks(generator, critics, opt_g, opt_d,
+                     moving_average(generator, config, saved_average), len(names))
     return _Run(config, data, out, nets, _feed(data, out, config, shapes, names), rng,
                 start_step, elapsed)
 
@@ -172,14 +164,12 @@ def _feed(data: CaptionedImages, out: Path, config: TrainConfig, shapes: list[st
     return _FactorisedFeed(
         embeddings, labels, mismatches, data.images.float().div(127.5).sub(1.0),
         embeddings[firsts, 0], samples_dir, batch, torch.ones(batch), torch.zeros(batch),
-        masks=data.masks.float().div(255.0),
-        backgrounds=inpainted_backgrounds(data.images, data.masks))
+        data.masks.float().div(255.0), inpainted_backgrounds(data.images, data.masks))
 
 
 def _draw(run: _Run) -> _Draw:
     feed = run.feed
     assert isinstance(feed, _FactorisedFeed)
-    assert feed.masks is not None and feed.backgrounds is not None
     idx = run.rng.choice(len(feed.images), size=feed.batch, replace=False)
     return _Draw(feed.mismatches.captions(idx, run.rng), feed.mismatches.draw(idx, run.rng),
                  feed.images[idx], feed.masks[idx], feed.backgrounds[idx],

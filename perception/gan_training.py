@@ -586,29 +586,50 @@ def _setup(data: CaptionedImages, out: Path, config: TrainConfig,
            resume: Path | None) -> _Run:
     """Seed, build (or resume) the networks, and lay out the data and the samples folder."""
     torch.manual_seed(config.seed)
-    rng = np.random.default_rng(config.seed)
     aux_classes = config.aux_classes(data)
     generator, discriminator = build(config.spec, aux_classes)
     opt_g = torch.optim.Adam(generator.parameters(), config.lr, betas=(config.beta1, 0.999))
     opt_d = torch.optim.Adam(discriminator.parameters(), config.lr_d or config.lr,
                              betas=(config.beta1, 0.999))
-    start_step, elapsed = 0, 0.0
-    saved_average: dict[str, torch.Tensor] = {}
-    if resume is not None:
-        start_step, elapsed, saved_average = _resume(resume, config, generator, discriminator,
+    rng, start_step, elapsed, saved_average = _start(config, resume, generator, discriminator,
                                                      opt_g, opt_d)
-        rng = np.random.default_rng([config.seed, start_step])
-        torch.manual_seed(config.seed + start_step)
     if config.channels_last:
         generator = generator.to(memory_format=torch.channels_last)  # type: ignore[call-overload]
         discriminator = discriminator.to(  # type: ignore[call-overload]
             memory_format=torch.channels_last)
-    # The exported generator: a moving average of the trained weights (or the weights).
-    average = copy.deepcopy(generator) if config.ema_decay > 0 else None
-    if average is not None and resume is not None and saved_average:
-        average.load_state_dict(saved_average)
-    nets = _Networks(generator, discriminator, opt_g, opt_d, average, aux_classes)
+    nets = _Networks(generator, discriminator, opt_g, opt_d,
+                     moving_average(generator, config, saved_average), aux_classes)
     return _Run(config, data, out, nets, _feed(data, out, config), rng, start_step, elapsed)
+
+
+def _start(config: TrainConfig, resume: Path | None, generator: torch.nn.Module,
+           discriminator: torch.nn.Module, opt_g: torch.optim.Optimizer,
+           opt_d: torch.optim.Optimizer
+           ) -> tuple[np.random.Generator, int, float, dict[str, torch.Tensor]]:
+    """Seed a fresh training, or resume one into the networks and optimisers.
+
+    Returns:
+        (the random generator, steps done, training seconds so far, the saved moving
+        average's tensors; empty when starting afresh).
+    """
+    if resume is None:
+        return np.random.default_rng(config.seed), 0, 0.0, {}
+    start_step, elapsed, saved_average = _resume(resume, config, generator, discriminator,
+                                                 opt_g, opt_d)
+    torch.manual_seed(config.seed + start_step)
+    return np.random.default_rng([config.seed, start_step]), start_step, elapsed, saved_average
+
+
+def moving_average(generator: torch.nn.Module, config: TrainConfig,
+                   saved: dict[str, torch.Tensor]) -> torch.nn.Module | None:
+    """The exported generator: a moving average of the trained weights, or None (the weights).
+
+    It carries on from ``saved`` when a resumed training had one.
+    """
+    average = copy.deepcopy(generator) if config.ema_decay > 0 else None
+    if average is not None and saved:
+        average.load_state_dict(saved)
+    return average
 
 
 def _resume(resume: Path, config: TrainConfig, generator: torch.nn.Module,
