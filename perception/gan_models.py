@@ -405,8 +405,8 @@ class AppearanceStage(nn.Module):
     function of the field there, the shading and the mask, whose hidden layers the code
     scales and shifts (FiLM, Perez et al. 2018). The field never sees the shape, and the
     painting sees it only one pixel at a time, so that a colour word paints any kind's shape
-    alike. The code is the words' embedding itself, not a conditioning-augmentation draw:
-    the draw's noise drowned the words, and the painting learned one colour for every fruit.
+    alike. The code is the words' embedding itself, not a conditioning-augmentation draw,
+    whose noise drowns the words (docs/experiment-log.md, the factorised generator).
     """
 
     def __init__(self, spec: GanSpec, noise_dim: int, text_dim: int) -> None:
