@@ -22,21 +22,22 @@ sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__)
 
 from executive.services import shipped_classifier  # noqa: E402
 from perception.gan_scores import gan_scores  # noqa: E402
-from perception.imagination import shipped_checkpoint  # noqa: E402
+from perception.imagination import shipped_tigan  # noqa: E402
 from sim_world.dataset import heldout_caption_set  # noqa: E402
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--factorised", default=str(shipped_checkpoint().with_name(
-        "factorised.safetensors")), help="default: the factorised generator shipped beside "
-        "the TI-GAN")
-    parser.add_argument("--tigan", default=None, help="default: the shipped TI-GAN")
+    parser.add_argument("--factorised", default=None, help="default: the shipped (factorised) "
+                        "generator")
+    parser.add_argument("--tigan", default=str(shipped_tigan()), help="default: the TI-GAN "
+                        "shipped beside it, its shape stage")
     parser.add_argument("--gancls", default="runs/train_cls7/gancls.safetensors")
     parser.add_argument("--data", default="runs/dataset")
     args = parser.parse_args()
-    generators: dict[str, Path | None] = {"factorised": Path(args.factorised),
-                                          "tigan": Path(args.tigan) if args.tigan else None}
+    generators: dict[str, Path | None] = {
+        "factorised": Path(args.factorised) if args.factorised else None,
+        "tigan": Path(args.tigan)}
     missing = [name for name, path in (("gancls", Path(args.gancls)),) if not path.is_file()]
     if not missing:
         generators["gancls"] = Path(args.gancls)

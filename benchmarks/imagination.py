@@ -15,8 +15,13 @@ Prints, as one JSON object on its last line:
   banana, yellow apple; sim_world.dataset.HELD_OUT), of the median share per picture of its
   coloured pixels in the pair's hue band (DESIGN.md, "Imagined colour"), over 16 phrasings x
   32 draws each, as the generator draws them (no pool, no critic); ``heldout_pairs`` per
-  pair; ``heldout_kind_accuracy``: the share of those draws the classifier gives the pair's
-  kind.
+  pair; ``heldout_kind_accuracy``: the share of those draws the fruit classifier gives the
+  pair's kind; ``heldout_kind_accuracy_grey``: the same by the kind classifier (grey
+  pictures, blind to colour); ``heldout_shape_kind_accuracy``: the fruit classifier's kind
+  on the pictures the factorised generator's shape stage drew them on (the draws
+  themselves for another generator); ``heldout_real``: real renders of the pairs, each
+  classifier's kind accuracy on them (what it can be trusted with) and each pair's hue
+  share (the world's own greenish orange is yellow-orange, not green).
 - ``train_minutes``: from the checkpoint's sidecar.
 
     .venv/bin/python benchmarks/imagination.py [--data runs/dataset] [--checkpoint FILE]
@@ -37,9 +42,9 @@ import numpy as np
 # benchmarks/sim_world.py would shadow the sim_world package: drop this folder from the path.
 sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__).parent.resolve()]
 
-from executive.services import shipped_classifier  # noqa: E402
+from executive.services import shipped_classifier, shipped_kind_classifier  # noqa: E402
 from perception.colours import dominant_colours, hue_name, imagined_colour_share  # noqa: E402
-from perception.fruit_classifier import FruitClassifier, split  # noqa: E402
+from perception.fruit_classifier import FruitClassifier, kind_of, split  # noqa: E402
 from perception.gan_scores import class_accuracy  # noqa: E402
 from perception.gan_training import load_captioned_images  # noqa: E402
 from perception.imagination import Imaginer  # noqa: E402
@@ -53,6 +58,7 @@ from sim_world.dataset import (  # noqa: E402
 )
 
 HELD_OUT_DRAWS = 32
+HELD_OUT_REAL = 24
 REAL_PER_CLASS = 40
 REAL_SEED = 1000  # no training set is rendered with it
 
@@ -79,22 +85,55 @@ def _hue(images) -> tuple[float, str]:
     return round(median, 1), max(set(words), key=words.count)
 
 
-def heldout_figures(imaginer: Imaginer, classifier: FruitClassifier) -> dict:
-    """The held-out pairs' hue shares and kind accuracy, as drawn."""
+def heldout_figures(imaginer: Imaginer, grey: FruitClassifier,
+                    classifier: FruitClassifier) -> dict:
+    """The held-out pairs' hue shares and kinds, as drawn."""
     rng = np.random.default_rng(2)
-    pairs, kinds_right, pictures = {}, 0, 0
+    pairs, right, right_grey, right_shape, pictures = {}, 0, 0, 0, 0
     for (kind, variant), hue in HELD_OUT_HUES.items():
-        images = [im for text in heldout_pair_captions(kind, variant)
-                  for im in imaginer.imagine(text, HELD_OUT_DRAWS, rng)]
+        images, shapes = [], []
+        for text in heldout_pair_captions(kind, variant):
+            drawn, shown = imaginer.draw_with_shapes(text, HELD_OUT_DRAWS, rng)
+            images += drawn
+            shapes += shown
         shares = [imagined_colour_share(im, hue) for im in images]
-        right = sum(label.split()[-1] == kind for label in classifier.predict(images))
-        kinds_right += right
+        pair_right = sum(kind_of(label) == kind for label in classifier.predict(images))
+        right += pair_right
+        right_grey += sum(kind_of(label) == kind for label in grey.predict(images))
+        right_shape += sum(kind_of(label) == kind for label in classifier.predict(shapes))
         pictures += len(images)
         pairs[f"{variant} {kind}"] = {"hue": hue, "share": round(statistics.median(shares), 3),
-                                      "kind_accuracy": round(right / len(images), 3)}
+                                      "kind_accuracy": round(pair_right / len(images), 3)}
     return {"heldout_hue_share": round(statistics.median(p["share"] for p in pairs.values()), 3),
-            "heldout_kind_accuracy": round(kinds_right / pictures, 4),
-            "heldout_pairs": pairs}
+            "heldout_kind_accuracy": round(right / pictures, 4),
+            "heldout_kind_accuracy_grey": round(right_grey / pictures, 4),
+            "heldout_shape_kind_accuracy": round(right_shape / pictures, 4),
+            "heldout_pairs": pairs,
+            "heldout_real": real_heldout_kinds(grey, classifier)}
+
+
+def real_heldout_kinds(grey: FruitClassifier, classifier: FruitClassifier) -> dict:
+    """Real renders of the held-out pairs (24 each) under the same measures: what each judge
+    makes of them, and how much of each real fruit is in its pair's hue band."""
+    from sim_world.dataset import HELD_OUT, FruitStudio
+
+    rng = np.random.default_rng(REAL_SEED)
+    right = {"fruit_classifier": 0, "kind_classifier": 0}
+    shares = {}
+    with FruitStudio() as studio:
+        for kind, variant in HELD_OUT:
+            images = []
+            for k in range(HELD_OUT_REAL):
+                if k % 4 == 0:
+                    studio.place(kind, variant, REAL_SEED + k)
+                images.append(studio.shoot(rng, 64, 2, "elongated" if k % 2 else "sphere"))
+            right["fruit_classifier"] += sum(kind_of(n) == kind for n in classifier.predict(images))
+            right["kind_classifier"] += sum(kind_of(n) == kind for n in grey.predict(images))
+            hue = HELD_OUT_HUES[(kind, variant)]
+            shares[f"{variant} {kind}"] = round(statistics.median(
+                imagined_colour_share(im, hue) for im in images), 3)
+    return {**{k: round(v / (HELD_OUT_REAL * len(HELD_OUT)), 3) for k, v in right.items()},
+            "hue_share": shares}
 
 
 def real_accuracy(classifier: FruitClassifier, data_dir: Path | None) -> float:
@@ -148,7 +187,7 @@ def main() -> None:
         "imagined_kind_accuracy": quality["kind_accuracy"],
         "imagined_class_accuracy_per_class": quality["per_class"],
         "hues": hues,
-        **heldout_figures(imaginer, classifier),
+        **heldout_figures(imaginer, FruitClassifier.load(shipped_kind_classifier()), classifier),
         "colour_checks_passed": all(hues[t]["word"] == want for t, want in COLOUR_CHECKS.items()
                                     if want is not None),
         "train_minutes": info.get("train_minutes"),

@@ -69,13 +69,14 @@ def shipped_imaginer(checkpoint: Path | None = None) -> Imaginer:
     """A generator (default: the shipped one) as a mission uses it.
 
     The shipped classifier ranks its draws. The factorised generator draws unseen kind and
-    colour pairs itself, and the kind classifier keeps only draws of the described kind; the
-    TI-GAN cannot, and the colour words' hue is painted on its pictures
-    (perception.imagination.paint_said_colour).
+    colour pairs itself, and the same classifier keeps only draws whose shape stage drew
+    the described kind; the TI-GAN cannot, and the colour words' hue is painted on its
+    pictures (perception.imagination.paint_said_colour).
     """
-    imaginer = Imaginer(checkpoint, critic=FruitClassifier.load(shipped_classifier()))
+    classifier = FruitClassifier.load(shipped_classifier())
+    imaginer = Imaginer(checkpoint, critic=classifier)
     if imaginer.spec.model == "factorised":
-        imaginer.kinds = FruitClassifier.load(shipped_kind_classifier())
+        imaginer.kinds = classifier
     else:
         imaginer.paint = True
     return imaginer

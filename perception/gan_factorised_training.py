@@ -1,103 +1,138 @@
 """Training of the factorised generator (:class:`perception.gan_models.FactorisedGenerator`).
 
-Each stage learns from what the renderer knows of every training picture:
+The shape stage is a trained TI-GAN generator (``TrainConfig.shape_from``, a
+``sentence+colour`` export), copied in and frozen. The two other stages learn by regression
+from what the renderer knows of every training picture:
 
-- the **shape stage** adversarially, against the real pictures' (mask, shading) pairs
-  (:func:`perception.gan_models.shape_picture`), with the TI-GAN discriminator's
-  matching-aware loss on the description's kind words (real with the right words -> 1, real
-  with another kind-and-freshness class's words -> 0, generated -> 0) and its class head on
-  the kind-and-freshness classes (TAC-GAN), plus MSGAN's mode-seeking term;
-- the **background stage** adversarially, against the real pictures with their fruit
-  inpainted away;
-- the **appearance stage** by rebuilding each real picture's object from its own shading,
-  its mask and its caption's colour words (L1 on the object's pixels), so that colour words
-  are learned as what they do to any shading, whatever the kind.
+- the **mask stage** finds the object in the picture (binary cross-entropy and Dice against
+  the render's object mask);
+- the **appearance stage** rebuilds each picture's object from its own shading, its mask and
+  its caption's colour words (L1 on the object's pixels), so that colour words are learned as
+  what they do to any shading, whatever the kind.
 
-Training states, exports, samples and resuming are those of :mod:`perception.gan_training`.
+Training states every ``checkpoint_every`` steps and ``--resume``; sample grids and exports
+every ``sample_every``, as for the TI-GAN (:mod:`perception.gan_training`). The exported
+sidecar's ``train_minutes`` includes the shape stage's own training.
 """
 
 from __future__ import annotations
 
+import json
+import math
 import time
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
-import cv2
 import numpy as np
 import torch
 import torch.nn.functional as F
+from PIL import Image
+from safetensors.torch import load_file, save_file
 
-from perception.errors import DatasetError
-from perception.gan_models import (
-    FactorisedCritics,
-    FactorisedGenerator,
-    Stages,
-    build,
-    kl_loss,
-    luminance,
-    shape_picture,
-)
+from perception.errors import CheckpointError, DatasetError
+from perception.gan_models import FactorisedGenerator, GanSpec, build_generator, luminance, spec_of
 from perception.gan_training import (
+    FORMAT,
     CaptionedImages,
-    MismatchSampler,
     StepReport,
     TrainConfig,
-    _checkpoint,
     _embed_all,
-    _Feed,
-    _info,
-    _Networks,
-    _Run,
-    _start,
-    moving_average,
-    update_average,
+    _load_optimiser,
+    _state_tensors,
+    export_generator,
+    load_generator,
+    read_checkpoint_info,
+    sample_grid,
 )
 
-APPEARANCE_LR_FACTOR = 5.0
-"""The appearance stage's learning rate over the others' (its loss is a plain regression)."""
-
-
-def shape_class(name: str) -> str:
-    """The kind-and-freshness class of a training class ("green apple" -> "fresh apple")."""
-    return ("rotten " if name.startswith("rotten") else "fresh ") + name.split()[-1]
-
-
-def inpainted_backgrounds(images: torch.Tensor, masks: torch.Tensor) -> torch.Tensor:
-    """The pictures with their object painted over from its surroundings (Telea), in [-1, 1].
-
-    Args:
-        images: (N, 3, H, W) uint8.
-        masks: (N, 1, H, W) uint8, 255 on the object.
-    """
-    kernel = np.ones((5, 5), np.uint8)
-    out = np.empty((len(images), images.shape[2], images.shape[3], 3), dtype=np.uint8)
-    for i, (image, mask) in enumerate(zip(images.permute(0, 2, 3, 1).numpy(),
-                                          masks[:, 0].numpy(), strict=True)):
-        hole = cv2.dilate((mask > 0).astype(np.uint8) * 255, kernel)
-        out[i] = cv2.inpaint(np.ascontiguousarray(image), hole, 5, cv2.INPAINT_TELEA)
-    return torch.from_numpy(out).permute(0, 3, 1, 2).float().div(127.5).sub(1.0).contiguous()
+STAGE_LR_FACTOR = 5.0
+"""The stages' learning rate over ``TrainConfig.lr`` (a GAN's rate; these are regressions)."""
 
 
 @dataclass
-class _FactorisedFeed(_Feed):
-    """The feed, with what the stages learn from besides the pictures."""
+class _Run:
+    """One training: settings, the generator, its optimiser, the data and the clock."""
 
+    config: TrainConfig
+    data: CaptionedImages
+    out: Path
+    generator: FactorisedGenerator
+    optimiser: torch.optim.Optimizer
+    shape_info: dict[str, Any]
+    embeddings: torch.Tensor  # (N, K, D) caption codes
+    counts: np.ndarray  # (N,) captions per picture
+    images: torch.Tensor  # (N, 3, H, W) in [-1, 1]
     masks: torch.Tensor  # (N, 1, H, W) in [0, 1]
-    backgrounds: torch.Tensor  # (N, 3, H, W) in [-1, 1]
+    rng: np.random.Generator
+    start_step: int = 0
+    elapsed: float = 0.0
+    losses: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def state_path(self) -> Path:
+        """Where the training state goes, beside the exported generator."""
+        return self.out.with_name(self.out.stem + ".state.safetensors")
 
 
-@dataclass
-class _Draw:
-    """One step's draw."""
+def single_colour_captions(captions: list[str], recoloured: bool = False) -> list[str]:
+    """The captions, then each again with each hue of its colour phrase alone.
 
-    right: torch.Tensor
-    wrong: torch.Tensor
-    real: torch.Tensor
-    mask: torch.Tensor
-    background: torch.Tensor
-    noise: torch.Tensor
-    target: torch.Tensor
+    "a golden yellow banana" also as "a banana golden" and "a banana yellow": the appearance
+    stage meets "golden" on its own, as a person may say it, and not only inside a phrase.
+    "-ish" words are not split off: "greenish yellow" is a yellow.
+    ``recoloured``: the picture is of a fruit the data set recoloured or tinged; its captions
+    that say no colour ("a crisp orange" of a blue orange, or of a reddish one) are left out,
+    so that a plain "orange" is painted in an orange's own colours.
+    """
+    from perception.command import TONES
+    from perception.text_encoder import split_colour
+
+    if recoloured:
+        captions = [c for c in captions if split_colour(c)[1]] or captions
+    out = list(captions)
+    for caption in captions:
+        kind, colour = split_colour(caption)
+        # "-ish" words shade the hue after them ("greenish yellow" is a yellow): never alone.
+        hues = [w for w in colour.split()
+                if w not in TONES and w != "sunny" and not w.endswith("ish")]
+        if len(colour.split()) > 1:
+            out += [f"{kind} {hue}" for hue in dict.fromkeys(hues)]
+    return list(dict.fromkeys(out))
+
+
+def _painted_images(folder: Path, count: int) -> list[bool]:
+    """Which pictures of ``folder`` show a fruit the data set recoloured or tinged.
+
+    From its dataset.json (``recoloured_classes``, ``tinged_classes``) and each line's
+    attributes in captions.jsonl; all False where either says nothing.
+    """
+    try:
+        meta = json.loads((folder / "dataset.json").read_text())
+        lines = [json.loads(line) for line in (folder / "captions.jsonl").read_text(
+            ).splitlines() if line.strip()]
+    except (OSError, json.JSONDecodeError):
+        return [False] * count
+    recoloured = set(meta.get("recoloured_classes", []))
+    tinged = set(meta.get("tinged_classes", []))
+    out = []
+    for row in lines[:count]:
+        attrs = row.get("attributes") or {}
+        out.append(row.get("class") in recoloured
+                   or f"{attrs.get('variant')} {attrs.get('kind')}" in tinged)
+    return out + [False] * (count - len(out))
+
+
+def factorised_spec(shape_from: Path) -> GanSpec:
+    """The factorised spec whose shape stage is the TI-GAN export ``shape_from``.
+
+    Raises:
+        CheckpointError: If it is unreadable or not a ``sentence+colour`` TI-GAN.
+    """
+    try:
+        return FactorisedGenerator.spec_for(GanSpec(**read_checkpoint_info(shape_from)["spec"]))
+    except (KeyError, TypeError, ValueError) as e:
+        raise CheckpointError(f"{shape_from}: cannot be the shape stage ({e})") from e
 
 
 def train_factorised(data: CaptionedImages, out: Path, config: TrainConfig,
@@ -107,7 +142,7 @@ def train_factorised(data: CaptionedImages, out: Path, config: TrainConfig,
 
     Raises:
         DatasetError: If the data set has no object masks.
-        CheckpointError: If ``resume`` is unusable.
+        CheckpointError: If the shape stage or ``resume`` is unusable.
     """
     if data.masks is None:
         raise DatasetError(f"{data.source}: the factorised generator needs every picture's "
@@ -122,143 +157,121 @@ def train_factorised(data: CaptionedImages, out: Path, config: TrainConfig,
         t_last = now
         if report is not None:
             report(step, config.steps, run.losses)
-        _checkpoint(run, step)
+        if step % config.checkpoint_every == 0 or step == config.steps:
+            _save_state(run, step)
+        if step % config.sample_every == 0 or step == config.steps:
+            _sample_and_export(run, step)
     return _info(run, config.steps)
 
 
 def _setup(data: CaptionedImages, out: Path, config: TrainConfig, resume: Path | None) -> _Run:
-    torch.manual_seed(config.seed)
-    shapes = [shape_class(c) for c in data.classes]
-    names = list(dict.fromkeys(shapes))
-    generator, critics = build(config.spec, len(names) if config.aux_weight > 0 else 0)
-    assert isinstance(generator, FactorisedGenerator)
-    # The appearance stage learns a regression, at a higher rate than the adversarial stages.
-    painting = {id(p) for p in generator.appearance.parameters()}
-    groups: list[dict[str, Any]] = [
-        {"params": [p for p in generator.parameters() if id(p) not in painting]},
-        {"params": list(generator.appearance.parameters()),
-         "lr": config.lr * APPEARANCE_LR_FACTOR}]
-    opt_g = torch.optim.Adam(groups, config.lr, betas=(config.beta1, 0.999))
-    opt_d = torch.optim.Adam(critics.parameters(), config.lr_d or config.lr,
-                             betas=(config.beta1, 0.999))
-    rng, start_step, elapsed, saved_average = _start(config, resume, generator, critics,
-                                                     opt_g, opt_d)
-    nets = _Networks(generator, critics, opt_g, opt_d,
-                     moving_average(generator, config, saved_average), len(names))
-    return _Run(config, data, out, nets, _feed(data, out, config, shapes, names), rng,
-                start_step, elapsed)
-
-
-def _feed(data: CaptionedImages, out: Path, config: TrainConfig, shapes: list[str],
-          names: list[str]) -> _FactorisedFeed:
     assert data.masks is not None
-    embeddings, counts = _embed_all(data, config.spec.text_code)
-    labels = np.array([names.index(s) for s in shapes])
-    mismatches = MismatchSampler(labels, embeddings, counts, config.hard_negatives)
-    # One fixed caption per training class for the sample grids.
-    firsts = [data.classes.index(name) for name in data.class_names]
-    out.parent.mkdir(parents=True, exist_ok=True)
-    samples_dir = out.with_name(out.stem + "_samples")
-    samples_dir.mkdir(exist_ok=True)
-    batch = min(config.batch, len(data.images))
-    return _FactorisedFeed(
-        embeddings, labels, mismatches, data.images.float().div(127.5).sub(1.0),
-        embeddings[firsts, 0], samples_dir, batch, torch.ones(batch), torch.zeros(batch),
-        data.masks.float().div(255.0), inpainted_backgrounds(data.images, data.masks))
-
-
-def _draw(run: _Run) -> _Draw:
-    feed = run.feed
-    assert isinstance(feed, _FactorisedFeed)
-    idx = run.rng.choice(len(feed.images), size=feed.batch, replace=False)
-    return _Draw(feed.mismatches.captions(idx, run.rng), feed.mismatches.draw(idx, run.rng),
-                 feed.images[idx], feed.masks[idx], feed.backgrounds[idx],
-                 torch.randn(feed.batch, run.config.spec.noise_dim),
-                 torch.from_numpy(feed.labels[idx]))
-
-
-def _networks(run: _Run) -> tuple[FactorisedGenerator, FactorisedCritics]:
-    """The run's generator and critics, as the factorised classes they are."""
-    generator, critics = run.nets.generator, run.nets.discriminator
+    if config.shape_from is None:
+        raise CheckpointError("the factorised generator needs a trained TI-GAN as its shape "
+                              "stage: give --shape-from FILE.safetensors")
+    torch.manual_seed(config.seed)
+    shape, shape_info = load_generator(Path(config.shape_from))
+    if FactorisedGenerator.spec_for(spec_of(shape)) != config.spec:
+        raise CheckpointError(f"{config.shape_from}: its TI-GAN does not fit {config.spec}")
+    generator = build_generator(config.spec)
     assert isinstance(generator, FactorisedGenerator)
-    assert isinstance(critics, FactorisedCritics)
-    return generator, critics
+    generator.shape.load_state_dict(shape.state_dict())
+    generator.shape.requires_grad_(False)
+    trained = [p for p in generator.parameters() if p.requires_grad]
+    optimiser = torch.optim.Adam(trained, config.lr * STAGE_LR_FACTOR)
+    painted = _painted_images(data.source, len(data.captions))
+    taught = replace(data, captions=[single_colour_captions(c, p)
+                                     for c, p in zip(data.captions, painted, strict=True)])
+    embeddings, counts = _embed_all(taught, config.spec.text_code)
+    run = _Run(config, data, out, generator, optimiser, shape_info, embeddings, counts.numpy(),
+               data.images.float().div(127.5).sub(1.0), data.masks.float().div(255.0),
+               np.random.default_rng(config.seed))
+    if resume is not None:
+        _resume(run, resume)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    _samples_dir(run).mkdir(exist_ok=True)
+    return run
 
 
 def _step(run: _Run, step: int) -> dict[str, float]:
-    """One update of the critics and one of the generator, then the moving average's."""
-    config, nets, feed = run.config, run.nets, run.feed
-    b = _draw(run)
-    half = config.spec.text_dim // 2
-    kind_right, kind_wrong = b.right[:, :half], b.wrong[:, :half]
-    real_shape = shape_picture(b.mask, luminance(b.real))
-    generator, critics = _networks(run)
-    with torch.autocast("cpu", dtype=torch.bfloat16, enabled=config.bf16):
-        fake = generator.stages(b.noise, b.right, sample_ca=config.augment_text)
-        fake_shape = shape_picture(fake.mask, fake.shading)
-        d_real, c_real = critics.shape.score(real_shape, kind_right)
-        d_wrong, _ = critics.shape.score(real_shape, kind_wrong)
-        d_fake, _ = critics.shape.score(fake_shape.detach(), kind_right)
-        bg_real = critics.background(b.background)
-        bg_fake = critics.background(fake.background.detach())
-    ones, zeros = feed.ones, feed.zeros
-    bce = F.binary_cross_entropy_with_logits
-    d_loss = (bce(d_real.float(), ones * 0.9)
-              + 0.5 * (bce(d_wrong.float(), zeros) + bce(d_fake.float(), zeros))
-              + bce(bg_real.float(), ones * 0.9) + bce(bg_fake.float(), zeros))
-    if c_real is not None:
-        d_loss = d_loss + config.aux_weight * F.cross_entropy(c_real.float(), b.target)
-    nets.opt_d.zero_grad(set_to_none=True)
-    d_loss.backward()
-    nets.opt_d.step()
-    losses = _update_generator(run, b, fake, kind_right)
-    if nets.average is not None:
-        update_average(nets.average, nets.generator,
-                       min(config.ema_decay, (1 + step) / (10 + step)))
-    return {"d": round(d_loss.item(), 4), **losses,
-            "d_real": round(torch.sigmoid(d_real.float()).mean().item(), 3),
-            "d_fake": round(torch.sigmoid(d_fake.float()).mean().item(), 3)}
+    """One update of the mask and appearance stages on a batch of real pictures."""
+    config, generator = run.config, run.generator
+    generator.train()
+    generator.shape.eval()
+    batch = min(config.batch, len(run.images))
+    idx = run.rng.choice(len(run.images), size=batch, replace=False)
+    pick = (run.rng.random(batch) * run.counts[idx]).astype(int)
+    text = run.embeddings[idx, pick]
+    real, mask = run.images[idx], run.masks[idx]
+    flip = torch.from_numpy(run.rng.random(batch) < 0.5)
+    real = torch.where(flip[:, None, None, None], real.flip(3), real)
+    mask = torch.where(flip[:, None, None, None], mask.flip(3), mask)
+    logits = generator.mask(real)
+    found = torch.sigmoid(logits)
+    dice = 1 - (2 * (found * mask).sum() + 1) / (found.sum() + mask.sum() + 1)
+    mask_loss = F.binary_cross_entropy_with_logits(logits, mask) + dice
+    z_look = torch.randn(batch, generator.APPEARANCE_NOISE)
+    rebuilt = generator.paint(text, z_look, luminance(real), mask)
+    rebuild = ((rebuilt - real).abs() * mask).sum() / (3 * mask.sum() + 1e-6)
+    for group in run.optimiser.param_groups:  # cosine decay to a tenth, resumable by step
+        group["lr"] = config.lr * STAGE_LR_FACTOR * (
+            0.1 + 0.45 * (1 + math.cos(math.pi * step / config.steps)))
+    run.optimiser.zero_grad(set_to_none=True)
+    (mask_loss + rebuild).backward()
+    run.optimiser.step()
+    return {"mask": round(mask_loss.item(), 4), "dice": round(dice.item(), 4),
+            "rebuild": round(rebuild.item(), 4)}
 
 
-def _update_generator(run: _Run, b: _Draw, fake: Stages, kind_right: torch.Tensor
-                      ) -> dict[str, float]:
-    """The generator's update: shape and background adversarially, appearance by rebuilding."""
-    config, nets, feed = run.config, run.nets, run.feed
-    generator, critics = _networks(run)
-    bce = F.binary_cross_entropy_with_logits
-    z_look = b.noise[:, -generator.noise_split[2]:]
-    with torch.autocast("cpu", dtype=torch.bfloat16, enabled=config.bf16):
-        g_logit, c_fake = critics.shape.score(shape_picture(fake.mask, fake.shading), kind_right)
-        g_bg = critics.background(fake.background)
-        rebuilt = generator.paint(b.right, z_look, luminance(b.real), b.mask)
-    g_loss = bce(g_logit.float(), feed.ones)
-    g_total = g_loss + bce(g_bg.float(), feed.ones)
-    g_total = g_total + config.kl_weight * kl_loss(fake.mu.float(), fake.logvar.float())
-    rebuild = ((rebuilt.float() - b.real).abs() * b.mask).sum() / (3 * b.mask.sum() + 1e-6)
-    g_total = g_total + config.rebuild_weight * rebuild
-    out = {"g": round(g_loss.item(), 4), "rebuild": round(rebuild.item(), 4)}
-    if c_fake is not None:
-        g_aux = F.cross_entropy(c_fake.float(), b.target)
-        g_total = g_total + config.aux_weight * g_aux
-        out["g_class"] = round(g_aux.item(), 4)
-    if config.mode_seeking > 0:
-        g_total = g_total + _mode_seeking_loss(run, b, fake, kind_right)
-    nets.opt_g.zero_grad(set_to_none=True)
-    g_total.backward()
-    nets.opt_g.step()
-    return out
+def _info(run: _Run, step: int) -> dict[str, Any]:
+    """The sidecar's and the training state's description of the training at ``step``."""
+    config, data = run.config, run.data
+    shape_minutes = float(run.shape_info.get("train_minutes", 0.0))
+    return {"spec": asdict(config.spec), "steps": step, "batch": min(config.batch,
+                                                                     len(run.images)),
+            "dataset": str(data.source), "images": len(run.images),
+            "classes": data.class_names, "seed": config.seed,
+            "shape_from": str(config.shape_from), "shape_train_minutes": shape_minutes,
+            "stages_train_minutes": round(run.elapsed / 60, 2),
+            "train_seconds": round(run.elapsed + 60 * shape_minutes, 1),
+            "train_minutes": round(run.elapsed / 60 + shape_minutes, 2),
+            "lr": config.lr * STAGE_LR_FACTOR, "losses": run.losses}
 
 
-def _mode_seeking_loss(run: _Run, b: _Draw, fake: Stages, kind_right: torch.Tensor
-                       ) -> torch.Tensor:
-    """MSGAN's term on the shape stage: a second noise should give another outline."""
-    config, (generator, _) = run.config, _networks(run)
-    n_shape = generator.noise_split[0]
-    noise2 = torch.randn(run.feed.batch, n_shape)
-    with torch.autocast("cpu", dtype=torch.bfloat16, enabled=config.bf16):
-        raw2, _, _ = generator.shape(noise2, kind_right, sample_ca=config.augment_text)
-    second = shape_picture(torch.sigmoid(raw2[:, :1].float()), torch.sigmoid(raw2[:, 1:].float()))
-    first = shape_picture(fake.mask.float(), fake.shading.float())
-    ratio = (first - second).abs().mean(dim=(1, 2, 3)) / (
-        b.noise[:, :n_shape] - noise2).abs().mean(dim=1)
-    return config.mode_seeking / (ratio.mean() + 1e-5)
+def _samples_dir(run: _Run) -> Path:
+    return run.out.with_name(run.out.stem + "_samples")
+
+
+def _save_state(run: _Run, step: int) -> None:
+    """The trained stages and the optimiser, written whole or not at all."""
+    tensors = {f"generator.{k}": v.contiguous()
+               for k, v in run.generator.state_dict().items()}
+    opt_tensors, opt_meta = _state_tensors("opt", run.optimiser)
+    meta = {"format": FORMAT + "/state",
+            "info": json.dumps({**_info(run, step), "opt": opt_meta})}
+    tmp = run.state_path.with_name(run.state_path.name + ".tmp")
+    save_file({**tensors, **opt_tensors}, str(tmp), metadata=meta)
+    tmp.replace(run.state_path)
+
+
+def _resume(run: _Run, resume: Path) -> None:
+    info = read_checkpoint_info(resume)
+    if info.get("spec") != asdict(run.config.spec) or "opt" not in info:
+        raise CheckpointError(f"{resume}: is not a state of this factorised training "
+                              f"({asdict(run.config.spec)})")
+    tensors = load_file(str(resume))
+    run.generator.load_state_dict({k[10:]: v for k, v in tensors.items()
+                                   if k.startswith("generator.")})
+    _load_optimiser(run.optimiser, "opt", tensors, info["opt"])
+    run.start_step = int(info["steps"])
+    run.elapsed = float(info.get("stages_train_minutes", 0.0)) * 60
+    torch.manual_seed(run.config.seed + run.start_step)
+    run.rng = np.random.default_rng([run.config.seed, run.start_step])
+
+
+def _sample_and_export(run: _Run, step: int) -> None:
+    """Write the step's sample grid (one caption per class) and export the generator."""
+    firsts = [run.data.classes.index(name) for name in run.data.class_names]
+    grid = sample_grid(run.generator, run.embeddings[firsts, 0], 8, run.config.seed)
+    Image.fromarray(grid).save(_samples_dir(run) / f"step{step:06d}.png")
+    export_generator(run.out, run.generator, _info(run, step))

@@ -24,17 +24,18 @@ the replicated compressed text at 4x4.
 Conditioning augmentation (Zhang et al., StackGAN, 2017) samples the text code from a
 Gaussian predicted from the embedding; :func:`kl_loss` regularises it.
 
-The factorised generator (:class:`FactorisedGenerator`; FineGAN, Singh et al. 2019, and
-MixNMatch, Li et al. 2020) draws a picture in three stages with separate codes: the object's
-outline and shading from the words without their colours (the TI-GAN generator, two output
-channels), its colours from the colour words alone (:class:`AppearanceStage`), and a
-background from noise. No layer sees both a kind and a colour word, so kinds and colours
+The factorised generator (:class:`FactorisedGenerator`; after FineGAN, Singh et al. 2019, and
+MixNMatch, Li et al. 2020) draws a picture in stages with separate codes: a TI-GAN generator
+reads the words without their colours and draws the object and its scene, a mask stage
+(:class:`MaskNet`) finds the object in it, and the appearance stage
+(:class:`AppearanceStage`) paints the object's colours from the colour words alone onto the
+object's grey shading. No layer sees both a kind and a colour word, so kinds and colours
 that training never paired compose.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from itertools import pairwise
 
 import torch
@@ -51,7 +52,7 @@ class GanSpec:
     """What a checkpoint must match.
 
     Attributes:
-        model: ``tigan`` or ``gancls``.
+        model: ``tigan``, ``gancls`` or ``factorised``.
         width: Channel multiplier (1.0 is the paper's width).
         noise_dim: Noise vector size.
         text_dim: Text input size (384 per embedding of ``text_code``).
@@ -191,17 +192,12 @@ def kl_loss(mu: torch.Tensor, logvar: torch.Tensor) -> torch.Tensor:
 class TIGenerator(nn.Module):
     """The TI-GAN generator (see the module docstring)."""
 
-    def __init__(self, spec: GanSpec, noise_dim: int | None = None, text_dim: int | None = None,
-                 out_channels: int = 3) -> None:
-        """The paper's generator, or a stage of a larger one.
-
-        ``noise_dim``, ``text_dim``: the inputs' sizes (default: the spec's); with
-        ``out_channels`` other than 3 the output is raw (no tanh).
-        """
+    def __init__(self, spec: GanSpec, noise_dim: int | None = None) -> None:
+        """The paper's generator, or a stage of a larger one (``noise_dim``: the spec's)."""
         super().__init__()
         c = spec.channels
         self.spec = spec
-        self.ca = ConditioningAugmentation(text_dim or spec.text_dim, spec.ca_dim)
+        self.ca = ConditioningAugmentation(spec.text_dim, spec.ca_dim)
         # No BatchNorm on these two: over a batch of similar captions the text features
         # barely vary, and dividing by that spread makes the generator feed on batch
         # statistics (varied pictures in training mode, one picture in eval mode).
@@ -218,8 +214,7 @@ class TIGenerator(nn.Module):
                     spec.norm2d(c_out), nn.PReLU(c_out)]
             c_in = c_out
         self.up = nn.Sequential(*ups)
-        last = nn.Conv2d(c_in, out_channels, 3, 1, 1)
-        self.out = nn.Sequential(last, nn.Tanh()) if out_channels == 3 else last
+        self.out = nn.Sequential(nn.Conv2d(c_in, 3, 3, 1, 1), nn.Tanh())
 
     def forward(self, noise: torch.Tensor, text: torch.Tensor, sample_ca: bool = True,
                 ca_scale: float = 1.0) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
@@ -240,15 +235,13 @@ class TIGenerator(nn.Module):
 class TIDiscriminator(nn.Module):
     """The TI-GAN discriminator (see the module docstring)."""
 
-    def __init__(self, spec: GanSpec, aux_classes: int = 0, in_channels: int = 3,
-                 text_dim: int | None = None) -> None:
+    def __init__(self, spec: GanSpec, aux_classes: int = 0) -> None:
         super().__init__()
         c = spec.channels
         self.text_channels = c(16)
-        self.text_proj = nn.Sequential(nn.Linear(text_dim or spec.text_dim, self.text_channels),
+        self.text_proj = nn.Sequential(nn.Linear(spec.text_dim, self.text_channels),
                                        nn.LeakyReLU(0.2))
-        self.stem = nn.Sequential(nn.Conv2d(in_channels + self.text_channels, c(64), 3, 1, 1,
-                                            bias=False),
+        self.stem = nn.Sequential(nn.Conv2d(3 + self.text_channels, c(64), 3, 1, 1, bias=False),
                                   nn.BatchNorm2d(c(64)), nn.LeakyReLU(0.2))
         widths = [c(64), c(64), c(128), c(256), c(512)]
         self.cells = nn.ModuleList(DiscResidualCell(a, b) for a, b in pairwise(widths))
@@ -326,15 +319,6 @@ class ClsDiscriminator(nn.Module):
         return self.joint(torch.cat([x, t], dim=1)).flatten()
 
 
-def shape_picture(mask: torch.Tensor, shading: torch.Tensor) -> torch.Tensor:
-    """What the shape stage's critic sees: (B, 2, H, W), the mask and the shading on it.
-
-    Both inputs are (B, 1, H, W) in [0, 1]; the output is in [-1, 1], the shading zero off
-    the object, so that the critic judges outline and shading, never the background.
-    """
-    return torch.cat([2 * mask - 1, (2 * shading - 1) * mask], dim=1)
-
-
 def relative_shading(shading: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
     """Shading over its mean on the object, halved and clipped to [0, 1] (B, 1, H, W).
 
@@ -358,52 +342,33 @@ class Stages:
     """One factorised draw, stage by stage; pictures (B, C, 64, 64).
 
     Attributes:
-        mask: The object's mask in [0, 1] (shape stage).
-        shading: Its grey shading in [0, 1] (shape stage).
-        background: The scene behind it, RGB in [-1, 1] (background stage).
+        mask: The object's mask in [0, 1] (mask stage).
+        shading: The object's grey shading in [0, 1] (the luma of ``scene`` where the mask
+            stage found the object, its mean elsewhere).
+        scene: The shape stage's picture, RGB in [-1, 1].
         object: The object's colours, RGB in [-1, 1] (appearance stage).
-        image: ``mask * object + (1 - mask) * background``.
+        image: ``mask * object + (1 - mask) * scene``.
         mu, logvar: The shape stage's conditioning-augmentation Gaussian.
     """
 
     mask: torch.Tensor
     shading: torch.Tensor
-    background: torch.Tensor
+    scene: torch.Tensor
     object: torch.Tensor
     image: torch.Tensor
     mu: torch.Tensor
     logvar: torch.Tensor
 
 
-class BackgroundStage(nn.Module):
-    """Noise to a 64x64 background: nearest up-sampling and conv-norm-PReLU from 4x4."""
-
-    def __init__(self, spec: GanSpec, noise_dim: int) -> None:
-        super().__init__()
-        c = spec.channels
-        self.fc = nn.Sequential(nn.Linear(noise_dim, 4 * 4 * c(256)), nn.LeakyReLU(0.2))
-        layers: list[nn.Module] = []
-        c_in = c(256)
-        for c_out in (c(256), c(128), c(64), c(32)):
-            layers += [nn.Upsample(scale_factor=2, mode="nearest"),
-                       nn.Conv2d(c_in, c_out, 3, 1, 1, bias=False), spec.norm2d(c_out),
-                       nn.PReLU(c_out)]
-            c_in = c_out
-        self.net = nn.Sequential(*layers, nn.Conv2d(c_in, 3, 3, 1, 1), nn.Tanh())
-        self.side = spec.channels(256)
-
-    def forward(self, noise: torch.Tensor) -> torch.Tensor:
-        """(B, 3, 64, 64) in [-1, 1]."""
-        return self.net(self.fc(noise).view(noise.shape[0], self.side, 4, 4))
-
-
 class AppearanceStage(nn.Module):
     """The object's colours from the appearance words, laid on the shape stage's shading.
 
     A colour field is drawn from the appearance code and noise at 8x8, through a TI-GAN
-    residual cell with self-attention, and up-sampled; then each pixel's colour is a 1x1-conv
+    residual cell with self-attention, and up-sampled; then each pixel's albedo is a 1x1-conv
     function of the field there, the shading and the mask, whose hidden layers the code
-    scales and shifts (FiLM, Perez et al. 2018). The field never sees the shape, and the
+    scales and shifts (FiLM, Perez et al. 2018), and its colour that albedo times the shading
+    (a Lambertian picture), so that stems, dimples and spots keep their light and dark
+    whatever the colour. The field never sees the shape, and the
     painting sees it only one pixel at a time, so that a colour word paints any kind's shape
     alike. The code is the words' embedding itself, not a conditioning-augmentation draw,
     whose noise drowns the words (docs/experiment-log.md, the factorised generator).
@@ -422,7 +387,7 @@ class AppearanceStage(nn.Module):
         self.paint_in = nn.Conv2d(c(32) + 2, hidden, 1)
         self.paint_mid = nn.Conv2d(hidden, hidden, 1)
         self.film = nn.Linear(spec.ca_dim, 4 * hidden)
-        self.paint_out = nn.Sequential(nn.Conv2d(hidden, 3, 1), nn.Tanh())
+        self.paint_out = nn.Sequential(nn.Conv2d(hidden, 3, 1), nn.Sigmoid())
         self.width, self.hidden = spec.channels(64), hidden
 
     def reset_parameters(self) -> None:
@@ -433,7 +398,7 @@ class AppearanceStage(nn.Module):
 
     def forward(self, text: torch.Tensor, noise: torch.Tensor, shading: torch.Tensor,
                 mask: torch.Tensor) -> torch.Tensor:
-        """RGB (B, 3, 64, 64) in [-1, 1]."""
+        """RGB (B, 3, 64, 64) in [-1, 1]; ``shading`` is relative (:func:`relative_shading`)."""
         code = self.code(text)
         x = self.fc(torch.cat([code, noise], dim=1)).view(noise.shape[0], self.width, 8, 8)
         field = self.field(self.cell(x))
@@ -441,24 +406,60 @@ class AppearanceStage(nn.Module):
         h = nn.functional.leaky_relu(self.paint_in(torch.cat([field, shading, mask], dim=1))
                                      * (1 + g1) + b1, 0.2)
         h = nn.functional.leaky_relu(self.paint_mid(h) * (1 + g2) + b2, 0.2)
-        return self.paint_out(h)
+        albedo = self.paint_out(h)
+        return (2 * albedo * shading).clamp(0, 1) * 2 - 1
+
+
+class MaskNet(nn.Module):
+    """A picture (B, 3, 64, 64) in [-1, 1] to its object's mask logits (B, 1, 64, 64).
+
+    A small U-Net (Ronneberger et al. 2015): three stride-2 convolutions down to 8x8, three
+    up-sampling steps back, each joined by the features of its size on the way down.
+    """
+
+    def __init__(self, spec: GanSpec) -> None:
+        super().__init__()
+        c = spec.channels
+        widths = (c(32), c(64), c(128), c(256))
+        self.down = nn.ModuleList([_conv_block(3, widths[0], 1)] + [
+            _conv_block(a, b, 2) for a, b in pairwise(widths)])
+        self.up = nn.ModuleList(_conv_block(a + b, b, 1) for a, b in
+                                zip(widths[:0:-1], widths[-2::-1], strict=True))
+        self.out = nn.Conv2d(widths[0], 1, 1)
+
+    def forward(self, image: torch.Tensor) -> torch.Tensor:
+        """Mask logits, one per pixel."""
+        skips = []
+        x = image
+        for block in self.down:
+            x = block(x)
+            skips.append(x)
+        for block, skip in zip(self.up, skips[-2::-1], strict=True):
+            x = nn.functional.interpolate(x, size=skip.shape[-2:], mode="nearest")
+            x = block(torch.cat([x, skip], dim=1))
+        return self.out(x)
+
+
+def _conv_block(c_in: int, c_out: int, stride: int) -> nn.Sequential:
+    return nn.Sequential(nn.Conv2d(c_in, c_out, 3, stride, 1), nn.GroupNorm(4, c_out),
+                         nn.LeakyReLU(0.2), nn.Conv2d(c_out, c_out, 3, 1, 1), nn.LeakyReLU(0.2))
 
 
 class FactorisedGenerator(nn.Module):
-    """Background, shape and appearance stages with separate codes (FineGAN, MixNMatch).
+    """Shape, mask and appearance stages with separate codes (FineGAN, MixNMatch).
 
     The text input is the ``kind+colour`` code: the description without its colour words,
-    then its colour words (:func:`perception.text_encoder.text_codes`). The shape stage, the
-    TI-GAN generator with two output channels (mask and shading), reads the first half,
-    conditioning-augmented; the appearance stage reads the colour words, or, where the
-    description names no colour, the first half (a plain "fresh orange" is its kind's
-    colour); the background stage reads noise alone. The noise vector is split between the
-    stages (:data:`NOISE_SPLIT`).
+    then its colour words (:func:`perception.text_encoder.text_codes`). The shape stage is a
+    TI-GAN generator (``sentence+colour`` code) fed the first half and no colour: it draws
+    the object as its kind and freshness words say, in the scene around it. The mask stage
+    finds the object in that picture; the appearance stage paints the object from the
+    colour words, or, where the description names no colour, from the first half (a plain
+    "fresh orange" is its kind's colour), onto the shape stage's grey shading. The shape
+    stage's own pixels stay off the object. The last :data:`APPEARANCE_NOISE` noise values
+    are the appearance stage's.
     """
 
-    NOISE_SPLIT = (0.64, 0.24)
-    """Shares of the noise vector for the shape and background stages; the rest is the
-    appearance stage's."""
+    APPEARANCE_NOISE = 24
 
     def __init__(self, spec: GanSpec) -> None:
         super().__init__()
@@ -466,13 +467,25 @@ class FactorisedGenerator(nn.Module):
             raise ValueError(f"the factorised generator reads the kind+colour text code, not "
                              f"{spec.text_code!r}")
         self.spec = spec
-        n_shape = round(spec.noise_dim * self.NOISE_SPLIT[0])
-        n_back = round(spec.noise_dim * self.NOISE_SPLIT[1])
-        self.noise_split = (n_shape, n_back, spec.noise_dim - n_shape - n_back)
-        half = spec.text_dim // 2
-        self.shape = TIGenerator(spec, noise_dim=n_shape, text_dim=half, out_channels=2)
-        self.background = BackgroundStage(spec, n_back)
-        self.appearance = AppearanceStage(spec, self.noise_split[2], spec.text_dim)
+        self.noise_split = (spec.noise_dim - self.APPEARANCE_NOISE, self.APPEARANCE_NOISE)
+        self.shape = TIGenerator(self.shape_spec(spec))
+        self.mask = MaskNet(spec)
+        self.appearance = AppearanceStage(spec, self.APPEARANCE_NOISE, spec.text_dim)
+
+    @classmethod
+    def shape_spec(cls, spec: GanSpec) -> GanSpec:
+        """The spec of the TI-GAN generator that is the shape stage of ``spec``'s."""
+        return replace(spec, model="tigan", text_code="sentence+colour",
+                       noise_dim=spec.noise_dim - cls.APPEARANCE_NOISE)
+
+    @classmethod
+    def spec_for(cls, shape: GanSpec) -> GanSpec:
+        """The factorised spec whose shape stage is a TI-GAN of spec ``shape``."""
+        if shape.model != "tigan" or shape.text_code != "sentence+colour":
+            raise ValueError(f"the shape stage is a TI-GAN with the sentence+colour text code, "
+                             f"not a {shape.model} with {shape.text_code!r}")
+        return replace(shape, model="factorised", text_code="kind+colour",
+                       noise_dim=shape.noise_dim + cls.APPEARANCE_NOISE)
 
     def appearance_text(self, text: torch.Tensor) -> torch.Tensor:
         """The appearance stage's input: the colour words' code, the kind's where none."""
@@ -493,14 +506,21 @@ class FactorisedGenerator(nn.Module):
     def stages(self, noise: torch.Tensor, text: torch.Tensor, sample_ca: bool = True,
                ca_scale: float = 1.0) -> Stages:
         """Every stage's output for one batch."""
-        z_shape, z_back, z_look = noise.split(self.noise_split, dim=1)
+        z_shape, z_look = noise.split(self.noise_split, dim=1)
         kind = text[:, : self.spec.text_dim // 2]
-        raw, mu_s, logvar_s = self.shape(z_shape, kind, sample_ca, ca_scale)
-        mask, shading = torch.sigmoid(raw[:, :1]), torch.sigmoid(raw[:, 1:])
-        background = self.background(z_back)
+        scene, mu, logvar = self.shape(z_shape, torch.cat([kind, torch.zeros_like(kind)], 1),
+                                       sample_ca, ca_scale)
+        found = torch.sigmoid(self.mask(scene))
+        # Grown by a pixel, so that no rim of the shape stage's own colours shows round the
+        # object; on that rim the shading is the object's mean, not the background's light.
+        mask = nn.functional.max_pool2d(found, 3, 1, 1)
+        luma = luminance(scene)
+        mean = (luma * found).sum(dim=(2, 3), keepdim=True) / (
+            found.sum(dim=(2, 3), keepdim=True) + 1e-3)
+        shading = found * luma + (1 - found) * mean
         colours = self.paint(text, z_look, shading, mask)
-        image = mask * colours + (1 - mask) * background
-        return Stages(mask, shading, background, colours, image, mu_s, logvar_s)
+        image = mask * colours + (1 - mask) * scene
+        return Stages(mask, shading, scene, colours, image, mu, logvar)
 
     def forward(self, noise: torch.Tensor, text: torch.Tensor, sample_ca: bool = True,
                 ca_scale: float = 1.0) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
@@ -509,49 +529,13 @@ class FactorisedGenerator(nn.Module):
         return s.image, s.mu, s.logvar
 
 
-class BackgroundCritic(nn.Module):
-    """An unconditional DCGAN critic of backgrounds (64x64 RGB to one logit)."""
-
-    def __init__(self, spec: GanSpec) -> None:
-        super().__init__()
-        c = spec.channels
-        layers: list[nn.Module] = []
-        c_in = 3
-        for c_out in (c(64), c(128), c(256), c(256)):
-            layers += [nn.Conv2d(c_in, c_out, 4, 2, 1), nn.LeakyReLU(0.2)]
-            c_in = c_out
-        self.net = nn.Sequential(*layers, nn.Conv2d(c_in, 1, 4))
-
-    def forward(self, image: torch.Tensor) -> torch.Tensor:
-        """(B,) logits."""
-        return self.net(image).flatten()
-
-
-class FactorisedCritics(nn.Module):
-    """The factorised generator's critics, one module (one optimiser, one state file).
-
-    ``shape``: a TI-GAN discriminator of (mask, shading) pictures (:func:`shape_picture`)
-    and the kind half of the text code, with the matching-aware loss and a class head of
-    the kind-and-freshness classes; ``background``: :class:`BackgroundCritic`. The
-    appearance stage is taught by rebuilding real pictures from their shading and mask.
-    """
-
-    def __init__(self, spec: GanSpec, aux_classes: int = 0) -> None:
-        super().__init__()
-        self.shape = TIDiscriminator(spec, aux_classes, in_channels=2,
-                                     text_dim=spec.text_dim // 2)
-        self.background = BackgroundCritic(spec)
-
-    def forward(self, image: torch.Tensor, text: torch.Tensor) -> torch.Tensor:
-        """The shape critic's logit for (shape picture, kind code) pairs."""
-        return self.shape(image, text)
-
-
-MODELS: dict[str, tuple[type[nn.Module], type[nn.Module]]] = {
+MODELS: dict[str, tuple[type[nn.Module], type[nn.Module] | None]] = {
     "tigan": (TIGenerator, TIDiscriminator),
     "gancls": (ClsGenerator, ClsDiscriminator),
-    "factorised": (FactorisedGenerator, FactorisedCritics),
+    "factorised": (FactorisedGenerator, None),
 }
+"""Each model's generator and discriminator (the factorised generator trains without one:
+its shape stage is a trained TI-GAN, its other stages learn from the renders' masks)."""
 
 
 def spec_of(generator: nn.Module) -> GanSpec:
@@ -562,24 +546,32 @@ def spec_of(generator: nn.Module) -> GanSpec:
     return spec
 
 
+def build_generator(spec: GanSpec) -> nn.Module:
+    """A fresh generator for the spec, DCGAN-initialised (the appearance stage PyTorch's)."""
+    generator = MODELS[spec.model][0](spec)
+    generator.apply(_init)
+    if isinstance(generator, FactorisedGenerator):
+        generator.appearance.reset_parameters()
+    return generator
+
+
 def build(spec: GanSpec, aux_classes: int = 0) -> tuple[nn.Module, nn.Module]:
     """A fresh (generator, discriminator) pair for the spec, DCGAN-initialised.
 
     Args:
-        spec: Architecture and width.
+        spec: Architecture and width (a model with a discriminator).
         aux_classes: Classes of the TI-GAN discriminator's auxiliary head (0: none). The
             generator does not depend on it, so exported generators do not record it.
     """
-    g_cls, d_cls = MODELS[spec.model]
-    if aux_classes and d_cls is ClsDiscriminator:
-        raise ValueError(f"an auxiliary class head exists for tigan and factorised only, not "
-                         f"{spec.model}")
-    generator = g_cls(spec)
+    d_cls = MODELS[spec.model][1]
+    if d_cls is None:
+        raise ValueError(f"{spec.model} has no discriminator; build_generator builds it")
+    if aux_classes and d_cls is not TIDiscriminator:
+        raise ValueError(f"an auxiliary class head exists for tigan only, not {spec.model}")
+    generator = MODELS[spec.model][0](spec)
     discriminator = d_cls(spec, aux_classes) if aux_classes else d_cls(spec)
-    for net in (generator, discriminator):
+    for net in (generator, discriminator):  # both built, then both initialised: seeds hold
         net.apply(_init)
-    if isinstance(generator, FactorisedGenerator):
-        generator.appearance.reset_parameters()
     if spec.spectral_norm:
         _spectral_norm(discriminator)
     return generator, discriminator

@@ -43,7 +43,7 @@ from safetensors import SafetensorError
 from safetensors.torch import load_file, safe_open, save_file
 
 from perception.errors import CheckpointError, DatasetError
-from perception.gan_models import GanSpec, build, kl_loss, spec_of
+from perception.gan_models import GanSpec, build, build_generator, kl_loss, spec_of
 
 FORMAT = "robot-can-imagine/gan/v1"
 __all__ = ["CheckpointError", "DatasetError"]
@@ -169,9 +169,8 @@ class TrainConfig:
             uniform draw). With uniform draws most mismatches differ in kind, which the
             discriminator tells from the picture alone, and few teach it the words that
             separate a rotten apple from a fresh one.
-        rebuild_weight: Weight of the factorised generator's appearance stage rebuilding
-            real pictures from their shading, mask and colour words
-            (:mod:`perception.gan_factorised_training`).
+        shape_from: The factorised generator's shape stage: a trained ``sentence+colour``
+            TI-GAN export (:mod:`perception.gan_factorised_training`).
     """
 
     spec: GanSpec = field(default_factory=GanSpec)
@@ -195,7 +194,7 @@ class TrainConfig:
     keep_exports: bool = False
     ema_decay: float = 0.999
     hard_negatives: float = 0.5
-    rebuild_weight: float = 10.0
+    shape_from: Path | None = None
 
     def aux_classes(self, data: CaptionedImages) -> int:
         """Size of the discriminator's class head for this data (0: no head)."""
@@ -388,7 +387,7 @@ def load_generator(path: Path, expect: GanSpec | None = None) -> tuple[torch.nn.
     if expect is not None and spec != expect:
         raise CheckpointError(f"{path}: is a {spec.model} of width {spec.width}, expected a "
                               f"{expect.model} of width {expect.width}")
-    generator, _ = build(spec)
+    generator = build_generator(spec)
     try:
         tensors = load_file(str(path))
     except (SafetensorError, OSError) as e:
@@ -688,8 +687,6 @@ def _info(run: _Run, step: int) -> dict[str, Any]:
             "augment_translation": config.augment_translation,
             "augment_cutout": config.augment_cutout, "ema_decay": config.ema_decay,
             "hard_negatives": config.hard_negatives, "mismatch": "any caption",
-            **({"rebuild_weight": config.rebuild_weight}
-               if config.spec.model == "factorised" else {}),
             "losses": run.losses}
 
 

@@ -19,11 +19,11 @@ from numpy.typing import NDArray
 from perception.colours import WORD_HUES, hue_centre, named_share, object_mask, recoloured
 from perception.errors import CheckpointError
 from perception.fruit_classifier import FruitClassifier, kind_of
-from perception.gan_models import GanSpec, spec_of
+from perception.gan_models import FactorisedGenerator, GanSpec, spec_of
 from perception.gan_training import load_generator
 from perception.text_encoder import TextEncoder, colour_words, text_codes
 
-SHIPPED_CHECKPOINT = "tigan.safetensors"
+SHIPPED_CHECKPOINT = "factorised.safetensors"
 
 
 class DescriptionError(ValueError):
@@ -31,8 +31,13 @@ class DescriptionError(ValueError):
 
 
 def shipped_checkpoint() -> Path:
-    """The trained generator a mission uses, shipped inside the package (the TI-GAN)."""
+    """The trained generator a mission uses, shipped inside the package (the factorised one)."""
     return Path(str(resources.files("perception") / "checkpoints" / SHIPPED_CHECKPOINT))
+
+
+def shipped_tigan() -> Path:
+    """The shipped TI-GAN, the factorised generator's shape stage."""
+    return shipped_checkpoint().with_name("tigan.safetensors")
 
 
 def check_description(text: str) -> str:
@@ -65,8 +70,11 @@ class Imaginer:
             (:func:`keep_said_colours`): of those that show the words' hues equally, the
             likelier the class the description asks for (:func:`described_class`), the
             better. None: the generator's order.
-        kinds: A kind classifier (:mod:`perception.fruit_classifier`) that keeps draws of
-            the described kind only; None: every kind is kept.
+        kinds: A classifier whose classes end in a kind (:func:`kind_of`) that keeps draws of
+            the described kind only; None: every kind is kept. It judges the factorised
+            generator's shape stage's own picture, drawn from the words without their
+            colours (so in its kind's own colours, as the classifier knows it), and any
+            other generator's picture itself.
         paint: Paint a kept picture whose object does not show the one hue the words give
             the whole object (:func:`paint_said_colour`): the rule a generator that cannot
             draw unseen pairs (the TI-GAN) needs, never the factorised generator's.
@@ -131,13 +139,13 @@ class Imaginer:
 
         judge = self.kinds
         kind = None if judge is None else object_of(text)
-        drawn = self._draw(text, pool, rng)
+        drawn, shapes = self.draw_with_shapes(text, pool, rng)
         if judge is not None and kind is not None:
             right: list[NDArray[np.uint8]] = []
             for round_ in range(KIND_ROUNDS):
                 if round_:
-                    drawn = self._draw(text, pool, rng)
-                right += [im for im, name in zip(drawn, judge.predict(drawn), strict=True)
+                    drawn, shapes = self.draw_with_shapes(text, pool, rng)
+                right += [im for im, name in zip(drawn, judge.predict(shapes), strict=True)
                           if kind_of(name) == kind]
                 if len(right) >= n:
                     drawn = right
@@ -152,15 +160,35 @@ class Imaginer:
         return kept if hue is None else [paint_said_colour(image, hue) for image in kept]
 
     def _draw(self, text: str, n: int, rng: np.random.Generator) -> list[NDArray[np.uint8]]:
+        return self.draw_with_shapes(text, n, rng)[0]
+
+    def draw_with_shapes(self, text: str, n: int, rng: np.random.Generator
+                          ) -> tuple[list[NDArray[np.uint8]], list[NDArray[np.uint8]]]:
+        """``n`` pictures, and what shows their kind (the shape stage's, or the pictures).
+
+        For the factorised generator, its shape stage's pictures
+        (:class:`perception.gan_models.Stages`); for any other, the pictures themselves.
+        """
         embedding = self._encode([text]).expand(n, -1)
         noise = torch.from_numpy(rng.standard_normal((n, self.spec.noise_dim)).astype(np.float32))
         seed = int(rng.integers(0, 2**31 - 1))
         with torch.inference_mode():
             torch.manual_seed(seed)  # the conditioning-augmentation draw
-            images, _, _ = self.generator(noise, embedding, sample_ca=True,
-                                          ca_scale=self.ca_scale)
-        pixels = ((images.float().clamp(-1, 1) + 1) * 127.5).round().byte()
-        return [p.permute(1, 2, 0).numpy().copy() for p in pixels]
+            if isinstance(self.generator, FactorisedGenerator):
+                stages = self.generator.stages(noise, embedding, sample_ca=True,
+                                               ca_scale=self.ca_scale)
+                images, scenes = stages.image, stages.scene
+            else:
+                images, _, _ = self.generator(noise, embedding, sample_ca=True,
+                                              ca_scale=self.ca_scale)
+                scenes = images
+        pictures = _uint8(images)
+        return pictures, (pictures if scenes is images else _uint8(scenes))
+
+
+def _uint8(images: torch.Tensor) -> list[NDArray[np.uint8]]:
+    pixels = ((images.float().clamp(-1, 1) + 1) * 127.5).round().byte()
+    return [p.permute(1, 2, 0).numpy().copy() for p in pixels]
 
 
 def said_hues(text: str) -> frozenset[str]:
@@ -286,4 +314,4 @@ def grid(images: list[NDArray[np.uint8]], columns: int = 8) -> NDArray[np.uint8]
 
 __all__ = ["CheckpointError", "DescriptionError", "Imaginer", "described_class", "grid",
            "keep_said_colours", "paint_said_colour", "said_colour", "said_hues",
-           "shipped_checkpoint"]
+           "shipped_checkpoint", "shipped_tigan"]

@@ -23,9 +23,10 @@ its colour words alone (:func:`colour_words`; zeros when it names none). MiniLM 
 kinds far more than colours (DESIGN.md), so in one sentence embedding a colour word never
 seen with a kind ("an orange with a greenish tinge") moves the vector little; the second part
 carries the colour words on their own, where "greenish" lies near "green".
-``kind+colour``: the embedding of the description without its colour words
-(:func:`kind_words`), then that of the colour words: the factorised generator's shape stage
-reads the first, its appearance stage the second, so that no input ties a colour to a kind."""
+``kind+colour``: the embedding of the description without its colour words, then that of
+the colour words (:func:`split_colour`, which reads "orange" as a colour where it is one):
+the factorised generator's shape stage reads the first, its appearance stage the second, so
+that no input ties a colour to a kind."""
 
 
 class TextEncoderError(RuntimeError):
@@ -85,15 +86,60 @@ def colour_words(text: str) -> str:
     return " ".join(w for w in words_of(text) if w in COLOUR_WORDS)
 
 
-def kind_words(text: str) -> str:
-    """``text`` without its colour words (:func:`colour_words`), in order.
+PAINT_WORDS: tuple[str, ...] = ("blue", "purple", "violet", "plum", "pink", "rosy", "hot",
+                                 "teal", "turquoise", "cyan", "blue-green")
+"""Colour words of the data set's recoloured fruit (sim_world.dataset.RECOLOURS) that no
+command uses: colours for :func:`split_colour` beside perception.command.COLOUR_WORDS."""
 
-    "a fresh red round apple" -> "a fresh round apple"; "an orange with a greenish tinge"
-    -> "an orange with a tinge".
+
+def split_colour(text: str) -> tuple[str, str]:
+    """``text`` as (its words without the colour words, its colour words), both in order.
+
+    The factorised generator's split (the ``kind+colour`` code). Unlike :func:`colour_words`
+    it reads "orange" as a colour where the words say so: after another colour word
+    ("bright orange", "reddish orange"), before another fruit word ("an orange banana"), or
+    as an orange fruit's second "orange" ("an orange that is orange"); the one left is the
+    fruit. "a fresh red round apple" -> ("a fresh round apple", "red"); "a vivid orange
+    orange" -> ("a orange", "vivid orange"); "an orange with a greenish tinge" ->
+    ("an orange with a tinge", "greenish orange"). Tones with no hue ("a bright orange")
+    say no colour: they stay with the kind.
     """
-    from perception.command import COLOUR_WORDS, words_of
+    from perception.command import COLOUR_WORDS, OBJECTS, TONES, words_of
 
-    return " ".join(w for w in words_of(text) if w not in COLOUR_WORDS)
+    words = words_of(text)
+    other_fruit = any(w in OBJECTS and w != "orange" for w in words)
+    colour = [w in COLOUR_WORDS or w in PAINT_WORDS for w in words]
+    fruit_left = not other_fruit
+    for i, w in enumerate(words):
+        if w != "orange":
+            continue
+        after_colour = i > 0 and colour[i - 1]
+        before_fruit = i + 1 < len(words) and words[i + 1] in OBJECTS
+        if other_fruit or after_colour or before_fruit:
+            colour[i] = True
+    oranges = [i for i, w in enumerate(words) if w == "orange" and not colour[i]]
+    for i in oranges[1:] if fruit_left else oranges:
+        colour[i] = True
+    if fruit_left and not oranges and "orange" in words:  # every orange read as a colour
+        colour[max(i for i, w in enumerate(words) if w == "orange")] = False
+    if all(w in TONES or w == "sunny" for w, c in zip(words, colour, strict=True) if c):
+        colour = [False] * len(words)
+    kind = " ".join(w for w, c in zip(words, colour, strict=True) if not c)
+    said = [w for w, c in zip(words, colour, strict=True) if c]
+    # A tinge lies over the fruit's own colour, and an orange's colour is its name:
+    # "an orange with a greenish tinge" is painted a greenish orange, not green.
+    if "tinge" in words and fruit_left and "orange" in kind.split() and "orange" not in said:
+        said.append("orange")
+    return kind, " ".join(said)
+
+
+def kind_words(text: str) -> str:
+    """``text`` without its colour words, as the factorised generator reads it.
+
+    See :func:`split_colour`: "a fresh red round apple" -> "a fresh round apple"; "an
+    orange with a greenish tinge" -> "an orange with a tinge".
+    """
+    return split_colour(text)[0]
 
 
 def text_dim(code: str) -> int:
@@ -110,7 +156,7 @@ def text_codes(encoder: TextEncoder, texts: Sequence[str], code: str) -> NDArray
     if code == "sentence":
         return sentences
     colours = np.zeros((len(texts), EMBEDDING_DIM), dtype=np.float32)
-    phrases = [colour_words(t) for t in texts]
+    phrases = [split_colour(t)[1] if code == "kind+colour" else colour_words(t) for t in texts]
     said = [i for i, phrase in enumerate(phrases) if phrase]
     if said:
         colours[said] = encoder.encode([phrases[i] for i in said])

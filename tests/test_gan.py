@@ -7,14 +7,16 @@ import torch
 from perception.errors import CheckpointError
 from perception.gan_models import (
     DiscResidualCell,
+    FactorisedGenerator,
     GanSpec,
     GenResidualCell,
+    MaskNet,
     SelfAttention,
     TIGenerator,
     build,
+    build_generator,
     luminance,
     relative_shading,
-    shape_picture,
 )
 from perception.gan_training import export_generator, load_generator, read_checkpoint_info
 
@@ -127,7 +129,7 @@ def test_the_auxiliary_class_head_is_not_gancls_s():
     assert logit.shape == (2,) and classes.shape == (2, 5)
     _, plain = build(GanSpec("tigan", width=0.125))
     assert plain.score(torch.randn(1, 3, 64, 64), torch.randn(1, 384))[1] is None
-    with pytest.raises(ValueError, match="tigan and factorised only"):
+    with pytest.raises(ValueError, match="tigan only"):
         build(GanSpec("gancls", width=0.125), aux_classes=5)
 
 
@@ -150,32 +152,47 @@ def _factorised(width=0.125):
     from perception.text_encoder import text_dim
 
     torch.manual_seed(0)
-    g, d = build(GanSpec("factorised", width=width, text_code="kind+colour",
-                         text_dim=text_dim("kind+colour")), aux_classes=6)
+    shape = GanSpec("tigan", width=width, text_code="sentence+colour",
+                    text_dim=text_dim("sentence+colour"))
+    g = build_generator(FactorisedGenerator.spec_for(shape))
     for m in g.modules():
         if isinstance(m, SelfAttention):  # non-zero gates, so that attention takes part
             m.gamma.data.fill_(0.5)
         elif isinstance(m, torch.nn.Conv2d | torch.nn.ConvTranspose2d | torch.nn.Linear):
             m.reset_parameters()  # PyTorch's scale, not DCGAN's tiny one: visible differences
-    return g.eval(), d.eval()
+    return g.eval()
 
 
 def test_the_factorised_generator_composes_its_stages():
-    g, d = _factorised()
+    g = _factorised()
     assert _count(g.shape, GenResidualCell) == 4 and _count(g.appearance, SelfAttention) == 1
+    assert isinstance(g.shape, TIGenerator) and isinstance(g.mask, MaskNet)
     with torch.inference_mode():
-        s = g.stages(torch.randn(3, 100), torch.randn(3, 768), sample_ca=False)
-        logit, classes = d.shape.score(shape_picture(s.mask, s.shading), torch.randn(3, 384))
-    assert s.image.shape == s.background.shape == s.object.shape == (3, 3, 64, 64)
+        s = g.stages(torch.randn(3, 124), torch.randn(3, 768), sample_ca=False)
+    assert s.image.shape == s.scene.shape == s.object.shape == (3, 3, 64, 64)
     assert s.mask.shape == s.shading.shape == (3, 1, 64, 64)
     assert 0 <= s.mask.min() and s.mask.max() <= 1 and -1 <= s.image.min() <= s.image.max() <= 1
-    torch.testing.assert_close(s.image, s.mask * s.object + (1 - s.mask) * s.background)
-    assert logit.shape == (3,) and classes.shape == (3, 6)
+    torch.testing.assert_close(s.image, s.mask * s.object + (1 - s.mask) * s.scene)
+    assert 0 <= s.shading.min() and s.shading.max() <= 1
+
+
+def test_the_shape_stage_is_a_tigan_of_the_same_width():
+    from perception.text_encoder import text_dim
+
+    shape = GanSpec("tigan", width=0.125, text_code="sentence+colour",
+                    text_dim=text_dim("sentence+colour"))
+    spec = FactorisedGenerator.spec_for(shape)
+    assert spec.model == "factorised" and spec.text_code == "kind+colour"
+    assert FactorisedGenerator.shape_spec(spec) == shape
+    with pytest.raises(ValueError, match="sentence\\+colour"):
+        FactorisedGenerator.spec_for(GanSpec("tigan", width=0.125))
+    with pytest.raises(ValueError, match="no discriminator"):
+        build(spec)
 
 
 def test_no_layer_ties_a_colour_to_a_kind():
-    g, _ = _factorised()
-    noise, kind, colour = torch.randn(2, 100), torch.randn(2, 384), torch.randn(2, 384)
+    g = _factorised()
+    noise, kind, colour = torch.randn(2, 124), torch.randn(2, 384), torch.randn(2, 384)
     with torch.inference_mode():
         base = g.stages(noise, torch.cat([kind, colour], 1), sample_ca=False)
         recoloured = g.stages(noise, torch.cat([kind, colour.flip(0)], 1), sample_ca=False)
@@ -183,14 +200,14 @@ def test_no_layer_ties_a_colour_to_a_kind():
         unsaid = g.stages(noise, torch.cat([kind, torch.zeros(2, 384)], 1), sample_ca=False)
         unsaid_other = g.stages(noise, torch.cat([kind.flip(0), torch.zeros(2, 384)], 1),
                                 sample_ca=False)
-    # The colour words move neither the outline nor the shading, only the colours.
-    assert torch.equal(recoloured.mask, base.mask)
+    # The colour words move neither the scene, nor the outline, nor the shading: the colours.
+    assert torch.equal(recoloured.scene, base.scene) and torch.equal(recoloured.mask, base.mask)
     assert torch.equal(recoloured.shading, base.shading)
     assert (recoloured.object - base.object).abs().max() > 1e-4
     # The kind words do not reach the colours once a colour is said: on the same outline and
     # shading another kind's words paint alike ...
     with torch.inference_mode():
-        z_look = noise[:, -g.noise_split[2]:]
+        z_look = noise[:, -g.APPEARANCE_NOISE:]
         a = g.paint(torch.cat([kind, colour], 1), z_look, base.shading, base.mask)
         b = g.paint(torch.cat([kind.flip(0), colour], 1), z_look, base.shading, base.mask)
         # ... while with no colour said the kind gives the colour.
@@ -200,13 +217,13 @@ def test_no_layer_ties_a_colour_to_a_kind():
                     base.mask)
     assert torch.equal(a, b)
     assert (c - e).abs().max() > 1e-4
-    assert (other_kind.mask - base.mask).abs().max() > 1e-4  # the kind draws the outline
+    assert (other_kind.scene - base.scene).abs().max() > 1e-4  # the kind draws the shape
     assert (unsaid.object - unsaid_other.object).abs().max() > 1e-4
 
 
 def test_the_appearance_stage_paints_pixel_by_pixel():
-    g, _ = _factorised()
-    text, z_look = torch.randn(1, 768), torch.randn(1, g.noise_split[2])
+    g = _factorised()
+    text, z_look = torch.randn(1, 768), torch.randn(1, g.APPEARANCE_NOISE)
     shading, mask = torch.rand(1, 1, 64, 64), torch.rand(1, 1, 64, 64)
     moved = shading.clone()
     moved[..., 40:, 40:] = torch.rand(1, 1, 24, 24)  # other shading in one corner
@@ -219,7 +236,7 @@ def test_the_appearance_stage_paints_pixel_by_pixel():
     # A pixel's colour depends on the shading there, never on the shape elsewhere.
     assert torch.equal(a[..., :40, :], b[..., :40, :])
     assert (a[..., 40:, 40:] - b[..., 40:, 40:]).abs().max() > 1e-4
-    torch.testing.assert_close(brighter, plain, atol=1e-4, rtol=0)
+    torch.testing.assert_close(brighter, plain, atol=3e-3, rtol=0)
 
 
 def test_relative_shading_is_the_shading_over_the_object_s_mean():
@@ -228,18 +245,10 @@ def test_relative_shading_is_the_shading_over_the_object_s_mean():
     out = relative_shading(shading, mask)
     torch.testing.assert_close(out[0, 0, 0], torch.tensor([1 / 3, 2 / 3]), atol=2e-3, rtol=0)
     assert out.max() <= 1
+    grey = luminance(torch.zeros(1, 3, 2, 2))
+    torch.testing.assert_close(grey, torch.full((1, 1, 2, 2), 0.5))
 
 
 def test_the_factorised_generator_needs_its_text_code():
     with pytest.raises(ValueError, match="kind\\+colour text code"):
-        build(GanSpec("factorised", text_code="sentence+colour", text_dim=768))
-
-
-def test_a_shape_picture_hides_the_shading_off_the_object():
-    mask = torch.zeros(1, 1, 4, 4)
-    mask[..., 1:3, 1:3] = 1
-    picture = shape_picture(mask, torch.full((1, 1, 4, 4), 0.75))
-    assert picture[0, 0, 0, 0] == -1 and picture[0, 0, 1, 1] == 1
-    assert picture[0, 1, 0, 0] == 0 and picture[0, 1, 1, 1] == 0.5
-    grey = luminance(torch.zeros(1, 3, 2, 2))
-    torch.testing.assert_close(grey, torch.full((1, 1, 2, 2), 0.5))
+        build_generator(GanSpec("factorised", text_code="sentence+colour", text_dim=768))

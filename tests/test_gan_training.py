@@ -202,13 +202,23 @@ def masked_data(tmp_path_factory):
     return load_captioned_images(folder)
 
 
-def _factorised_config(steps):
+@pytest.fixture(scope="module")
+def shape_stage(masked_data, tmp_path_factory):
+    """A tiny sentence+colour TI-GAN, trained two steps: the factorised tests' shape stage."""
     from perception.text_encoder import text_dim
 
-    spec = GanSpec("factorised", width=0.0625, text_code="kind+colour",
-                   text_dim=text_dim("kind+colour"))
-    return TrainConfig(spec=spec, steps=steps, batch=4, sample_every=2, checkpoint_every=2,
-                       bf16=False)
+    out = tmp_path_factory.mktemp("shape") / "tigan.safetensors"
+    spec = GanSpec("tigan", width=0.0625, text_code="sentence+colour",
+                   text_dim=text_dim("sentence+colour"))
+    train(masked_data, out, TrainConfig(spec=spec, steps=2, batch=4, bf16=False))
+    return out
+
+
+def _factorised_config(steps, shape_from):
+    from perception.gan_factorised_training import factorised_spec
+
+    return TrainConfig(spec=factorised_spec(shape_from), steps=steps, batch=4, sample_every=2,
+                       checkpoint_every=2, bf16=False, shape_from=shape_from)
 
 
 def test_masks_are_read_beside_their_images(masked_data, tiny_data):
@@ -217,41 +227,72 @@ def test_masks_are_read_beside_their_images(masked_data, tiny_data):
     assert tiny_data.masks is None  # a set without masks still loads
 
 
-def test_the_factorised_generator_trains_exports_and_resumes(masked_data, tmp_path):
+def test_the_factorised_generator_trains_exports_and_resumes(masked_data, shape_stage,
+                                                            tmp_path):
     out = tmp_path / "f.safetensors"
     seen = []
-    info = train(masked_data, out, _factorised_config(2),
+    info = train(masked_data, out, _factorised_config(2, shape_stage),
                  report=lambda s, n, losses: seen.append(losses))
-    assert {"rebuild", "g_class", "d"} <= set(seen[-1]) and info["rebuild_weight"] == 10.0
+    assert {"mask", "rebuild"} <= set(seen[-1])
+    shape_minutes = read_checkpoint_info(shape_stage)["train_minutes"]
+    assert info["train_minutes"] >= shape_minutes == info["shape_train_minutes"]
     generator, loaded = load_generator(out)
     assert loaded["spec"]["model"] == "factorised" and not generator.training
+    shape, _ = load_generator(shape_stage)
+    for (name, a), b in zip(generator.shape.state_dict().items(), shape.state_dict().values(),
+                            strict=True):
+        assert torch.equal(a, b), name  # the shape stage is the TI-GAN, untouched
+    assert (tmp_path / "f_samples" / "step000002.png").is_file()
     steps = []
-    train(masked_data, out, _factorised_config(3), resume=tmp_path / "f.state.safetensors",
-          report=lambda s, n, losses: steps.append(s))
+    train(masked_data, out, _factorised_config(3, shape_stage),
+          resume=tmp_path / "f.state.safetensors", report=lambda s, n, losses: steps.append(s))
     assert steps == [3]
 
 
-def test_the_appearance_stage_learns_colour_words_apart_from_kinds(masked_data, tmp_path):
-    """Rebuilding real pictures alone teaches "red" on a bar it never saw red."""
+def test_the_mask_and_appearance_stages_learn_from_the_renders(masked_data, shape_stage,
+                                                               tmp_path):
+    """Rebuilding real pictures alone teaches "red" on a bar it never saw red, and the mask
+    stage finds the objects."""
     import dataclasses as dc
 
     from perception.gan_models import luminance
     from perception.text_encoder import shared_encoder, text_codes
 
-    config = dc.replace(_factorised_config(60), lr=1e-3, sample_every=1000,
-                        checkpoint_every=1000, ema_decay=0.0)
+    config = dc.replace(_factorised_config(80, shape_stage), lr=1e-3, sample_every=1000,
+                        checkpoint_every=1000)
     out = tmp_path / "c.safetensors"
     train(masked_data, out, config)
     generator, _ = load_generator(out)
     bar = masked_data.masks[2:3].float() / 255  # a banana's outline
     text = torch.from_numpy(text_codes(shared_encoder(), ["a red banana"], "kind+colour"))
-    grey = luminance(masked_data.images[2:3].float() / 127.5 - 1)
+    real = masked_data.images[2:3].float() / 127.5 - 1
     with torch.inference_mode():
-        painted = generator.paint(text, torch.zeros(1, generator.noise_split[2]), grey, bar)
+        painted = generator.paint(text, torch.zeros(1, generator.APPEARANCE_NOISE),
+                                  luminance(real), bar)
+        found = torch.sigmoid(generator.mask(real)) > 0.5
     on = painted[0][:, bar[0, 0] > 0.5].mean(dim=1)
     assert on[0] > on[1] + 0.2  # more red than green where the bar is
+    overlap = (found & (bar > 0.5)).sum() / (found | (bar > 0.5)).sum()
+    assert overlap > 0.8
 
 
-def test_the_factorised_generator_needs_masks(tiny_data, tmp_path):
+def test_the_factorised_generator_needs_masks_and_a_shape_stage(tiny_data, masked_data,
+                                                                 shape_stage, tmp_path):
     with pytest.raises(DatasetError, match="object mask"):
-        train(tiny_data, tmp_path / "x.safetensors", _factorised_config(1))
+        train(tiny_data, tmp_path / "x.safetensors", _factorised_config(1, shape_stage))
+    config = dataclasses.replace(_factorised_config(1, shape_stage), shape_from=None)
+    with pytest.raises(CheckpointError, match="--shape-from"):
+        train(masked_data, tmp_path / "x.safetensors", config)
+
+
+def test_the_appearance_stage_meets_each_hue_alone_and_no_colourless_painted_fruit():
+    from perception.gan_factorised_training import single_colour_captions
+    from perception.text_encoder import split_colour
+
+    captions = single_colour_captions(["a golden yellow banana", "ripe banana",
+                                       "a greenish yellow banana"])
+    # "-ish" words are not split off: "greenish yellow" is a yellow (met once already).
+    assert [split_colour(c)[1] for c in captions] == ["golden yellow", "", "greenish yellow",
+                                                      "golden", "yellow"]
+    # A blue orange's "crisp orange" would teach that an orange may be any colour.
+    assert single_colour_captions(["crisp orange", "a blue orange"], True) == ["a blue orange"]

@@ -30,6 +30,7 @@ from perception.imagination import (
     said_colour,
     said_hues,
     shipped_checkpoint,
+    shipped_tigan,
 )
 
 
@@ -116,26 +117,24 @@ def test_corrupt_checkpoint_on_the_command_line(tmp_path, capsys):
 def test_the_shipped_checkpoint_describes_itself_and_imagines():
     path = shipped_checkpoint()
     info = json.loads(path.with_suffix(".json").read_text())
-    for key in ("spec", "steps", "dataset", "seed", "train_minutes"):
+    for key in ("spec", "steps", "dataset", "seed", "train_minutes", "shape_from"):
         assert key in info
-    assert info["spec"]["model"] == "tigan"
+    assert info["spec"]["model"] == "factorised" and info["train_minutes"] <= 90
     imaginer = Imaginer()
     assert imaginer.spec.width == info["spec"]["width"]
     images = imaginer.imagine("a green apple", 2, np.random.default_rng(0))
     assert images[0].std() > 5  # a picture, not a flat field
 
 
-def test_the_factorised_generator_ships_beside_and_is_used_without_the_painter():
+def test_missions_draw_with_the_factorised_generator_and_no_painter():
     from executive.services import shipped_imaginer
 
-    path = shipped_checkpoint().with_name("factorised.safetensors")
-    info = json.loads(path.with_suffix(".json").read_text())
-    assert info["spec"]["model"] == "factorised" and info["train_minutes"] <= 90
-    factorised = shipped_imaginer(path)
+    factorised = shipped_imaginer()
+    assert factorised.spec.model == "factorised"
     assert factorised.kinds is not None and not factorised.paint
     assert factorised.imagine("a red banana", 2, np.random.default_rng(0))[0].std() > 5
-    tigan = shipped_imaginer()
-    assert tigan.kinds is None and tigan.paint  # the TI-GAN draws no unseen pair itself
+    tigan = shipped_imaginer(shipped_tigan())  # the shape stage, and the painter's baseline
+    assert tigan.spec.model == "tigan" and tigan.kinds is None and tigan.paint
 
 
 def test_dominant_colours_leave_the_background_out():
@@ -157,11 +156,23 @@ def test_colour_words_are_the_description_s_colours_and_never_the_fruit():
 
 
 def test_the_kind_code_is_the_description_without_its_colour_words():
-    from perception.text_encoder import EMBEDDING_DIM, kind_words, shared_encoder, text_codes
+    from perception.text_encoder import (
+        EMBEDDING_DIM,
+        kind_words,
+        shared_encoder,
+        split_colour,
+        text_codes,
+    )
 
     assert kind_words("an orange with a greenish tinge") == "an orange with a tinge"
     assert kind_words("A fresh red round apple") == "a fresh round apple"
     encoder = shared_encoder()
+    # "orange" is the fruit once and a colour where the words make it one.
+    assert split_colour("a fresh orange") == ("a fresh orange", "")
+    assert split_colour("a vivid orange orange") == ("a orange", "vivid orange")
+    assert split_colour("a small orange that is orange") == ("a small orange that is", "orange")
+    assert split_colour("a reddish orange") == ("a orange", "reddish")
+    assert split_colour("an orange banana") == ("an banana", "orange")
     codes = text_codes(encoder, ["a reddish fresh banana", "a fresh banana"], "kind+colour")
     # Both say the same kind; only the first says a colour.
     np.testing.assert_array_equal(codes[0, :EMBEDDING_DIM], codes[1, :EMBEDDING_DIM])
@@ -386,6 +397,37 @@ class _ImageCritic:
 
     def predict(self, images):
         return [CLASSES[k] for k in self.probabilities(images).argmax(axis=1)]
+
+
+class _Recorder:
+    """A judge that calls everything a banana and keeps what it was shown."""
+
+    classes = ("fresh banana",)
+
+    def __init__(self):
+        self.seen = []
+
+    def predict(self, images):
+        self.seen += list(images)
+        return ["fresh banana"] * len(images)
+
+
+def test_the_factorised_generator_s_kind_is_judged_on_its_shape_stage_s_picture(tmp_path):
+    from perception.gan_models import FactorisedGenerator, build_generator
+
+    shape = GanSpec("tigan", width=0.125, text_code="sentence+colour", text_dim=768)
+    spec = FactorisedGenerator.spec_for(shape)
+    path = tmp_path / "f.safetensors"
+    export_generator(path, build_generator(spec).eval(), {"spec": spec.__dict__, "steps": 0})
+    judge = _Recorder()
+    imaginer = Imaginer(path, kinds=judge)
+    kept = imaginer.imagine("a red banana", 2, np.random.default_rng(3))
+    pictures, scenes = Imaginer(path).draw_with_shapes("a red banana", 2,
+                                                       np.random.default_rng(3))
+    for image, picture, scene, seen in zip(kept, pictures, scenes, judge.seen, strict=True):
+        np.testing.assert_array_equal(image, picture)
+        np.testing.assert_array_equal(seen, scene)
+        assert not np.array_equal(scene, picture)
 
 
 def test_a_critic_keeps_the_likeliest_draws_of_the_described_kind(tiny_checkpoint):
