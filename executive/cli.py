@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import sys
+import threading
 import traceback
 from collections.abc import Sequence
 from pathlib import Path
@@ -17,6 +18,7 @@ from typing import Any
 from executive.detectors import DETECTORS
 
 EXIT_OK, EXIT_NOT_FOUND, EXIT_BAD_INPUT, EXIT_FAILED = 0, 1, 2, 3
+EXIT_INTERRUPTED = 130  # the shell's code for a Ctrl-C
 FIRST_MATCH_HELP = ("each search turn stops at its first match (the paper's Algorithm 2) "
                     "instead of turning the whole way and going back to the best one")
 
@@ -123,18 +125,22 @@ def _cmd_dataset(args: argparse.Namespace) -> int:
 
 
 def _cmd_train(args: argparse.Namespace) -> int:
+    from perception.gan_factorised_training import factorised_spec
     from perception.gan_models import GanSpec
     from perception.gan_training import TrainConfig, load_captioned_images, train
+    from perception.imagination import shipped_tigan
     from perception.text_encoder import text_dim
 
     out = Path(args.out)
     if out.suffix != ".safetensors":
         raise UsageError(f"imagine train: --out {out} must end in .safetensors")
     try:
-        text_code = args.text_code or ("kind+colour" if args.model == "factorised"
-                                       else "sentence")
-        spec = GanSpec(model=args.model, width=args.width, text_code=text_code,
-                       text_dim=text_dim(text_code))
+        shape_from = Path(args.shape_from) if args.shape_from else shipped_tigan()
+        if args.model == "factorised":
+            spec = factorised_spec(shape_from)
+        else:
+            spec = GanSpec(model=args.model, width=args.width, text_code=args.text_code,
+                           text_dim=text_dim(args.text_code))
         config = TrainConfig(spec=spec, steps=args.steps, batch=args.batch, seed=args.seed,
                              bf16=not args.fp32, sample_every=args.sample_every,
                              checkpoint_every=args.sample_every, aux_weight=args.aux_weight,
@@ -142,7 +148,7 @@ def _cmd_train(args: argparse.Namespace) -> int:
                              augment_cutout=0.25 if args.diffaugment else 0.0,
                              keep_exports=args.keep_exports, ema_decay=args.ema_decay,
                              hard_negatives=args.hard_negatives,
-                             rebuild_weight=args.rebuild_weight)
+                             shape_from=shape_from if args.model == "factorised" else None)
     except ValueError as e:
         raise UsageError(f"imagine train: {e}") from e
     if args.aux_weight < 0:
@@ -402,7 +408,7 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
                               threshold=args.threshold, first_match=args.first_match,
                               imagine_pool=args.imagine_pool,
                               gancls=Path(args.gan_scores) if args.gan_scores else None,
-                              data_dir=Path(args.data))
+                              data_dir=Path(args.data), resume=args.resume)
     if options.gancls is not None and not options.gancls.is_file():
         raise UsageError(f"imagine evaluate: --gan-scores {options.gancls}: no such generator; "
                          "train one with `imagine train --model gancls`")
@@ -413,6 +419,7 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
         runs = plan_of(options)
     except EvaluationError as e:
         raise UsageError(f"imagine evaluate: {e}") from e
+    stop = _interrupt_flag()
     bar, label = _progress_bar("evaluating")
     try:
         with bar:
@@ -423,12 +430,30 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
                            status=f"{row['scenario']} s{row['seed']} {row['detector']}: "
                                   f"{row['outcome']}")
 
-            rows = evaluate(options, progress, runs)
+            rows = evaluate(options, progress, runs, stop=stop.is_set)
     except EvaluationError as e:
         raise UsageError(f"imagine evaluate: {e}") from e
     out = Path(args.out)
     print(f"{len(rows)} runs; results: {out / 'results.csv'}; report: {out / 'report.md'}")
+    if stop.is_set():
+        print(f"interrupted: {len(rows)} of {len(runs)} runs finished; the same command with "
+              "--resume runs the rest")
+        return EXIT_INTERRUPTED
     return EXIT_OK
+
+
+def _interrupt_flag() -> threading.Event:
+    """An event the first Ctrl-C sets (the work in hand stops cleanly); a second interrupts."""
+    import signal
+
+    flag = threading.Event()
+
+    def first(signum: int, frame: object) -> None:
+        flag.set()
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+
+    signal.signal(signal.SIGINT, first)
+    return flag
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -552,8 +577,12 @@ def _add_train_parser(sub: argparse._SubParsersAction[_Parser]) -> None:
                    "captions.jsonl (default: runs/dataset)")
     p.add_argument("--model", choices=("tigan", "gancls", "factorised"), default="tigan",
                    help="tigan: the paper's generator; gancls: Reed et al.'s baseline; "
-                   "factorised: background, shape and appearance stages with separate codes")
-    p.add_argument("--width", type=float, default=0.25, help="channel multiplier")
+                   "factorised: a trained TI-GAN (--shape-from) as the shape stage, and mask "
+                   "and appearance stages learned from the renders")
+    p.add_argument("--width", type=float, default=0.25, help="channel multiplier (factorised: "
+                   "the --shape-from TI-GAN's)")
+    p.add_argument("--shape-from", help="factorised: the sentence+colour TI-GAN export that "
+                   "draws the shape (default: the shipped TI-GAN)")
     p.add_argument("--steps", type=int, default=3000,
                    help="optimiser steps (3000 took 42 min on a 2-core CPU)")
     p.add_argument("--batch", type=int, default=32)
@@ -566,14 +595,10 @@ def _add_train_parser(sub: argparse._SubParsersAction[_Parser]) -> None:
     p.add_argument("--hard-negatives", type=float, default=0.5, help="share of the "
                    "discriminator's mismatched captions taken from the two classes whose "
                    "captions read most alike (0: any other class)")
-    p.add_argument("--text-code", choices=("sentence", "sentence+colour", "kind+colour"),
-                   default=None,
-                   help="the generator's text input: the description's sentence embedding; "
-                   "that and its colour words' embedding; or the embeddings of the words "
-                   "without the colours and of the colour words (default: kind+colour for "
-                   "factorised, else sentence)")
-    p.add_argument("--rebuild-weight", type=float, default=10.0, help="factorised: weight of "
-                   "the appearance stage rebuilding real pictures' colours from their shading")
+    p.add_argument("--text-code", choices=("sentence", "sentence+colour"), default="sentence",
+                   help="the TI-GAN's or GAN-CLS's text input: the description's sentence "
+                   "embedding, or that and its colour words' embedding (factorised: "
+                   "kind+colour, always)")
     p.add_argument("--keep-exports", action="store_true", help="keep every interval's "
                    "exported generator beside the samples (to choose one afterwards)")
     p.add_argument("--diffaugment", action="store_true", help="DiffAugment what the "
@@ -608,7 +633,7 @@ def _add_tree_parser(sub: argparse._SubParsersAction[_Parser]) -> None:
 def _add_evaluate_parser(sub: argparse._SubParsersAction[_Parser]) -> None:
     p = sub.add_parser("evaluate", help="run scenario suites and write a report")
     p.add_argument("suites", nargs="+", metavar="SUITE_OR_FILES",
-                   help="shipped suites (standard, disambiguation, absent), folders of "
+                   help="shipped suites (standard, disambiguation, absent, faults), folders of "
                         "scenario files, or files")
     p.add_argument("--seeds", type=int, default=1, help="seeds per scenario (the file's "
                    "and the ones after it)")
@@ -631,6 +656,9 @@ def _add_evaluate_parser(sub: argparse._SubParsersAction[_Parser]) -> None:
                    "against this GAN-CLS generator (the paper's Table 2)")
     p.add_argument("--data", default="runs/dataset", help="captioned renders for the GAN "
                    "scores' real images (default: runs/dataset)")
+    p.add_argument("--resume", action="store_true", help="go on with the evaluation in --out: "
+                   "keep its results, rerun the runs that have none (an --out with results "
+                   "is refused without it)")
     p.add_argument("--out", required=True, help="folder for results.csv, report.md, runs/")
     p.set_defaults(run=_cmd_evaluate)
 

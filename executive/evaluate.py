@@ -7,7 +7,9 @@ commanded fruit or not; ground truth is used for this scoring only). Runs go to 
 processes (each loads the models once), or to Ray with ``--backend ray``. A run that raises,
 crashes its process or passes the time limit is recorded as such and the others go on.
 ``results.csv`` and ``probe.jsonl`` grow a line per finished run, flushed at once, so an
-interrupted evaluation keeps what it finished.
+interrupted evaluation keeps what it finished; an interrupt (``stop``) also takes the rows of
+runs that finished meanwhile and writes the report, and ``--resume`` goes on from the rows
+there, rerunning every run that has none.
 """
 
 from __future__ import annotations
@@ -18,6 +20,8 @@ import json
 import math
 import multiprocessing
 import os
+import shutil
+import signal
 import time
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import asdict, dataclass
@@ -37,7 +41,7 @@ PHASE_KEYS = tuple(f"{p.split()[-1]}_sim_s" for p in PHASE_COLUMNS)
 COLUMNS = ("suite", "scenario", "seed", "detector", "status", "outcome", "reason",
            "target_reached", "chosen_object", "chosen_variant", "expected_target",
            "expected_variant", "match_score", "wall_time_s", "sim_time_s", *PHASE_KEYS,
-           "run_dir")
+           "run_dir", "expected_outcome", "expected_reason")
 PROBE_HEADINGS = 12
 Job = Callable[["RunSpec"], tuple[dict[str, Any], dict[str, Any]]]
 
@@ -173,6 +177,7 @@ def run_one(spec: RunSpec) -> tuple[dict[str, Any], dict[str, Any]]:
         **{key: phases.get(p, {}).get("sim_s") for p, key in zip(PHASE_COLUMNS, PHASE_KEYS,
                                                                      strict=True)},
         "run_dir": str(spec.out_dir),
+        "expected_outcome": scenario.expect_outcome, "expected_reason": scenario.expect_reason,
     }
     probe = {"suite": spec.suite, "scenario": spec.path.stem, "seed": spec.seed,
              "detector": spec.detector, "boxes": detection_probe(scenario, tree)}
@@ -220,9 +225,9 @@ def detection_probe(scenario: Any, tree: TreeConfig) -> list[tuple[float, bool]]
             world.set_robot_pose(x, y, k * math.tau / PROBE_HEADINGS)
             world.step(1)
             rgb, boxes = world.fruit_boxes()
-            frame = world.robot.camera()
+            intrinsics = world.robot.render()[1]
             truth = Box(*boxes[target]) if target is not None and target in boxes else None
-            for c in score_frame(rgb, reference, extent_of=extents_in(frame.intrinsics,
+            for c in score_frame(rgb, reference, extent_of=extents_in(intrinsics,
                                                                       world.robot.scan())):
                 out.append((round(c.score, 4), truth is not None and c.box.iou(truth) >= 0.5))
     return out
@@ -237,7 +242,12 @@ def _failed_row(spec: RunSpec, status: str, reason: str) -> dict[str, Any]:
 
 
 def _worker(conn: Connection, job: Job) -> None:
-    """A worker process: runs specs it is sent until it is sent None."""
+    """A worker process: runs specs it is sent until it is sent None.
+
+    It ignores Ctrl-C, which reaches the whole process group: the parent decides what an
+    interrupt stops, and takes the results already sent.
+    """
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     while True:
         spec = conn.recv()
         if spec is None:
@@ -256,7 +266,8 @@ class _Slot:
     started: float = 0.0
 
 
-def run_processes(runs: Sequence[RunSpec], workers: int, timeout_s: float, job: Job = run_one
+def run_processes(runs: Sequence[RunSpec], workers: int, timeout_s: float, job: Job = run_one,
+                  stop: Callable[[], bool] = lambda: False
                   ) -> Iterator[tuple[dict[str, Any], dict[str, Any] | None]]:
     """Run in worker processes; yields (row, probe or None) as runs finish.
 
@@ -269,12 +280,17 @@ def run_processes(runs: Sequence[RunSpec], workers: int, timeout_s: float, job: 
         timeout_s: Wall-clock limit of one run.
         job: What a worker does with a run (a module-level function: it is sent to the
             workers by name).
+        stop: Asked every second; once true, the results already sent are yielded and the
+            runs still going are dropped (they have no row, so a resume reruns them).
     """
     ctx = multiprocessing.get_context("spawn")  # no fork after torch and pybullet threads
     pending = list(runs)[::-1]
     slots = [_start_slot(ctx, job) for _ in range(max(1, min(workers, len(runs))))]
     try:
         while pending or any(s.spec for s in slots):
+            if stop():
+                yield from _sent_already(slots)
+                return
             _dispatch(slots, pending)
             busy = [s for s in slots if s.spec is not None]
             ready = wait([s.conn for s in busy], timeout=1.0)
@@ -300,6 +316,22 @@ def run_processes(runs: Sequence[RunSpec], workers: int, timeout_s: float, job: 
                 yield _failed_row(spec, kind, payload), None
     finally:
         _shut_down(slots)
+
+
+def _sent_already(slots: list[_Slot]) -> Iterator[tuple[dict[str, Any], dict[str, Any] | None]]:
+    """The results busy workers have sent or send within a moment (at an interrupt)."""
+    for slot in slots:
+        if slot.spec is None or not slot.conn.poll(0.2):
+            continue
+        try:
+            kind, payload = slot.conn.recv()
+        except (EOFError, OSError):
+            continue
+        if kind == "done":
+            yield payload[0], payload[1]
+        else:
+            yield _failed_row(slot.spec, "error", payload), None
+        slot.spec = None
 
 
 def _start_slot(ctx: multiprocessing.context.SpawnContext, job: Job) -> _Slot:
@@ -414,6 +446,7 @@ class EvaluateOptions:
         gancls: A GAN-CLS generator to score against the shipped generator (the paper's
             Table 2), or None to skip the GAN scores.
         data_dir: The captioned renders the GAN scores' real images come from.
+        resume: Go on with the evaluation in ``out_dir``: keep its rows, run the rest.
     """
 
     items: tuple[str, ...]
@@ -430,44 +463,122 @@ class EvaluateOptions:
     imagine_pool: int | None = None
     gancls: Path | None = None
     data_dir: Path = Path("runs/dataset")
+    resume: bool = False
 
 
 def plan_of(options: EvaluateOptions) -> list[RunSpec]:
-    """The runs of an evaluation (checks its input; see :func:`plan`)."""
-    return plan(options.items, options.seeds, options.detectors, options.out_dir,
+    """The runs of an evaluation (checks its input, and its ``out_dir``; see :func:`plan`).
+
+    Raises:
+        EvaluationError: Bad input; an ``out_dir`` that holds results, without ``resume``;
+            with it, one that holds another plan's.
+    """
+    runs = plan(options.items, options.seeds, options.detectors, options.out_dir,
                 options.threshold, options.first_match, options.seed_offset,
                 options.imagine_pool)
+    out = options.out_dir
+    done = _rows_in(out)
+    if done and not options.resume:
+        raise EvaluationError(f"--out {out} holds the results of {len(done)} runs; give "
+                              "--resume to go on with them, or another --out")
+    planned = out / "plan.json"
+    if options.resume and planned.is_file() and json.loads(planned.read_text()) != _plan_json(
+            runs):
+        raise EvaluationError(f"--resume: {planned} plans other runs; resume with the suites, "
+                              "seeds and options it was started with")
+    return runs
+
+
+def _plan_json(runs: Sequence[RunSpec]) -> list[dict[str, Any]]:
+    return [{**asdict(r), "path": str(r.path), "out_dir": str(r.out_dir)} for r in runs]
+
+
+def _rows_in(out_dir: Path) -> list[dict[str, str]]:
+    """The complete rows of ``out_dir/results.csv`` (none if it has none)."""
+    path = out_dir / "results.csv"
+    if not path.is_file():
+        return []
+    with path.open(newline="") as f:
+        return [row for row in csv.DictReader(f) if row.get("run_dir")]
+
+
+def _probe_key(record: dict[str, Any]) -> tuple[str, ...]:
+    return tuple(str(record.get(k)) for k in ("suite", "scenario", "seed", "detector"))
+
+
+def _keep_finished(out_dir: Path, runs: Sequence[RunSpec]) -> list[dict[str, str]]:
+    """For a resume: the rows of planned runs kept, and everything else of the old run cleared.
+
+    ``results.csv`` and ``probe.jsonl`` are rewritten with only the finished runs' lines
+    (written whole, then renamed); the folders of runs with no row are removed.
+    """
+    planned = {str(r.out_dir) for r in runs}
+    done = {row["run_dir"]: row for row in _rows_in(out_dir) if row["run_dir"] in planned}
+    rows = list(done.values())
+    keys = {_probe_key(row) for row in rows}
+    probe_path = out_dir / "probe.jsonl"
+    probes = [line for line in (probe_path.read_text().splitlines() if probe_path.is_file()
+                                else []) if line.strip() and _probe_key(json.loads(line)) in keys]
+    _write_whole(out_dir / "results.csv", _csv_text(rows))
+    _write_whole(probe_path, "".join(line + "\n" for line in probes))
+    for run in runs:
+        if str(run.out_dir) not in done and run.out_dir.is_dir():
+            shutil.rmtree(run.out_dir)
+    return rows
+
+
+def _csv_text(rows: Sequence[dict[str, Any]]) -> str:
+    import io
+
+    text = io.StringIO()
+    writer = csv.DictWriter(text, fieldnames=COLUMNS, extrasaction="ignore")
+    writer.writeheader()
+    writer.writerows(rows)
+    return text.getvalue()
+
+
+def _write_whole(path: Path, text: str) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(text)
+    tmp.replace(path)
 
 
 def evaluate(options: EvaluateOptions,
              progress: Callable[[int, int, dict[str, Any]], None] | None = None,
-             runs: Sequence[RunSpec] | None = None) -> list[dict[str, Any]]:
+             runs: Sequence[RunSpec] | None = None, job: Job = run_one,
+             stop: Callable[[], bool] = lambda: False) -> list[dict[str, Any]]:
     """Run the evaluation, write results.csv, probe.jsonl and the report; returns the rows.
 
     Args:
         options: The evaluation.
         progress: Called with (finished, total, row) as runs finish.
         runs: Its runs, if planned already (:func:`plan_of`).
+        job: What is done with each run (a stand-in in tests).
+        stop: Asked as runs go; once true, the evaluation ends with the rows it has and
+            writes the report of them (an interrupt).
     """
     from executive.report import write_report
 
     runs = list(runs) if runs is not None else plan_of(options)
     options.out_dir.mkdir(parents=True, exist_ok=True)
-    (options.out_dir / "plan.json").write_text(json.dumps(
-        [{**asdict(r), "path": str(r.path), "out_dir": str(r.out_dir)} for r in runs],
-        indent=1) + "\n")
+    _write_whole(options.out_dir / "plan.json", json.dumps(_plan_json(runs), indent=1) + "\n")
+    rows: list[dict[str, Any]] = (_keep_finished(options.out_dir, runs) if options.resume
+                                  else [])
+    finished = {row["run_dir"] for row in rows}
+    todo = [r for r in runs if str(r.out_dir) not in finished]
     workers = options.workers or os.cpu_count() or 1
     if options.backend == "process":
-        stream = run_processes(runs, workers, options.timeout_s)
+        stream = run_processes(todo, workers, options.timeout_s, job, stop)
     elif options.backend == "ray":
-        stream = run_ray(runs, options.address, options.timeout_s)
+        stream = run_ray(todo, options.address, options.timeout_s, job)
     else:
         raise EvaluationError(f"--backend {options.backend}: allowed process, ray")
-    rows: list[dict[str, Any]] = []
-    with (options.out_dir / "results.csv").open("w", newline="") as results, \
-            (options.out_dir / "probe.jsonl").open("w") as probes:
+    mode = "a" if rows else "w"
+    with (options.out_dir / "results.csv").open(mode, newline="") as results, \
+            (options.out_dir / "probe.jsonl").open(mode) as probes:
         writer = csv.DictWriter(results, fieldnames=COLUMNS, extrasaction="ignore")
-        writer.writeheader()
+        if not rows:
+            writer.writeheader()
         results.flush()
         for row, probe in stream:
             rows.append(row)
@@ -478,7 +589,9 @@ def evaluate(options: EvaluateOptions,
                 probes.flush()
             if progress is not None:
                 progress(len(rows), len(runs), row)
-    if options.gancls is not None:
+            if stop() and options.backend == "ray":
+                break
+    if options.gancls is not None and not stop():
         write_gan_scores(options.out_dir, options.gancls, options.data_dir)
     write_report(options.out_dir)
     return rows

@@ -3,16 +3,27 @@
 import os
 import time
 
+from executive.evaluate import COLUMNS
+
 
 def behave(spec):
-    """Do what the scenario's file name says: ok, raise, crash or hang."""
-    what = spec.path.stem
+    """Do what the scenario's file name says before its first "-": ok, slow, raise, crash or
+    hang. A run that returns leaves a line in ``ran`` in its run folder."""
+    what = spec.path.stem.split("-")[0]
     if what == "raise":
         raise RuntimeError("scripted failure")
     if what == "crash":
         os._exit(3)
     if what == "hang":
         time.sleep(60)
-    row = {"suite": spec.suite, "scenario": what, "seed": spec.seed, "detector": spec.detector,
-           "status": "ok", "outcome": "fetched", "reason": "ok", "run_dir": str(spec.out_dir)}
-    return row, {"detector": spec.detector, "boxes": [[0.5, True]]}
+    if what == "slow":
+        time.sleep(1.5)
+    spec.out_dir.mkdir(parents=True, exist_ok=True)
+    with (spec.out_dir / "ran").open("a") as f:
+        f.write("ran\n")
+    row = dict.fromkeys(COLUMNS)
+    row.update({"suite": spec.suite, "scenario": spec.path.stem, "seed": spec.seed,
+                "detector": spec.detector, "status": "ok", "outcome": "not_found",
+                "reason": "ok", "target_reached": None, "run_dir": str(spec.out_dir)})
+    return row, {"suite": spec.suite, "scenario": spec.path.stem, "seed": spec.seed,
+                 "detector": spec.detector, "boxes": [[0.5, True]]}

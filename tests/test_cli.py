@@ -30,7 +30,7 @@ def test_usage_errors_are_one_line_and_exit_2(capsys):
 def test_evaluate_refuses_bad_input_in_one_line(capsys, tmp_path):
     assert main(["evaluate", "no-such-suite", "--out", str(tmp_path / "e")]) == 2
     err = capsys.readouterr().err
-    assert err.count("\n") == 1 and "shipped suites: absent, disambiguation, standard" in err
+    assert err.count("\n") == 1 and "shipped suites: absent, disambiguation, faults, standard" in err
     assert main(["evaluate", "absent", "--workers", "0", "--out", str(tmp_path / "e")]) == 2
     assert "--workers 0" in capsys.readouterr().err
     assert main(["evaluate", "absent", "--seeds", "0", "--out", str(tmp_path / "e")]) == 2
@@ -102,7 +102,8 @@ def test_the_cli_offers_every_text_code_and_framing():
             for flag in ("--text-code", "--framing"):
                 if flag in option.option_strings:
                     choices[flag] = tuple(option.choices)
-    assert choices["--text-code"] == tuple(TEXT_CODES)
+    # kind+colour is the factorised generator's own, never chosen.
+    assert choices["--text-code"] == tuple(c for c in TEXT_CODES if c != "kind+colour")
     assert set(choices["--framing"]) == set(FRAMINGS)
 
 

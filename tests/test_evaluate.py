@@ -1,6 +1,7 @@
 """The evaluator: suites, the worker pool's failure handling, the report's figures."""
 
 import csv
+import dataclasses
 import json
 from pathlib import Path
 
@@ -8,9 +9,12 @@ import pytest
 
 from executive.evaluate import (
     COLUMNS,
+    EvaluateOptions,
     EvaluationError,
     RunSpec,
+    evaluate,
     plan,
+    plan_of,
     resolve,
     run_processes,
     shipped_suites,
@@ -21,7 +25,7 @@ from tests.evaluation_jobs import behave
 
 
 def test_the_shipped_suites_resolve_and_plan():
-    assert shipped_suites() == ["absent", "disambiguation", "standard"]
+    assert shipped_suites() == ["absent", "disambiguation", "faults", "standard"]
     files = resolve(["standard", "absent"])
     assert {s for s, _ in files} == {"standard", "absent"} and len(files) == 8
     runs = plan(["disambiguation"], seeds=2, detectors=("imagination", "closed-set"),
@@ -67,6 +71,45 @@ def test_a_run_that_raises_crashes_or_hangs_is_recorded_and_the_others_go_on(tmp
     reasons = {row["scenario"]: row["reason"] for row, _ in out}
     assert "scripted failure" in reasons["raise"] and "exit code 3" in reasons["crash"]
     assert all(probe is None for row, probe in out if row["status"] != "ok")
+
+
+def _lines(path):
+    return path.read_text().splitlines()
+
+
+def test_an_evaluation_s_folder_is_refused_or_resumed_without_rerunning_what_finished(
+        tmp_path):
+    runs = [_spec(tmp_path / "runs", f"ok-{i}") for i in range(3)]
+    options = EvaluateOptions(("stand-in",), tmp_path, workers=2)
+    assert len(evaluate(options, runs=runs, job=behave)) == 3
+    with pytest.raises(EvaluationError, match=r"holds the results of 3 runs.*--resume"):
+        plan_of(EvaluateOptions(("absent",), tmp_path))
+    with pytest.raises(EvaluationError, match="plans other runs"):
+        plan_of(EvaluateOptions(("absent",), tmp_path, resume=True))
+    # An interrupted evaluation: the last run has no row, its folder half written.
+    results = tmp_path / "results.csv"
+    last = runs[2].out_dir
+    header, *rows = _lines(results)
+    results.write_text("\n".join([header, *(r for r in rows if str(last) not in r)]) + "\n")
+    (last / "ran").write_text("half\n")
+    resumed = evaluate(dataclasses.replace(options, resume=True), runs=runs, job=behave)
+    assert sorted(r["run_dir"] for r in resumed) == sorted(str(r.out_dir) for r in runs)
+    assert [_lines(r.out_dir / "ran") for r in runs] == [["ran"]] * 3  # each ran once
+    assert len(_lines(results)) == 4 and len(_lines(tmp_path / "probe.jsonl")) == 3
+    assert (tmp_path / "report.md").is_file()
+
+
+def test_an_interrupt_keeps_the_finished_rows_and_the_report(tmp_path):
+    runs = [_spec(tmp_path / "runs", "ok-0"), *(_spec(tmp_path / "runs", f"slow-{i}")
+                                              for i in range(1, 4))]
+    options = EvaluateOptions(("stand-in",), tmp_path, workers=2)
+    seen = []
+    rows = evaluate(options, lambda done, total, row: seen.append(row), runs=runs,
+                    job=behave, stop=lambda: bool(seen))
+    assert 1 <= len(rows) < 4 and len(_lines(tmp_path / "results.csv")) == len(rows) + 1
+    assert f"{len(rows)} runs" in (tmp_path / "report.md").read_text()
+    rest = evaluate(dataclasses.replace(options, resume=True), runs=runs, job=behave)
+    assert len(rest) == 4 and len(_lines(tmp_path / "results.csv")) == 5
 
 
 def _row(suite, expected, outcome, reached, chosen, detector="imagination", **extra):
