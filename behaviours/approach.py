@@ -133,13 +133,13 @@ class _Approaching(_DrivingBehaviour):
         self.bb.set(keys.CAMERA_REQUEST, 1.0)
         frame: Frame | None = self.bb.get(keys.CAMERA)
         if frame is None:
-            self._robot.drive(0.0, 0.0)
+            self._drive(0.0, 0.0)
             self.feedback_message = "waiting for a frame"
         return frame
 
     def _lost(self, frame: Frame) -> Box | Status:
         """Look for a lost object: its box, RUNNING while looking, FAILURE when given up."""
-        self._robot.drive(0.0, 0.0)
+        self._drive(0.0, 0.0)
         found = self.track.refind_and_start(frame, self.bb.get(keys.SCAN))
         if found is not None:
             return found
@@ -219,7 +219,7 @@ class AlignOnBox(_Approaching):
         if abs(offset_px) <= c.align_px:
             self.feedback_message = "centred"
             return Status.SUCCESS
-        self._robot.drive(0.0, -max(-c.turn_radps, min(c.turn_radps, c.turn_gain * offset_px)))
+        self._drive(0.0, -max(-c.turn_radps, min(c.turn_radps, c.turn_gain * offset_px)))
         self.feedback_message = f"aligning, {offset_px:+.0f} px off centre"
         return Status.RUNNING
 
@@ -268,7 +268,7 @@ class DriveToBox(_Approaching):
         if isinstance(box, Status):
             return box
         if ahead <= c.safe_distance_m:
-            self._robot.drive(0.0, 0.0)
+            self._drive(0.0, 0.0)
             beyond = (object_beyond_stop(box, self.track.refind(frame, None),
                                          (frame.intrinsics.width_px, frame.intrinsics.height_px),
                                          frame.intrinsics, scan, ahead, c.blocked)
@@ -281,7 +281,7 @@ class DriveToBox(_Approaching):
             return Status.SUCCESS
         x, y, _ = self._odometry()
         if self.stall.update((x, y), ahead, scan.ranges_m):
-            self._robot.drive(0.0, 0.0)
+            self._drive(0.0, 0.0)
             if not self.may_detour:
                 self.feedback_message = f"stalled {ahead:.2f} m from the laser's return again"
                 return Status.FAILURE
@@ -289,7 +289,7 @@ class DriveToBox(_Approaching):
             return self._detour(0.0, ahead, c.back_m, f"stalled, the laser ahead at {ahead:.2f} m")
         offset_px = box.centre[0] - frame.intrinsics.cx_px
         w = -max(-c.turn_radps, min(c.turn_radps, c.steer_gain * offset_px))
-        self._robot.drive(c.speed_mps, w)
+        self._drive(c.speed_mps, w)
         self.feedback_message = f"approaching, laser {ahead:.2f} m, {offset_px:+.0f} px"
         return Status.RUNNING
 
@@ -333,16 +333,16 @@ class LastStretch(_Approaching):
         stop = (StopReason.BY_LASER if near_m <= c.safe_distance_m else StopReason.STALLED
                 if self.stall.update(self._odometry()[:2], near_m, scan.ranges_m) else None)
         if stop is not None:
-            self._robot.drive(0.0, 0.0)
+            self._drive(0.0, 0.0)
             self.bb.set(keys.STOP, Stop(stop, near_m))
             self.feedback_message = f"stopped {near_m:.2f} m from the object: {stop.value}"
             return Status.SUCCESS
         if near_m > c.track.blind_m:
-            self._robot.drive(0.0, 0.0)
+            self._drive(0.0, 0.0)
             self._reject()
             self.feedback_message = f"the laser lost the object ({near_m:.2f} m ahead)"
             return Status.FAILURE
-        self._robot.drive(c.speed_mps / 2, 0.0)
+        self._drive(c.speed_mps / 2, 0.0)
         self.feedback_message = f"last stretch by laser, {near_m:.2f} m"
         return Status.RUNNING
 
@@ -375,7 +375,7 @@ class LookForObject(_Approaching):
         frame = self._frame()
         if frame is None:
             return Status.RUNNING
-        self._robot.drive(0.0, 0.0)
+        self._drive(0.0, 0.0)
         found = self.track.refind(frame, self.bb.get(keys.SCAN))
         if found is not None:
             self.track.start(frame, found)
@@ -386,7 +386,7 @@ class LookForObject(_Approaching):
             error = math.remainder(self.headings[0] - yaw, math.tau)
             if abs(error) > TURN_TOLERANCE_RAD:
                 c = self.config
-                self._robot.drive(0.0, turn_rate(error, c.turn_radps))
+                self._drive(0.0, turn_rate(error, c.turn_radps))
                 self.feedback_message = f"looking round, {math.degrees(error):+.0f} deg"
                 return Status.RUNNING
             self.headings.pop(0)

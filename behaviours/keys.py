@@ -12,6 +12,8 @@ CAMERA_REQUEST = "/sensors/camera_request"  # float | None: zoom wanted on the n
 SCAN = "/sensors/scan"                # LaserScan
 ODOMETRY = "/sensors/odometry"        # Odometry
 TIME_S = "/sensors/time_s"            # simulated time of this tick
+FAULT = "/sensors/fault"              # str | None: what is wrong with the sensors now
+FAULT_SINCE_S = "/sensors/fault_since_s"  # float | None: simulated time it began
 
 # Localisation.
 POSE = "/localisation/pose"           # (3,) map-frame x, y, yaw

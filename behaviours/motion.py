@@ -65,10 +65,10 @@ class TurnTo(_OdometryMotion):
                    else math.atan2(self.goal[1] - y, self.goal[0] - x))
         error = math.remainder(heading - yaw, math.tau)
         if abs(error) <= self.tolerance_rad:
-            self._robot.drive(0.0, 0.0)
+            self._drive(0.0, 0.0)
             self.feedback_message = "facing it"
             return Status.SUCCESS
-        self._robot.drive(0.0, turn_rate(error, self.turn_radps))
+        self._drive(0.0, turn_rate(error, self.turn_radps))
         self.feedback_message = f"turning, {math.degrees(error):+.0f} deg to go"
         return Status.RUNNING
 
@@ -105,10 +105,10 @@ class DriveOnHeading(_OdometryMotion):
         done = math.dist((x, y), self.start_xy)
         blocked = self.clear_m is not None and self.bb.get(keys.SCAN).ahead_m() <= self.clear_m
         if done >= float(self.goal) or blocked:
-            self._robot.drive(0.0, 0.0)
+            self._drive(0.0, 0.0)
             self.feedback_message = f"drove {done:.2f} m" + (", blocked ahead" if blocked else "")
             return Status.SUCCESS
-        self._robot.drive(self.speed_mps, 0.0)
+        self._drive(self.speed_mps, 0.0)
         self.feedback_message = f"{done:.2f} of {float(self.goal):.2f} m"
         return Status.RUNNING
 

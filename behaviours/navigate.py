@@ -164,20 +164,20 @@ class FollowPath(_DrivingBehaviour):
                                   scan.ranges_m, scan.angles_rad)
         status = self.follower.status
         if status is FollowStatus.ARRIVED:
-            self._robot.drive(0.0, 0.0)
+            self._drive(0.0, 0.0)
             self.feedback_message = "arrived"
             return Status.SUCCESS
         if status is FollowStatus.BLOCKED:
             self.blocked_s += self.dt_s
             if self.blocked_s >= self.blocked_limit_s:
-                self._robot.drive(0.0, 0.0)
+                self._drive(0.0, 0.0)
                 marked = self._mark_what_blocks(pose, scan)
                 self.feedback_message = (f"blocked for {self.blocked_s:.1f} s; {marked} cells "
                                          "marked for the next plan")
                 return Status.FAILURE
         else:
             self.blocked_s = 0.0
-        self._robot.drive(v, w)
+        self._drive(v, w)
         self.feedback_message = (f"{self.follower.remaining_m:.1f} m to go, v {v:.2f} m/s, "
                                  f"w {math.degrees(w):.0f} deg/s")
         return Status.RUNNING

@@ -5,7 +5,9 @@
 - ``Conclude`` closes a mission that failed without saying why;
 - ``Report`` writes a one-line feedback of the outcome (the runner writes the files);
 - ``SimTimeout`` fails its child after a duration of *simulated* time (py_trees' Timeout
-  uses the wall clock, which would make runs depend on the machine's speed).
+  uses the wall clock, which would make runs depend on the machine's speed);
+- ``SensorGuard`` ends its child as ``failed``, reason ``sensor fault: ...``, once a sensor
+  fault (behaviours.sensors.SensorHealth) has lasted its limit.
 """
 
 from __future__ import annotations
@@ -127,3 +129,37 @@ class SimTimeout(py_trees.decorators.Decorator):
             return Status.FAILURE
         self.feedback_message = f"{elapsed:.1f} of {self.duration_s:g} s"
         return self.decorated.status
+
+
+class SensorGuard(py_trees.decorators.Decorator):
+    """FAILURE, the outcome ``failed: sensor fault: ...``, once a fault has lasted ``limit_s``.
+
+    Blackboard variables:
+        /sensors/fault [r], /sensors/fault_since_s [r], /sensors/time_s [r]
+        /outcome [w]
+    """
+
+    def __init__(self, child: py_trees.behaviour.Behaviour, limit_s: float,
+                 name: str = "SensorGuard") -> None:
+        super().__init__(name=name, child=child)
+        self.limit_s = limit_s
+        self.bb = self.attach_blackboard_client(name=self.name)
+        for key in (keys.FAULT, keys.FAULT_SINCE_S, keys.TIME_S):
+            self.bb.register_key(key, access=Access.READ)
+        self.bb.register_key(keys.OUTCOME, access=Access.WRITE)
+        self.bb.set(keys.OUTCOME, None, overwrite=False)
+
+    def update(self) -> Status:
+        """The child's status, or FAILURE once a fault has lasted the limit."""
+        fault = self.bb.get(keys.FAULT) if self.bb.exists(keys.FAULT) else None
+        if fault is None or self.decorated.status != Status.RUNNING:
+            self.feedback_message = fault or "no sensor fault"
+            return self.decorated.status
+        lasted = float(self.bb.get(keys.TIME_S)) - float(self.bb.get(keys.FAULT_SINCE_S))
+        if lasted < self.limit_s:
+            self.feedback_message = f"{fault}, for {lasted:.0f} of {self.limit_s:g} s"
+            return self.decorated.status
+        record(self.bb, Outcome.failed(f"sensor fault: {fault}, for {lasted:.0f} s"))
+        self.decorated.stop(Status.INVALID)
+        self.feedback_message = f"sensor fault: {fault}"
+        return Status.FAILURE

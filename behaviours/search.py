@@ -167,7 +167,7 @@ class RotateScan(_DrivingBehaviour):
         self.bb.set(keys.MATCH, None)
 
     def _accept(self, match: Candidate, frame: Frame) -> Status:
-        self._robot.drive(0.0, 0.0)
+        self._drive(0.0, 0.0)
         self.bb.set(keys.MATCH, Match(match, self.zoom, frame.stamp_s,
                                       frame.intrinsics.width_px, frame.intrinsics.height_px,
                                       position_of(match, frame, self._pose())))
@@ -207,11 +207,11 @@ class RotateScan(_DrivingBehaviour):
         if abs(error) > self.heading_tolerance_rad:
             self.confirming = 0
             w = turn_rate(error, self.angular_radps)
-            self._robot.drive(0.0, w)
+            self._drive(0.0, w)
             self.feedback_message = (f"back to the best match ({best_score:.2f}), "
                                      f"{math.degrees(error):+.0f} deg to go")
             return Status.RUNNING
-        self._robot.drive(0.0, 0.0)
+        self._drive(0.0, 0.0)
         frame = self.bb.get(keys.CAMERA) if self.confirming else None
         if frame is not None:
             match = self._score(frame, self.confirm_ratio)
@@ -250,7 +250,7 @@ class RotateScan(_DrivingBehaviour):
                 self.best = (match.score, yaw + box_bearing(match.box, k.fx_px, k.cx_px))
                 self.best_place = position_of(match, frame, self._pose())
         if self.turned_rad >= math.tau:
-            self._robot.drive(0.0, 0.0)
+            self._drive(0.0, 0.0)
             self.bb.set(keys.ROTATIONS, int(self.bb.get(keys.ROTATIONS)) + 1)
             if self.best is not None:
                 return self._return_to_best(yaw, *self.best)
@@ -262,7 +262,7 @@ class RotateScan(_DrivingBehaviour):
             self.bb.set(keys.CAMERA_REQUEST, self.zoom)
             self.asked = True
         self.ticks += 1
-        self._robot.drive(0.0, self.angular_radps)
+        self._drive(0.0, self.angular_radps)
         best = self.bb.get(keys.CANDIDATES)
         top = f", best {best[0].score:.2f}" if best else ""
         self.feedback_message = f"turned {math.degrees(self.turned_rad):.0f} deg{top}"

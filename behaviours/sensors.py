@@ -17,6 +17,13 @@ from py_trees.common import Access, Status
 from behaviours import keys
 from sim_world.interface import Robot
 
+BLIND_SHARE = 0.5
+"""The laser is blind when more than this share of its beams read no number (DESIGN.md)."""
+MISSED_FRAMES = 5
+"""The camera is blind when this many asked-for frames in a row did not come."""
+LASER_BLIND = "laser blind"
+CAMERA_BLIND = "camera gives no frames"
+
 
 class _RobotBehaviour(py_trees.behaviour.Behaviour):
     """A behaviour that takes the robot in ``setup(robot=...)``."""
@@ -46,13 +53,25 @@ class _RobotBehaviour(py_trees.behaviour.Behaviour):
 class _DrivingBehaviour(_RobotBehaviour):
     """A behaviour that drives the robot: its odometry pose, and the wheels stopped at the end.
 
+    It drives through :meth:`_drive`, which holds the wheels still while the laser is blind
+    (a sensor fault, :class:`SensorHealth`).
+
     Blackboard variables:
         /sensors/odometry [r]
+        /sensors/fault [r]
     """
 
     def __init__(self, name: str) -> None:
         super().__init__(name)
         self.bb.register_key(keys.ODOMETRY, access=Access.READ)
+        self.bb.register_key(keys.FAULT, access=Access.READ)
+
+    def _drive(self, linear_mps: float, angular_radps: float) -> None:
+        """Command the wheels, or hold them still while the laser is blind."""
+        fault = self.bb.get(keys.FAULT) if self.bb.exists(keys.FAULT) else None
+        if fault is not None and fault.startswith(LASER_BLIND):
+            linear_mps = angular_radps = 0.0
+        self._robot.drive(linear_mps, angular_radps)
 
     def _odometry(self) -> tuple[float, float, float]:
         odo = self.bb.get(keys.ODOMETRY)
@@ -79,6 +98,7 @@ class Camera2BB(_RobotBehaviour):
         self.bb.set(keys.CAMERA_REQUEST, None)
         self.bb.set(keys.CAMERA, None)
         self.frames = 0
+        self.missed = 0
 
     def update(self) -> Status:
         """Render if asked; always SUCCESS."""
@@ -87,9 +107,15 @@ class Camera2BB(_RobotBehaviour):
             self.bb.set(keys.CAMERA, None)
             self.feedback_message = "no frame wanted"
             return Status.SUCCESS
-        self.bb.set(keys.CAMERA, self._robot.camera(zoom=float(zoom)))
+        frame = self._robot.camera(zoom=float(zoom))
+        self.bb.set(keys.CAMERA, frame)
+        if frame is None:  # lost: asked again on the next tick
+            self.missed += 1
+            self.feedback_message = f"no frame came ({self.missed} in a row)"
+            return Status.SUCCESS
         self.bb.set(keys.CAMERA_REQUEST, None)
         self.frames += 1
+        self.missed = 0
         self.feedback_message = f"frame {self.frames} at zoom {zoom:g}"
         return Status.SUCCESS
 
@@ -133,6 +159,52 @@ class Odometry2BB(_RobotBehaviour):
         """Always SUCCESS."""
         self.bb.set(keys.ODOMETRY, self._robot.odometry())
         self.bb.set(keys.TIME_S, self._robot.time_s())
+        return Status.SUCCESS
+
+
+class SensorHealth(py_trees.behaviour.Behaviour):
+    """Judges the sensors every tick: a blind laser, a camera that gives no frames.
+
+    The laser is blind when more than :data:`BLIND_SHARE` of its beams read no number; the
+    camera when :data:`MISSED_FRAMES` frames asked for in a row did not come. Driving
+    behaviours hold the wheels while the laser is blind; ``SensorGuard`` ends the mission
+    if a fault lasts.
+
+    Args:
+        camera: The Camera2BB whose missed frames are counted.
+
+    Blackboard variables:
+        /sensors/scan [r]
+        /sensors/time_s [r]
+        /sensors/fault [w]: ``laser blind: ...`` or ``camera gives no frames: ...``, or None.
+        /sensors/fault_since_s [w]: when the present fault began, or None.
+    """
+
+    def __init__(self, camera: Camera2BB, name: str = "SensorHealth") -> None:
+        super().__init__(name)
+        self.camera = camera
+        self.bb = self.attach_blackboard_client(name=name)
+        for key in (keys.SCAN, keys.TIME_S):
+            self.bb.register_key(key, access=Access.READ)
+        for key in (keys.FAULT, keys.FAULT_SINCE_S):
+            self.bb.register_key(key, access=Access.WRITE)
+            self.bb.set(key, None)
+
+    def update(self) -> Status:
+        """Always SUCCESS; the judgement is on the blackboard."""
+        scan, now = self.bb.get(keys.SCAN), float(self.bb.get(keys.TIME_S))
+        fault = None
+        if scan is not None and scan.blind_share() > BLIND_SHARE:
+            fault = f"{LASER_BLIND}: {scan.blind_share():.0%} of its beams read nothing"
+        elif self.camera.missed >= MISSED_FRAMES:
+            fault = f"{CAMERA_BLIND}: {self.camera.missed} asked for in a row did not come"
+        was = self.bb.get(keys.FAULT)
+        self.bb.set(keys.FAULT, fault)
+        if fault is None:
+            self.bb.set(keys.FAULT_SINCE_S, None)
+        elif was is None or was.split(":")[0] != fault.split(":")[0]:
+            self.bb.set(keys.FAULT_SINCE_S, now)
+        self.feedback_message = fault or "sensors well"
         return Status.SUCCESS
 
 

@@ -52,7 +52,14 @@ def load_rows(folder: Path) -> list[dict[str, Any]]:
 
 
 def success(row: dict[str, Any]) -> bool:
-    """The run did what its suite asks: fetched the right object, or reported it absent."""
+    """The run did what its suite asks.
+
+    It fetched the right object, or reported it absent, or ended with the outcome and reason
+    its scenario expects (a fault that must end it).
+    """
+    if row.get("expected_outcome") not in (None, "", "None"):
+        return bool(row["outcome"] == row["expected_outcome"]
+                    and str(row["reason"]).startswith(str(row.get("expected_reason") or "")))
     if row["expected_target"] is None:
         return bool(row["outcome"] == "not_found")
     return bool(row["outcome"] == "fetched" and row["target_reached"])

@@ -257,6 +257,7 @@ class _TickRecord:
         self.nodes = {b.id: b for b in root.iterate()}
         self.phases = _PhaseClock(root, lines)
         self.ticks = 0
+        self.faults_logged = 0
         _written_keys()
 
     def after_tick(self, world: World) -> None:
@@ -270,6 +271,9 @@ class _TickRecord:
         if self.snapshot.changed:
             recorder.event(now, "tick", tick=self.ticks,
                            visited=[self.nodes[i].name for i in self.snapshot.visited])
+        for fault in world.fault_log[self.faults_logged:]:
+            recorder.event(now, "fault", **fault)  # ground truth: the executive never sees it
+        self.faults_logged = len(world.fault_log)
         written = _written_keys()
         for key, value in written.items():
             recorder.event(now, "blackboard", key=key, value=_summarise(value))

@@ -38,7 +38,7 @@ def write_scene(scenario_path: str | Path | None, out_dir: Path) -> SceneFiles:
     scenario = load_scenario(scenario_path)
     out_dir.mkdir(parents=True, exist_ok=True)
     with World(scenario) as world:
-        frame = world.robot.camera()
+        rgb, intrinsics = world.robot.render()[:2]  # the start: no fault has fired
         scan = world.robot.scan()
         x, y, yaw = world.robot_pose()
         canvas = TopDown(scenario.layout)
@@ -47,12 +47,12 @@ def write_scene(scenario_path: str | Path | None, out_dir: Path) -> SceneFiles:
                       f"{o.placed.kind}", o.asset.mean_rgb)
             for o in world.objects
         )
-        canvas.robot(x, y, yaw, hfov_deg=frame.intrinsics.hfov_deg)
+        canvas.robot(x, y, yaw, hfov_deg=intrinsics.hfov_deg)
         canvas.legend([f"scenario {scenario.name} (seed {scenario.seed})",
                        "x: room goal, o: corner search points"])
     files = SceneFiles(out_dir / "top_down.png", out_dir / "camera.png", out_dir / "lidar.png")
     canvas.image.save(files.top_down)
-    Image.fromarray(frame.rgb).save(files.camera)
+    Image.fromarray(rgb).save(files.camera)
     draw_scan(scan).save(files.lidar)
     return files
 

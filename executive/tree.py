@@ -2,10 +2,10 @@
 
 ```
 Executive (Parallel: succeeds when FetchAndReport does)
-├── Sensors2BB (Sequence): Camera2BB, Scan2BB, Odometry2BB, Localise
+├── Sensors2BB (Sequence): Camera2BB, Scan2BB, Odometry2BB, SensorHealth, Localise
 └── FetchAndReport (Sequence, memory)
     ├── Mission (Selector, memory)
-    │   ├── MissionLimit (timeout)
+    │   ├── SensorGuard (ends it when a sensor fault lasts) > MissionLimit (timeout)
     │   │   └── Steps (Sequence, memory)
     │   │       ├── Understand: Transcribe, ParseCommand, Imagine
     │   │       ├── GoToRoom: Retry(Timeout(SampleGoal, PlanPath, FollowPath))
@@ -45,9 +45,9 @@ from behaviours.command import ClosedSetClass, Imagine, ParseCommand, Transcribe
 from behaviours.motion import BackUp, DriveOnHeading, TurnTo
 from behaviours.navigate import FollowPath, GoalSource, PlanPath, Radius, SampleGoal
 from behaviours.outcome import Outcome
-from behaviours.report import Conclude, Declare, Report, SimTimeout
+from behaviours.report import Conclude, Declare, Report, SensorGuard, SimTimeout
 from behaviours.search import NextPlace, PlanSearch, RotateScan, StayHere
-from behaviours.sensors import Camera2BB, Localise, Odometry2BB, Scan2BB
+from behaviours.sensors import Camera2BB, Localise, Odometry2BB, Scan2BB, SensorHealth
 from executive.detectors import DETECTORS
 from perception.magnify import MAGNIFY_ZOOM
 from perception.matcher import MatchConfig
@@ -77,6 +77,8 @@ class TreeConfig:
         goal_retries: Attempts to reach a goal (each resamples it).
         goal_radius_m: Radius of Algorithm 1's disc around the room's stored goal.
         mission_limit_s: The whole mission's limit.
+        fault_limit_s: A sensor fault that lasts this long ends the mission (DESIGN.md:
+            shorter ones must not change the outcome).
         goto_limit_s: Limit of one drive to a goal.
         approach_limit_s: Limit of the approach.
         match: Per-frame match settings (threshold and all).
@@ -94,6 +96,7 @@ class TreeConfig:
     goal_retries: int = 3
     goal_radius_m: float = 0.5
     mission_limit_s: float = 600.0
+    fault_limit_s: float = 30.0
     goto_limit_s: float = 90.0
     approach_limit_s: float = 60.0
     match: MatchConfig = field(default_factory=MatchConfig)
@@ -114,9 +117,10 @@ class TreeConfig:
 
 
 def sensors_branch() -> py_trees.behaviour.Behaviour:
-    """Data gathering, every tick."""
+    """Data gathering and the sensors' health, every tick."""
+    camera = Camera2BB()
     return py_trees.composites.Sequence("Sensors2BB", memory=False, children=[
-        Camera2BB(), Scan2BB(), Odometry2BB(), Localise()])
+        camera, Scan2BB(), Odometry2BB(), SensorHealth(camera), Localise()])
 
 
 def understand(layout: HouseLayout, config: TreeConfig) -> py_trees.behaviour.Behaviour:
@@ -245,7 +249,9 @@ def create_root(layout: HouseLayout, config: TreeConfig | None = None
                 name="Fetched"),
     ])
     mission = py_trees.composites.Selector("Mission", memory=True, children=[
-        SimTimeout(steps, config.mission_limit_s, name="MissionLimit"), Conclude(steps)])
+        SensorGuard(SimTimeout(steps, config.mission_limit_s, name="MissionLimit"),
+                    config.fault_limit_s),
+        Conclude(steps)])
     fetch_and_report = py_trees.composites.Sequence("FetchAndReport", memory=True,
                                                     children=[mission, Report()])
     return py_trees.composites.Parallel(

@@ -77,7 +77,7 @@ def clearer_side(angles_rad: NDArray[np.float64], ranges_m: NDArray[np.float32],
     nearest = {}
     for side in Side:
         off = angles_rad * side.value
-        sector = (off >= math.radians(sector_deg)) & (off <= math.pi / 2)
+        sector = (off >= math.radians(sector_deg)) & (off <= math.pi / 2) & np.isfinite(ranges_m)
         nearest[side] = float(np.min(ranges_m[sector], initial=range_max_m))
     return Side.LEFT if nearest[Side.LEFT] >= nearest[Side.RIGHT] else Side.RIGHT
 

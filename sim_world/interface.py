@@ -109,11 +109,21 @@ class LaserScan:
         return np.asarray(self.angle_min_rad + self.angle_increment_rad * index, dtype=np.float64)
 
     def ahead_m(self, half_width_rad: float = math.radians(5.0)) -> float:
-        """Shortest range within ``half_width_rad`` of straight ahead (range_max if none)."""
+        """Shortest range within ``half_width_rad`` of straight ahead (range_max if none).
+
+        Beams that read no number (a faulty laser) are left out; NaN when every beam there
+        is one, so that no "near enough" or "clear" test passes on it.
+        """
         near = np.abs(self.angles_rad) <= half_width_rad
         if not near.any():
             return self.range_max_m
-        return float(np.min(self.ranges_m[near]))
+        read = self.ranges_m[near]
+        read = read[np.isfinite(read)]
+        return float(np.min(read)) if read.size else math.nan
+
+    def blind_share(self) -> float:
+        """The share of beams that read no number (NaN or infinite)."""
+        return float(np.mean(~np.isfinite(self.ranges_m))) if self.ranges_m.size else 1.0
 
 
 @dataclass(frozen=True)
@@ -141,8 +151,11 @@ class Odometry:
 class Robot(Protocol):
     """What a behaviour may ask of a robot. The pybullet robot and test fakes implement it."""
 
-    def camera(self, zoom: float = 1.0) -> Frame:
-        """Render the camera; ``zoom`` > 1 narrows the field of view by that factor."""
+    def camera(self, zoom: float = 1.0) -> Frame | None:
+        """Render the camera; ``zoom`` > 1 narrows the field of view by that factor.
+
+        None when no frame came (a camera fault).
+        """
         ...
 
     def scan(self) -> LaserScan:

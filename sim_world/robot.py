@@ -89,16 +89,24 @@ class PybulletRobot:
         self._last_wheels = self._wheel_angles()
         self._last_odom_t = clock()
         self._cmd = (0.0, 0.0)
+        # Faults the world sets (sim_world.world.World, the scenario's [[faults]]).
+        self.scan_loss = 0.0  # share of beams that read NaN
+        self.frame_loss = 0.0  # share of frames that never come
+        self.slip_factor = 1.0  # the base moves at this times the command; encoders report it
         self.drive(0.0, 0.0)
 
     # ------------------------------------------------------------------ Robot protocol
 
-    def camera(self, zoom: float = 1.0) -> Frame:
+    def camera(self, zoom: float = 1.0) -> Frame | None:
         """Render the camera. ``zoom`` > 1 narrows the horizontal FOV by that factor.
+
+        None when the frame is lost (a camera dropout).
 
         Raises:
             ValueError: If zoom is not in [1, 20].
         """
+        if self.frame_loss > 0 and self._rng.random() < self.frame_loss:
+            return None
         rgb, intrinsics = self.render(zoom, segmentation=False)[:2]
         return Frame(rgb=rgb, intrinsics=intrinsics, stamp_s=self._clock())
 
@@ -119,9 +127,12 @@ class PybulletRobot:
         hit = np.array([h[0] >= 0 for h in hits])
         ranges = lidar.range_min_m + fraction * (lidar.range_max_m - lidar.range_min_m)
         noise = self._rng.normal(0.0, lidar.noise_std_m, size=ranges.shape)
-        ranges = np.where(hit, ranges + noise, lidar.range_max_m)
+        ranges = np.clip(np.where(hit, ranges + noise, lidar.range_max_m), lidar.range_min_m,
+                         lidar.range_max_m)
+        if self.scan_loss > 0:
+            ranges[self._rng.random(ranges.shape) < self.scan_loss] = np.nan
         return LaserScan(
-            ranges_m=np.clip(ranges, lidar.range_min_m, lidar.range_max_m).astype(np.float32),
+            ranges_m=ranges.astype(np.float32),
             angle_min_rad=float(self._angles[0]),
             angle_max_rad=float(self._angles[-1]),
             angle_increment_rad=math.radians(lidar.increment_deg),
@@ -147,7 +158,8 @@ class PybulletRobot:
         r, b = cfg.odometry.wheel_radius_m, cfg.odometry.track_width_m
         for joint, speed in ((self._left, (v - w * b / 2) / r), (self._right, (v + w * b / 2) / r)):
             self._p.setJointMotorControl2(
-                self.body, joint, pybullet.VELOCITY_CONTROL, targetVelocity=speed,
+                self.body, joint, pybullet.VELOCITY_CONTROL,
+                targetVelocity=speed * self.slip_factor,
                 force=cfg.wheel_max_force_n,
             )
 
@@ -193,7 +205,8 @@ class PybulletRobot:
         odo = self.config.odometry
         now = self._clock()
         wheels = self._wheel_angles()
-        delta = (wheels - self._last_wheels) * self._radius_scale
+        # Slipping, the wheels' true motion is slip_factor times what the encoders count.
+        delta = (wheels - self._last_wheels) * self._radius_scale / self.slip_factor
         self._last_wheels = wheels
         noise_std = np.sqrt(odo.slip_noise_rad2_per_rad * np.abs(delta))
         delta = delta + self._rng.normal(0.0, 1.0, size=2) * noise_std
@@ -209,6 +222,11 @@ class PybulletRobot:
         self._last_odom_t = now
         if dt > 0:
             self._twist = (float(ds / dt), float(dyaw / dt))
+
+    def set_slip(self, factor: float) -> None:
+        """Start or end a wheel slip (world-side): the base moves at ``factor`` x commanded."""
+        self.slip_factor = factor
+        self.drive(*self._cmd)
 
     def reset_odometry(self) -> None:
         """Zero the odometry frame at the current pose (the start of a run)."""

@@ -17,8 +17,18 @@ Format (see shared/DESIGN.md)::
     text = "bring me an orange with a greenish tinge from the kitchen"   # or: audio = "cmd.wav"
     [expect]
     target = 0                                 # index into objects, or "none"
+    outcome = "failed"                         # optional: the right outcome, if not the
+    reason = "sensor fault"                    # target's; and how its reason begins
     [lighting]
     randomise = true                           # optional
+    [[obstacles]]                              # things the map does not have
+    size = [1.0, 0.3, 0.6]                     # box, x y z metres
+    position = [7.5, 4.0]                      # centre; yaw = degrees, optional
+    [[faults]]                                 # at simulated seconds after the start
+    kind = "scan_dropout"                      # see FAULT_KEYS
+    at_s = 20.0
+    duration_s = 5.0
+    rate = 1.0
 
 Every problem is a :class:`ScenarioError` whose one-line message names the file, the key
 and what is allowed.
@@ -41,6 +51,7 @@ from sim_world.fruit import VARIANTS, nominal_footprint_radius_m
 from sim_world.house import DEFAULT_HOUSE, Furniture, HouseLayout, Room
 
 ROBOT_RADIUS_M = 0.2
+OUTCOMES = ("fetched", "not_found", "failed")
 SUPPORTS = ("floor", "table")
 _WALL_MARGIN_M = 0.12  # fruit centre to wall centre line, at least
 _STOP_CLEARANCE_M = (1.0, 0.6, 1.2)
@@ -49,12 +60,74 @@ points and the doorways' centres (m). The robot stops at those points and drives
 doorways, and its planner knows only the map: a fruit lying there would block it (the
 navigation has no local avoidance of things the map lacks). A position given in the file is
 taken as given."""
-_TOP_KEYS = ("name", "seed", "robot", "objects", "command", "expect", "lighting")
+_TOP_KEYS = ("name", "seed", "robot", "objects", "command", "expect", "lighting", "obstacles",
+             "faults")
 _OBJECT_KEYS = ("kind", "variant", "room", "position", "support", "yaw")
+_OBSTACLE_KEYS = ("size", "position", "yaw")
+_MAX_OBSTACLE_M = 5.0
+FAULT_KEYS: dict[str, tuple[str, ...]] = {
+    "kidnap": ("dx_m", "dy_m", "dyaw_deg"),
+    "bump": ("dx_m", "dy_m", "dyaw_deg"),
+    "camera_dropout": ("duration_s", "rate"),
+    "scan_dropout": ("duration_s", "rate"),
+    "wheel_slip": ("duration_s", "factor"),
+    "move_object": ("object", "position"),
+}
+"""Each fault kind and the keys it takes besides ``kind`` and ``at_s`` (shared/DESIGN.md)."""
 
 
 class ScenarioError(ValueError):
     """A scenario file is malformed or inconsistent; the message is one line."""
+
+
+@dataclass(frozen=True)
+class ObstacleSpec:
+    """A box the robot's map does not have (ground truth; the world builds it).
+
+    Attributes:
+        size_m: (x, y, z) extent in metres.
+        x_m, y_m: Its centre on the floor.
+        yaw_deg: Its heading.
+    """
+
+    size_m: tuple[float, float, float]
+    x_m: float
+    y_m: float
+    yaw_deg: float = 0.0
+
+
+@dataclass(frozen=True)
+class FaultSpec:
+    """Something the world does to the robot or a fruit at a simulated time.
+
+    Attributes:
+        kind: A key of :data:`FAULT_KEYS`.
+        at_s: Simulated seconds after the start when it fires.
+        dx_m, dy_m, dyaw_deg: kidnap, bump: the robot's displacement in the world frame
+            (the odometry is not told).
+        duration_s: camera_dropout, scan_dropout, wheel_slip: how long it lasts.
+        rate: camera_dropout, scan_dropout: the share of frames or beams lost (lost beams
+            read NaN).
+        factor: wheel_slip: the base moves at factor x commanded, the encoders report the
+            command.
+        object: move_object: the index of the fruit moved.
+        position: move_object: where it is put, on the floor.
+    """
+
+    kind: str
+    at_s: float
+    dx_m: float = 0.0
+    dy_m: float = 0.0
+    dyaw_deg: float = 0.0
+    duration_s: float = 0.0
+    rate: float = 1.0
+    factor: float = 1.0
+    object: int | None = None
+    position: tuple[float, float] | None = None
+
+    def active(self, time_s: float) -> bool:
+        """Whether a lasting fault is in force at ``time_s``."""
+        return self.at_s <= time_s < self.at_s + self.duration_s
 
 
 @dataclass(frozen=True)
@@ -114,9 +187,14 @@ class Scenario:
         command_audio: A WAV file of the command, if given as audio.
         expect_target: Index of the commanded object, None if it is absent, or -1 when
             the file says nothing.
+        expect_outcome: The right outcome where it is not the target's (``failed`` when a
+            fault must end the mission), else None.
+        expect_reason: How the right outcome's reason begins (with ``expect_outcome``).
         randomise_lighting: Randomise lighting and furniture colours from the seed.
         source: Where it was read from (for messages).
         layout: The house.
+        obstacles: Boxes the map does not have.
+        faults: What the world does during the run, in the file's order.
     """
 
     name: str
@@ -127,9 +205,13 @@ class Scenario:
     command_text: str | None = None
     command_audio: Path | None = None
     expect_target: int | None = -1
+    expect_outcome: str | None = None
+    expect_reason: str | None = None
     randomise_lighting: bool = False
     source: str = "<scenario>"
     layout: HouseLayout = DEFAULT_HOUSE
+    obstacles: tuple[ObstacleSpec, ...] = ()
+    faults: tuple[FaultSpec, ...] = ()
 
     def with_seed(self, seed: int) -> Scenario:
         """The same scenario under another seed (random placements are redrawn)."""
@@ -207,8 +289,16 @@ def scenario_from_dict(
     )
     text, audio = _command(r, data, base_dir)
     target = _expected_target(r, data, len(objects))
+    expect = r.table(data, "expect", ("target", "outcome", "reason"))
+    expect_outcome = (r.choice(expect, "outcome", OUTCOMES, "expect") if "outcome" in expect
+                      else None)
+    expect_reason = r.typed(expect, "reason", str, default=None, prefix="expect.")
     lighting = r.table(data, "lighting", ("randomise",))
     randomise = r.typed(lighting, "randomise", bool, default=False, prefix="lighting.")
+    obstacles = tuple(_obstacle(r, obs, f"obstacles[{i}]", layout)
+                      for i, obs in enumerate(r.array(data, "obstacles")))
+    faults = tuple(_fault(r, f, f"faults[{i}]", layout, len(objects))
+                   for i, f in enumerate(r.array(data, "faults")))
     scenario = Scenario(
         name=name,
         seed=seed,
@@ -218,11 +308,74 @@ def scenario_from_dict(
         command_text=text,
         command_audio=audio,
         expect_target=target,
+        expect_outcome=expect_outcome,
+        expect_reason=expect_reason,
         randomise_lighting=randomise,
         source=source,
         layout=layout,
+        obstacles=obstacles,
+        faults=faults,
     )
     return _build(scenario)
+
+
+def _obstacle(r: _Reader, obs: Any, key: str, layout: HouseLayout) -> ObstacleSpec:
+    """One ``[[obstacles]]`` table: a box inside the outer walls."""
+    if not isinstance(obs, dict):
+        r.fail(key, "must be a table ([[obstacles]])")
+    r.keys(obs, key + ".", _OBSTACLE_KEYS)
+    if "size" not in obs or "position" not in obs:
+        r.fail(key, "needs size = [x, y, z] and position = [x, y] (metres)")
+    size = r.numbers(obs["size"], f"{key}.size", 3)
+    if not all(0 < v <= _MAX_OBSTACLE_M for v in size):
+        r.fail(f"{key}.size", f"is {size}; each side must be above 0 and at most "
+               f"{_MAX_OBSTACLE_M} m")
+    x, y = r.numbers(obs["position"], f"{key}.position", 2)
+    if not layout.extent.contains(x, y):
+        e = layout.extent
+        r.fail(f"{key}.position", f"({x}, {y}) is outside the house (x {e.x_min_m}..{e.x_max_m}, "
+               f"y {e.y_min_m}..{e.y_max_m} m)")
+    yaw = r.numbers([obs["yaw"]], f"{key}.yaw", 1)[0] if "yaw" in obs else 0.0
+    return ObstacleSpec((size[0], size[1], size[2]), x, y, yaw)
+
+
+def _fault(r: _Reader, fault: Any, key: str, layout: HouseLayout, objects: int) -> FaultSpec:
+    """One ``[[faults]]`` table, checked against what its kind takes."""
+    if not isinstance(fault, dict):
+        r.fail(key, "must be a table ([[faults]])")
+    kind = r.choice(fault, "kind", tuple(FAULT_KEYS), key)
+    r.keys(fault, key + ".", ("kind", "at_s", *FAULT_KEYS[kind]))
+    if "at_s" not in fault:
+        r.fail(f"{key}.at_s", "is missing; give the simulated seconds when it fires")
+    at_s = r.numbers([fault["at_s"]], f"{key}.at_s", 1)[0]
+    if at_s < 0:
+        r.fail(f"{key}.at_s", f"is {at_s}; give simulated seconds, 0 or more")
+
+    def number(name: str, default: float, low: float, high: float) -> float:
+        value = r.numbers([fault.get(name, default)], f"{key}.{name}", 1)[0]
+        if not low <= value <= high:
+            r.fail(f"{key}.{name}", f"is {value}; allowed {low:g}..{high:g}")
+        return value
+
+    if kind in ("kidnap", "bump"):
+        return FaultSpec(kind, at_s, dx_m=number("dx_m", 0.0, -30, 30),
+                         dy_m=number("dy_m", 0.0, -30, 30),
+                         dyaw_deg=number("dyaw_deg", 0.0, -360, 360))
+    if kind in ("camera_dropout", "scan_dropout"):
+        return FaultSpec(kind, at_s, duration_s=number("duration_s", 5.0, 0.1, 3600),
+                         rate=number("rate", 1.0, 0.01, 1.0))
+    if kind == "wheel_slip":
+        return FaultSpec(kind, at_s, duration_s=number("duration_s", 5.0, 0.1, 3600),
+                         factor=number("factor", 0.5, 0.05, 2.0))
+    index = fault.get("object")
+    if not (isinstance(index, int) and not isinstance(index, bool) and 0 <= index < objects):
+        r.fail(f"{key}.object", f"is {index!r}; allowed: an index 0..{objects - 1} into objects")
+    if "position" not in fault:
+        r.fail(f"{key}.position", "is missing; give [x, y] on the floor")
+    x, y = r.numbers(fault["position"], f"{key}.position", 2)
+    if not layout.extent.contains(x, y) or layout.obstacle_clearance_m(x, y) < 0.05:
+        r.fail(f"{key}.position", f"({x}, {y}) is not free floor inside the house")
+    return FaultSpec(kind, at_s, object=index, position=(x, y))
 
 
 def _robot_start(r: _Reader, data: Mapping[str, Any], layout: HouseLayout
@@ -253,7 +406,7 @@ def _command(r: _Reader, data: Mapping[str, Any], base_dir: Path | None
 
 def _expected_target(r: _Reader, data: Mapping[str, Any], objects: int) -> int | None:
     """The ``[expect]`` table's target: an object index, None (absent), or -1 (not said)."""
-    expect = r.table(data, "expect", ("target",))
+    expect = r.table(data, "expect", ("target", "outcome", "reason"))
     target: int | None = -1
     if "target" in expect:
         raw = expect["target"]

@@ -14,6 +14,7 @@ and pictures.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -28,9 +29,10 @@ from sim_world.config import WorldConfig
 from sim_world.fruit import FruitAsset, fruit_asset
 from sim_world.house import Box2D
 from sim_world.robot import PybulletRobot, robot_urdf_path
-from sim_world.scenario import PlacedObject, Scenario
+from sim_world.scenario import ROBOT_RADIUS_M, FaultSpec, ObstacleSpec, PlacedObject, Scenario
 
 WALL_RGB = (0.93, 0.91, 0.86)
+OBSTACLE_RGB = (0.55, 0.42, 0.32)
 
 
 @dataclass(frozen=True)
@@ -100,6 +102,11 @@ class World:
         rng = np.random.default_rng([scenario.seed, 202])
         self._colour_rng = np.random.default_rng([scenario.seed, 203])
         self.lighting = Lighting.random(rng) if scenario.randomise_lighting else Lighting()
+        self.objects: tuple[WorldObject, ...] = ()
+        self.fault_log: list[dict[str, Any]] = []
+        """Each fault as it fired and as it ended, in order (the run's events record them)."""
+        self._fired: set[int] = set()
+        self._ended: set[int] = set()
         try:
             self._build(cache_dir)
             self.robot = self._spawn_robot(np.random.default_rng([scenario.seed, 204]))
@@ -142,11 +149,86 @@ class World:
         return self._steps * self.dt_s
 
     def step(self, n: int = 1) -> None:
-        """Advance physics by ``n`` steps, then integrate the odometry."""
+        """Advance physics by ``n`` steps, integrate the odometry, then fire what is due."""
         for _ in range(n):
             self._p.stepSimulation()
             self._steps += 1
         self.robot.integrate_odometry()
+        if self.scenario.faults:
+            self._apply_faults()
+
+    # ------------------------------------------------------------------ faults
+
+    def _apply_faults(self) -> None:
+        """Fire the scenario's faults that are due, and set the lasting ones' effects."""
+        now = self.time_s
+        faults = self.scenario.faults
+        for i, fault in enumerate(faults):
+            if i not in self._fired and now >= fault.at_s:
+                self._fired.add(i)
+                self.fault_log.append({"fault": fault.kind, "index": i, "at_s": round(now, 3),
+                                       **self._fire(fault)})
+            elif (i in self._fired and i not in self._ended and fault.duration_s > 0
+                  and not fault.active(now)):
+                self._ended.add(i)
+                self.fault_log.append({"fault": fault.kind, "index": i, "ended_s": round(now, 3)})
+        robot = self.robot
+        robot.scan_loss = max((f.rate for f in faults if f.kind == "scan_dropout"
+                               and f.active(now)), default=0.0)
+        robot.frame_loss = max((f.rate for f in faults if f.kind == "camera_dropout"
+                                and f.active(now)), default=0.0)
+        slip = next((f.factor for f in faults if f.kind == "wheel_slip" and f.active(now)), 1.0)
+        if slip != robot.slip_factor:
+            robot.set_slip(slip)
+
+    def _fire(self, fault: FaultSpec) -> dict[str, Any]:
+        """Do what a fault does at once; returns what to log of it."""
+        if fault.kind in ("kidnap", "bump"):
+            x, y, yaw = self.robot_pose()
+            fx, fy = self._free_along((x, y), (x + fault.dx_m, y + fault.dy_m))
+            yaw2 = yaw + math.radians(fault.dyaw_deg)
+            self.set_robot_pose(fx, fy, yaw2)
+            adjusted = math.dist((fx, fy), (x + fault.dx_m, y + fault.dy_m)) > 1e-6
+            return {"from": [round(x, 3), round(y, 3)], "to": [round(fx, 3), round(fy, 3),
+                                                               round(math.degrees(yaw2), 1)],
+                    "adjusted": adjusted}
+        if fault.kind == "move_object":
+            assert fault.object is not None and fault.position is not None
+            return self._move_object(fault.object, fault.position)
+        return {"duration_s": fault.duration_s,
+                **({"factor": fault.factor} if fault.kind == "wheel_slip" else
+                   {"rate": fault.rate})}
+
+    def _move_object(self, index: int, xy: tuple[float, float]) -> dict[str, Any]:
+        """Put a fruit on the floor at ``xy`` (its ground truth follows)."""
+        obj = self.objects[index]
+        centre_z = obj.asset.half_extents_m[2]
+        _, orn = self._p.getBasePositionAndOrientation(obj.body)
+        self._p.resetBasePositionAndOrientation(obj.body, [xy[0], xy[1], centre_z], orn)
+        placed = dataclasses.replace(obj.placed, x_m=float(xy[0]), y_m=float(xy[1]),
+                                     base_z_m=0.0, support="floor", support_name=None)
+        moved = dataclasses.replace(obj, placed=placed, centre_z_m=centre_z)
+        self.objects = (*self.objects[:index], moved, *self.objects[index + 1:])
+        return {"object": index, "to": [round(xy[0], 3), round(xy[1], 3)]}
+
+    def free_for_robot(self, x_m: float, y_m: float) -> bool:
+        """Whether the robot's footprint at (x, y) is clear of walls, furniture, obstacles."""
+        if not self.layout.extent.contains(x_m, y_m, margin_m=ROBOT_RADIUS_M):
+            return False
+        if self.layout.obstacle_clearance_m(x_m, y_m) < ROBOT_RADIUS_M:
+            return False
+        return all(_box_distance_m(o, x_m, y_m) >= ROBOT_RADIUS_M
+                   for o in self.scenario.obstacles)
+
+    def _free_along(self, start: tuple[float, float], end: tuple[float, float]
+                    ) -> tuple[float, float]:
+        """The free pose nearest ``end`` on the way from ``start`` (start if none is)."""
+        for share in np.linspace(1.0, 0.0, 41):
+            x = start[0] + share * (end[0] - start[0])
+            y = start[1] + share * (end[1] - start[1])
+            if self.free_for_robot(float(x), float(y)):
+                return float(x), float(y)
+        return start
 
     def step_seconds(self, duration_s: float) -> None:
         """Advance physics by a duration (rounded to whole steps)."""
@@ -231,6 +313,15 @@ class World:
                                         rgbaColor=self._jitter(rgb))
         return int(self._p.createMultiBody(0, col, vis, [cx, cy, (z0 + z1) / 2]))
 
+    def _obstacle(self, spec: ObstacleSpec) -> int:
+        """A box the map does not have, standing on the floor."""
+        half = [v / 2 for v in spec.size_m]
+        col = self._p.createCollisionShape(pybullet.GEOM_BOX, halfExtents=half)
+        vis = self._p.createVisualShape(pybullet.GEOM_BOX, halfExtents=half,
+                                        rgbaColor=[*OBSTACLE_RGB, 1.0])
+        quat = self._p.getQuaternionFromEuler((0.0, 0.0, math.radians(spec.yaw_deg)))
+        return int(self._p.createMultiBody(0, col, vis, [spec.x_m, spec.y_m, half[2]], quat))
+
     def _floor(self, box: Box2D, rgb: tuple[float, float, float], tile_m: float = 1.0) -> int:
         """A floor slab: a box to stand on, drawn as a grid of upward quads.
 
@@ -273,6 +364,7 @@ class World:
             self._static_box(part.footprint, part.z_min_m, part.z_max_m, part.rgb)
             for f in self.layout.furniture for part in f.parts
         ]
+        self.obstacle_bodies = [self._obstacle(o) for o in self.scenario.obstacles]
         height = self.layout.wall_height_m
         # Interior walls before exterior ones: they stand in front of them more often.
         ext = self.layout.extent
@@ -316,3 +408,12 @@ class World:
             self._p.stepSimulation()
         robot.reset_odometry()
         return robot
+
+
+def _box_distance_m(spec: ObstacleSpec, x_m: float, y_m: float) -> float:
+    """Distance from a point to an obstacle's footprint (0 inside it)."""
+    yaw = math.radians(spec.yaw_deg)
+    dx, dy = x_m - spec.x_m, y_m - spec.y_m
+    lx = abs(math.cos(yaw) * dx + math.sin(yaw) * dy) - spec.size_m[0] / 2
+    ly = abs(-math.sin(yaw) * dx + math.cos(yaw) * dy) - spec.size_m[1] / 2
+    return math.hypot(max(lx, 0.0), max(ly, 0.0))

@@ -77,7 +77,58 @@ BAD = {
     "bad target": ('[expect]\ntarget = 3', "expect.target: is 3; allowed: an index"),
     "bad seed type": ('seed = "seven"', "seed: is 'seven'; it must be a int"),
     "both commands": ('[command]\ntext = "x"\naudio = "a.wav"', "command: give text or audio"),
+    "unknown fault": ('[[faults]]\nkind = "teleport"\nat_s = 1.0',
+                      "faults[0].kind: unknown value 'teleport'; allowed: kidnap, bump"),
+    "fault key of another kind": ('[[faults]]\nkind = "bump"\nat_s = 1.0\nrate = 0.5',
+                                  "faults[0].rate: unknown key; allowed: kind, at_s, dx_m"),
+    "fault without a time": ('[[faults]]\nkind = "scan_dropout"', "faults[0].at_s: is missing"),
+    "negative fault time": ('[[faults]]\nkind = "kidnap"\nat_s = -2.0',
+                            "faults[0].at_s: is -2.0; give simulated seconds"),
+    "rate above one": ('[[faults]]\nkind = "camera_dropout"\nat_s = 1.0\nrate = 1.5',
+                       "faults[0].rate: is 1.5; allowed 0.01..1"),
+    "moved object out of range": ('[[faults]]\nkind = "move_object"\nat_s = 1.0\nobject = 7\n'
+                                  'position = [2.0, 2.0]', "faults[0].object: is 7; allowed"),
+    "moved object into a wall": ('[[objects]]\nkind="apple"\nvariant="red"\nroom="hall"\n'
+                                 '[[faults]]\nkind = "move_object"\nat_s = 1.0\nobject = 0\n'
+                                 'position = [5.0, 0.5]', "faults[0].position: (5.0, 0.5) is not "
+                                 "free floor"),
+    "obstacle outside": ('[[obstacles]]\nsize = [1.0, 1.0, 1.0]\nposition = [12.0, 2.0]',
+                         "obstacles[0].position: (12.0, 2.0) is outside the house"),
+    "flat obstacle": ('[[obstacles]]\nsize = [1.0, 0.0, 1.0]\nposition = [2.0, 2.0]',
+                      "obstacles[0].size: is [1.0, 0.0, 1.0]; each side must be above 0"),
+    "unknown expected outcome": ('[expect]\noutcome = "lost"',
+                                 "expect.outcome: unknown value 'lost'; allowed: fetched"),
 }
+
+
+def test_faults_and_obstacles_are_read_in_the_design_s_format(tmp_path):
+    path = _write(tmp_path, GOOD + """
+        [[obstacles]]
+        size = [1.0, 0.3, 0.6]
+        position = [7.5, 2.0]
+        yaw = 30.0
+        [[faults]]
+        kind = "scan_dropout"
+        at_s = 20.0
+        duration_s = 5.0
+        rate = 0.5
+        [[faults]]
+        kind = "kidnap"
+        at_s = 30.0
+        dx_m = 1.0
+        dyaw_deg = 60.0
+        [[faults]]
+        kind = "wheel_slip"
+        at_s = 40.0
+        duration_s = 3.0
+        factor = 0.3
+    """.replace("\n        ", "\n"))
+    s = load_scenario(path)
+    assert s.obstacles[0].size_m == (1.0, 0.3, 0.6) and s.obstacles[0].yaw_deg == 30.0
+    dropout, kidnap, slip = s.faults
+    assert dropout.active(20.0) and dropout.active(24.9) and not dropout.active(25.0)
+    assert dropout.rate == 0.5 and kidnap.dx_m == 1.0 and kidnap.dyaw_deg == 60.0
+    assert not kidnap.active(30.0) and slip.factor == 0.3
 
 
 @pytest.mark.parametrize("case", sorted(BAD))

@@ -61,3 +61,56 @@ def test_close_is_idempotent_and_odometry_starts_at_zero():
     assert (odo.x_m, odo.y_m, odo.yaw_rad, odo.stamp_s) == (0.0, 0.0, 0.0, 0.0)
     world.close()
     world.close()
+
+
+def _faulty(faults, obstacles=()):
+    return scenario_from_dict({
+        "seed": 5, "robot": {"start": [6.0, 2.0, 0.0]},
+        "objects": [{"kind": "apple", "variant": "red", "room": "kitchen",
+                     "position": [8.5, 3.0]}],
+        "obstacles": list(obstacles), "faults": faults,
+    })
+
+
+def test_the_world_fires_faults_at_their_times_and_logs_them():
+    scenario = _faulty([
+        {"kind": "scan_dropout", "at_s": 0.2, "duration_s": 0.3, "rate": 1.0},
+        {"kind": "kidnap", "at_s": 0.6, "dx_m": 0.5, "dy_m": 0.0, "dyaw_deg": 90.0},
+        {"kind": "move_object", "at_s": 0.7, "object": 0, "position": [8.0, 1.2]},
+        {"kind": "bump", "at_s": 0.8, "dx_m": 0.0, "dy_m": -5.0},
+    ])
+    with World(scenario) as world:
+        world.step_seconds(0.3)
+        assert np.isnan(world.robot.scan().ranges_m).all()
+        world.step_seconds(0.25)
+        assert np.isfinite(world.robot.scan().ranges_m).all()
+        odometry_before = world.robot.odometry()
+        world.step_seconds(0.1)
+        x, y, yaw = world.robot_pose()
+        assert abs(x - 6.5) < 0.02 and abs(y - 2.0) < 0.02 and abs(yaw - math.pi / 2) < 0.05
+        assert abs(world.robot.odometry().x_m - odometry_before.x_m) < 0.01  # not told
+        world.step_seconds(0.1)
+        moved = world.objects[0]
+        assert (moved.placed.x_m, moved.placed.y_m) == (8.0, 1.2)
+        position = world.client.getBasePositionAndOrientation(moved.body)[0]
+        assert abs(position[0] - 8.0) < 1e-6 and abs(position[1] - 1.2) < 1e-6
+        world.step_seconds(0.1)
+        # The bump would put it through the outer wall: it stops at the last free pose.
+        bumped = [e for e in world.fault_log if e["fault"] == "bump"][0]
+        assert bumped["adjusted"] and world.free_for_robot(*world.robot_pose()[:2])
+        kinds = [(e["fault"], "ended_s" in e) for e in world.fault_log]
+        assert kinds == [("scan_dropout", False), ("scan_dropout", True), ("kidnap", False),
+                         ("move_object", False), ("bump", False)]
+
+
+def test_a_slipping_wheel_moves_the_base_less_than_the_encoders_count():
+    scenario = _faulty([{"kind": "wheel_slip", "at_s": 0.0, "duration_s": 10.0, "factor": 0.5}],
+                       obstacles=[{"size": [0.4, 0.4, 0.4], "position": [7.5, 3.5]}])
+    with World(scenario) as world:
+        assert len(world.obstacle_bodies) == 1
+        world.step(1)
+        world.robot.drive(0.3, 0.0)
+        world.step_seconds(2.0)
+        moved = world.robot_pose()[0] - 6.0
+        counted = world.robot.odometry().x_m
+        assert 0.2 < moved < 0.45 and 1.6 < counted / moved < 2.4
