@@ -96,7 +96,7 @@ def test_the_world_fires_faults_at_their_times_and_logs_them():
         assert abs(position[0] - 8.0) < 1e-6 and abs(position[1] - 1.2) < 1e-6
         world.step_seconds(0.1)
         # The bump would put it through the outer wall: it stops at the last free pose.
-        bumped = [e for e in world.fault_log if e["fault"] == "bump"][0]
+        bumped = next(e for e in world.fault_log if e["fault"] == "bump")
         assert bumped["adjusted"] and world.free_for_robot(*world.robot_pose()[:2])
         kinds = [(e["fault"], "ended_s" in e) for e in world.fault_log]
         assert kinds == [("scan_dropout", False), ("scan_dropout", True), ("kidnap", False),
