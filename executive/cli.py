@@ -11,7 +11,7 @@ import dataclasses
 import sys
 import threading
 import traceback
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -419,7 +419,10 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
         runs = plan_of(options)
     except EvaluationError as e:
         raise UsageError(f"imagine evaluate: {e}") from e
-    stop = _interrupt_flag()
+    import signal
+
+    stop = threading.Event()
+    previous = signal.signal(signal.SIGINT, _first_interrupt_sets(stop))
     bar, label = _progress_bar("evaluating")
     try:
         with bar:
@@ -433,6 +436,8 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
             rows = evaluate(options, progress, runs, stop=stop.is_set)
     except EvaluationError as e:
         raise UsageError(f"imagine evaluate: {e}") from e
+    finally:
+        signal.signal(signal.SIGINT, previous)
     out = Path(args.out)
     print(f"{len(rows)} runs; results: {out / 'results.csv'}; report: {out / 'report.md'}")
     if stop.is_set():
@@ -442,18 +447,15 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def _interrupt_flag() -> threading.Event:
-    """An event the first Ctrl-C sets (the work in hand stops cleanly); a second interrupts."""
+def _first_interrupt_sets(flag: threading.Event) -> Callable[[int, object], None]:
+    """A SIGINT handler: the first Ctrl-C sets ``flag``; a second one interrupts at once."""
     import signal
-
-    flag = threading.Event()
 
     def first(signum: int, frame: object) -> None:
         flag.set()
         signal.signal(signal.SIGINT, signal.default_int_handler)
 
-    signal.signal(signal.SIGINT, first)
-    return flag
+    return first
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -75,20 +75,20 @@ class _Run:
         return self.out.with_name(self.out.stem + ".state.safetensors")
 
 
-def single_colour_captions(captions: list[str], recoloured: bool = False) -> list[str]:
+def single_colour_captions(captions: list[str], painted: bool = False) -> list[str]:
     """The captions, then each again with each hue of its colour phrase alone.
 
     "a golden yellow banana" also as "a banana golden" and "a banana yellow": the appearance
     stage meets "golden" on its own, as a person may say it, and not only inside a phrase.
     "-ish" words are not split off: "greenish yellow" is a yellow.
-    ``recoloured``: the picture is of a fruit the data set recoloured or tinged; its captions
+    ``painted``: the picture is of a fruit the data set recoloured or tinged; its captions
     that say no colour ("a crisp orange" of a blue orange, or of a reddish one) are left out,
     so that a plain "orange" is painted in an orange's own colours.
     """
     from perception.command import TONES
     from perception.text_encoder import split_colour
 
-    if recoloured:
+    if painted:
         captions = [c for c in captions if split_colour(c)[1]] or captions
     out = list(captions)
     for caption in captions:
