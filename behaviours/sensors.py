@@ -194,8 +194,9 @@ class SensorHealth(py_trees.behaviour.Behaviour):
         """Always SUCCESS; the judgement is on the blackboard."""
         scan, now = self.bb.get(keys.SCAN), float(self.bb.get(keys.TIME_S))
         fault = None
-        if scan is not None and scan.blind_share() > BLIND_SHARE:
-            fault = f"{LASER_BLIND}: {scan.blind_share():.0%} of its beams read nothing"
+        lost = scan.blind_share() if scan is not None else 0.0
+        if lost > BLIND_SHARE:
+            fault = f"{LASER_BLIND}: {lost:.0%} of its beams read nothing"
         elif self.camera.missed >= MISSED_FRAMES:
             fault = f"{CAMERA_BLIND}: {self.camera.missed} asked for in a row did not come"
         was = self.bb.get(keys.FAULT)

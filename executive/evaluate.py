@@ -323,13 +323,12 @@ def _sent_already(slots: list[_Slot]) -> Iterator[tuple[dict[str, Any], dict[str
     for slot in slots:
         if slot.spec is None or not slot.conn.poll(0.2):
             continue
-        try:
-            kind, payload = slot.conn.recv()
-        except (EOFError, OSError):
-            continue
+        outcome = _outcome(slot, [slot.conn], math.inf)
+        assert outcome is not None  # its pipe was ready
+        kind, payload = outcome
         if kind == "done":
             yield payload[0], payload[1]
-        else:
+        elif kind == "error":
             yield _failed_row(slot.spec, "error", payload), None
         slot.spec = None
 

@@ -133,15 +133,6 @@ def split_colour(text: str) -> tuple[str, str]:
     return kind, " ".join(said)
 
 
-def kind_words(text: str) -> str:
-    """``text`` without its colour words, as the factorised generator reads it.
-
-    See :func:`split_colour`: "a fresh red round apple" -> "a fresh round apple"; "an
-    orange with a greenish tinge" -> "an orange with a tinge".
-    """
-    return split_colour(text)[0]
-
-
 def text_dim(code: str) -> int:
     """Width of the generator's text input for a text code (see :data:`TEXT_CODES`)."""
     if code not in TEXT_CODES:
@@ -152,11 +143,13 @@ def text_dim(code: str) -> int:
 def text_codes(encoder: TextEncoder, texts: Sequence[str], code: str) -> NDArray[np.float32]:
     """(N, text_dim(code)) float32: the generator's text input for each text."""
     width = text_dim(code)
-    sentences = encoder.encode([kind_words(t) for t in texts] if code == "kind+colour" else texts)
     if code == "sentence":
-        return sentences
+        return encoder.encode(texts)
+    splits = ([split_colour(t) for t in texts] if code == "kind+colour"
+              else [(t, colour_words(t)) for t in texts])
+    sentences = encoder.encode([kind for kind, _ in splits])
     colours = np.zeros((len(texts), EMBEDDING_DIM), dtype=np.float32)
-    phrases = [split_colour(t)[1] if code == "kind+colour" else colour_words(t) for t in texts]
+    phrases = [phrase for _, phrase in splits]
     said = [i for i, phrase in enumerate(phrases) if phrase]
     if said:
         colours[said] = encoder.encode([phrases[i] for i in said])

@@ -158,14 +158,13 @@ def test_colour_words_are_the_description_s_colours_and_never_the_fruit():
 def test_the_kind_code_is_the_description_without_its_colour_words():
     from perception.text_encoder import (
         EMBEDDING_DIM,
-        kind_words,
         shared_encoder,
         split_colour,
         text_codes,
     )
 
-    assert kind_words("an orange with a greenish tinge") == "an orange with a tinge"
-    assert kind_words("A fresh red round apple") == "a fresh round apple"
+    assert split_colour("an orange with a greenish tinge")[0] == "an orange with a tinge"
+    assert split_colour("A fresh red round apple")[0] == "a fresh round apple"
     encoder = shared_encoder()
     # "orange" is the fruit once and a colour where the words make it one.
     assert split_colour("a fresh orange") == ("a fresh orange", "")
