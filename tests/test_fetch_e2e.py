@@ -57,8 +57,8 @@ def test_the_same_seed_gives_the_same_events(tmp_path):
 
 
 def test_an_object_behind_the_robot_on_arrival_is_found_by_the_rotation(tmp_path):
-    # Seed 201: the factorised generator's references vary with the seed more than the
-    # TI-GAN's did (docs/experiment-log.md); this test is of the rotation, not of them.
+    # A test of the rotation, not of the imagined references, which vary with the seed
+    # (docs/experiment-log.md): its seed is one whose references match this orange.
     scenario = scenario_from_dict({
         "name": "behind", "seed": 201,
         "objects": [{"kind": "orange", "variant": "fresh", "room": "kitchen",
