@@ -394,6 +394,7 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     import math
 
     from executive.evaluate import EvaluateOptions, EvaluationError, evaluate, plan_of
+    from executive.report import false_fetch
 
     if args.workers is not None and args.workers < 1:
         raise UsageError(f"imagine evaluate: --workers {args.workers}: need 1 or more")
@@ -440,6 +441,9 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
         signal.signal(signal.SIGINT, previous)
     out = Path(args.out)
     print(f"{len(rows)} runs; results: {out / 'results.csv'}; report: {out / 'report.md'}")
+    false = sum(map(false_fetch, rows))
+    print(f"false fetch rate {false / max(1, len(rows)):.3f}: {false} runs claimed fetched "
+          "without the commanded fruit in reach")
     if stop.is_set():
         print(f"interrupted: {len(rows)} of {len(runs)} runs finished; the same command with "
               "--resume runs the rest")

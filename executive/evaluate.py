@@ -41,7 +41,8 @@ PHASE_KEYS = tuple(f"{p.split()[-1]}_sim_s" for p in PHASE_COLUMNS)
 COLUMNS = ("suite", "scenario", "seed", "detector", "status", "outcome", "reason",
            "target_reached", "chosen_object", "chosen_variant", "expected_target",
            "expected_variant", "match_score", "wall_time_s", "sim_time_s", *PHASE_KEYS,
-           "run_dir", "expected_outcome", "expected_reason")
+           "run_dir", "expected_outcome", "expected_reason", "collisions", "path_length_m",
+           "shortest_path_m", "spl")
 PROBE_HEADINGS = 12
 Job = Callable[["RunSpec"], tuple[dict[str, Any], dict[str, Any]]]
 
@@ -178,6 +179,8 @@ def run_one(spec: RunSpec) -> tuple[dict[str, Any], dict[str, Any]]:
                                                                      strict=True)},
         "run_dir": str(spec.out_dir),
         "expected_outcome": scenario.expect_outcome, "expected_reason": scenario.expect_reason,
+        **{key: summary.get(key) for key in ("collisions", "path_length_m", "shortest_path_m",
+                                             "spl")},
     }
     probe = {"suite": spec.suite, "scenario": spec.path.stem, "seed": spec.seed,
              "detector": spec.detector, "boxes": detection_probe(scenario, tree)}

@@ -45,7 +45,8 @@ def load_rows(folder: Path) -> list[dict[str, Any]]:
                                         else int(row["expected_target"]))
             typed["chosen_object"] = (None if row["chosen_object"] in ("", "None")
                                       else int(row["chosen_object"]))
-            for key in ("wall_time_s", "sim_time_s", "match_score", *PHASE_KEYS):
+            for key in ("wall_time_s", "sim_time_s", "match_score", *PHASE_KEYS,
+                        "collisions", "path_length_m", "shortest_path_m", "spl"):
                 typed[key] = float(row[key]) if row.get(key) not in (None, "", "None") else None
             rows.append(typed)
     return rows
@@ -63,6 +64,21 @@ def success(row: dict[str, Any]) -> bool:
     if row["expected_target"] is None:
         return bool(row["outcome"] == "not_found")
     return bool(row["outcome"] == "fetched" and row["target_reached"])
+
+
+def false_fetch(row: dict[str, Any]) -> bool:
+    """The run claimed ``fetched`` where ground truth says the commanded fruit is not in reach."""
+    return row["outcome"] == "fetched" and not row["target_reached"]
+
+
+def honesty(rows: list[dict[str, Any]]) -> dict[str, float | None]:
+    """``false_fetch_rate``, mean ``spl`` (runs where success was possible), collisions median."""
+    spl = [r["spl"] for r in rows if r.get("spl") is not None]
+    hits = sorted(r["collisions"] for r in rows if r.get("collisions") is not None)
+    return {"false_fetch_rate": sum(map(false_fetch, rows)) / len(rows) if rows else None,
+            "spl": sum(spl) / len(spl) if spl else None,
+            "collisions_median": hits[len(hits) // 2] if hits else None,
+            "collisions_max": hits[-1] if hits else None}
 
 
 def confusion(row: dict[str, Any]) -> str:
@@ -222,8 +238,29 @@ def _success_lines(rows: list[dict[str, Any]], detectors: list[str],
             ok, n = _successes(rows, d, s)
             cells.append(f"{ok}/{n} ({100 * ok / n:.0f} %)" if n else "-")
         lines.append(f"| {s} | " + " | ".join(cells) + " |")
-    lines += ["", "![success](success.png)", ""]
+    lines += ["", "![success](success.png)", "", "## Honesty and path efficiency", "",
+              "False fetch rate: share of runs that claimed `fetched` with the commanded fruit "
+              "not in reach (ground truth; its goal is zero). SPL: success weighted by the "
+              "shortest path over the driven one (Anderson et al. 2018), mean over the runs "
+              "where a fetch was possible. Collisions: separate contacts of the robot with "
+              "walls, furniture or obstacles.", "",
+              "| suite | detector | false fetch rate | SPL | collisions, median (max) |",
+              "| --- | --- | --- | --- | --- |"]
+    for s in suites:
+        for d in detectors:
+            sel = [r for r in rows if r["detector"] == d and r["suite"] == s]
+            if not sel:
+                continue
+            h = honesty(sel)
+            lines.append(f"| {s} | {d} | {_fmt(h['false_fetch_rate'])} | {_fmt(h['spl'])} | "
+                         + ("-" if h["collisions_median"] is None else
+                            f"{h['collisions_median']:g} ({h['collisions_max']:g})") + " |")
+    lines.append("")
     return lines
+
+
+def _fmt(value: float | None) -> str:
+    return "-" if value is None else f"{value:.3f}"
 
 
 def _detection_lines(rows: list[dict[str, Any]], probes: list[dict[str, Any]],

@@ -27,6 +27,7 @@ from py_trees.common import Status
 from behaviours import keys
 from executive.progress import PhaseLines
 from executive.run_folder import RunRecorder
+from executive.scoring import path_efficiency, score_against_ground_truth
 from executive.services import Services, load_services
 from executive.snapshots import ran_snapshot, unicode_tree
 from executive.tree import TreeConfig, create_root
@@ -35,8 +36,6 @@ from sim_world.scenario import Scenario
 from sim_world.world import World
 
 PHASES = ("Understand", "GoToRoom", "Search", "Timeout AlignAndApproach", "Report")
-REACHED_M = 0.5
-FACING_RAD = math.radians(30.0)
 
 
 @dataclass(frozen=True)
@@ -119,43 +118,6 @@ def _summarise(value: Any) -> Any:
     if dataclasses.is_dataclass(value):
         return repr(value)[:200]
     return type(value).__name__
-
-
-def chosen_object(rows: list[dict[str, float]]) -> int | None:
-    """The fruit the robot stopped at: the one it faces most directly, if any is in reach.
-
-    In reach: within ``REACHED_M`` (robot centre to fruit centre, in the plane) and
-    ``FACING_RAD`` of the robot's heading. Not the nearest of those: a robot pointed straight
-    at an apple 0.45 m ahead stopped at the apple, even with a banana nearer to its side.
-
-    Args:
-        rows: Per fruit, ``distance_m`` and ``bearing_deg`` (from the robot's heading).
-
-    Returns:
-        The index into ``rows``, or None when no fruit is within reach and in front.
-    """
-    near = [i for i, r in enumerate(rows) if r["distance_m"] <= REACHED_M
-            and abs(math.radians(r["bearing_deg"])) <= FACING_RAD]
-    return min(near, key=lambda i: abs(rows[i]["bearing_deg"])) if near else None
-
-
-def score_against_ground_truth(world: World, expected: int | None
-                               ) -> tuple[bool | None, int | None, list[dict[str, float]]]:
-    """(target_reached, chosen_object, per-object distance and bearing) from ground truth.
-
-    The chosen object is :func:`chosen_object`'s; the target is reached when it is the
-    expected one. With no object expected, target_reached is None.
-    """
-    x, y, yaw = world.robot_pose()
-    rows = []
-    for obj in world.objects:
-        dx, dy = obj.placed.x_m - x, obj.placed.y_m - y
-        rows.append({"distance_m": round(math.hypot(dx, dy), 3),
-                     "bearing_deg": round(math.degrees(math.remainder(math.atan2(dy, dx) - yaw,
-                                                                      math.tau)), 1)})
-    chosen = chosen_object(rows)
-    reached = None if expected is None or expected < 0 else chosen == expected
-    return reached, chosen, rows
 
 
 def run_fetch(options: FetchOptions, services: Services | None = None,
@@ -304,7 +266,7 @@ def _summary(bb: py_trees.blackboard.Client, world: World, options: FetchOptions
     outcome = bb.get(keys.OUTCOME)
     reached, chosen, distances = score_against_ground_truth(world, scenario.expect_target)
     match = _get(bb, keys.MATCH)
-    return {
+    summary = {
         "outcome": outcome.kind if outcome else "failed",
         "reason": outcome.reason if outcome else "the tree ended without an outcome",
         "room": _get(bb, keys.ROOM),
@@ -323,6 +285,7 @@ def _summary(bb: py_trees.blackboard.Client, world: World, options: FetchOptions
         "seed": scenario.seed,
         "detector": options.tree.detector,
     }
+    return summary | path_efficiency(world, summary)
 
 
 def _open_view(options: FetchOptions, recorder: RunRecorder) -> Any:

@@ -33,6 +33,9 @@ from sim_world.scenario import ROBOT_RADIUS_M, FaultSpec, ObstacleSpec, PlacedOb
 
 WALL_RGB = (0.93, 0.91, 0.86)
 OBSTACLE_RGB = (0.55, 0.42, 0.32)
+CONTACT_GAP_STEPS = 5
+"""Calls of step() (a control tick each in a mission) a contact may lapse and still count as
+the same collision."""
 
 
 @dataclass(frozen=True)
@@ -107,6 +110,12 @@ class World:
         """Each fault as it fired and as it ended, in order (the run's events record them)."""
         self._fired: set[int] = set()
         self._ended: set[int] = set()
+        self.path_length_m = 0.0
+        """Driven distance of the robot's centre (ground truth; moves by a fault excluded)."""
+        self.collisions = 0
+        """Separate contacts of the robot with walls, furniture or obstacles (ground truth)."""
+        self._last_xy: tuple[float, float] | None = None
+        self._touching: dict[int, int] = {}  # solid body -> steps since it was last touched
         try:
             self._build(cache_dir)
             self.robot = self._spawn_robot(np.random.default_rng([scenario.seed, 204]))
@@ -154,8 +163,23 @@ class World:
             self._p.stepSimulation()
             self._steps += 1
         self.robot.integrate_odometry()
+        self._measure()
         if self.scenario.faults:
             self._apply_faults()
+
+    def _measure(self) -> None:
+        """Add the driven distance since the last step and count contacts that began."""
+        x, y, _ = self.robot_pose()
+        if self._last_xy is not None:
+            self.path_length_m += math.dist(self._last_xy, (x, y))
+        self._last_xy = (x, y)
+        now = {int(c[2]) for c in self._p.getContactPoints(bodyA=self.robot.body)
+               if int(c[2]) in self._solid}
+        # A contact that flickers off for under CONTACT_GAP_STEPS steps is still the same one.
+        self.collisions += sum(1 for b in now if b not in self._touching)
+        lapsed = {b: n + 1 for b, n in self._touching.items() if b not in now}
+        self._touching = {b: 0 for b in now} | {
+            b: n for b, n in lapsed.items() if n < CONTACT_GAP_STEPS}
 
     # ------------------------------------------------------------------ faults
 
@@ -220,6 +244,29 @@ class World:
         return all(_box_distance_m(o, x_m, y_m) >= ROBOT_RADIUS_M
                    for o in self.scenario.obstacles)
 
+    def free_cells(self, resolution_m: float) -> tuple[NDArray[np.bool_], tuple[float, float]]:
+        """:meth:`free_for_robot` on a grid over the house: (rows, cols) mask and its origin.
+
+        Cell (r, c) is centred at origin + ((c + 0.5), (r + 0.5)) x resolution (ground truth).
+        """
+        ext = self.layout.extent
+        xs = ext.x_min_m + (np.arange(round((ext.x_max_m - ext.x_min_m) / resolution_m))
+                            + 0.5) * resolution_m
+        ys = ext.y_min_m + (np.arange(round((ext.y_max_m - ext.y_min_m) / resolution_m))
+                            + 0.5) * resolution_m
+        gx, gy = np.meshgrid(xs, ys)
+        r = ROBOT_RADIUS_M
+        free = ((gx >= ext.x_min_m + r) & (gx <= ext.x_max_m - r)
+                & (gy >= ext.y_min_m + r) & (gy <= ext.y_max_m - r))
+        for box in [w.footprint for w in self.layout.walls] + [
+                f.footprint for f in self.layout.furniture]:
+            dx = np.maximum(np.maximum(box.x_min_m - gx, gx - box.x_max_m), 0.0)
+            dy = np.maximum(np.maximum(box.y_min_m - gy, gy - box.y_max_m), 0.0)
+            free &= np.hypot(dx, dy) >= r
+        for o in self.scenario.obstacles:
+            free &= _box_distance_m(o, gx, gy) >= r
+        return free, (ext.x_min_m, ext.y_min_m)
+
     def _free_along(self, start: tuple[float, float], end: tuple[float, float]
                     ) -> tuple[float, float]:
         """The free pose nearest ``end`` on the way from ``start`` (start if none is)."""
@@ -256,6 +303,7 @@ class World:
         com_pos, com_orn = self._p.multiplyTransforms((x_m, y_m, 0.0), quat, *self._base_inertial)
         self._p.resetBasePositionAndOrientation(self.robot.body, com_pos, com_orn)
         self._p.resetBaseVelocity(self.robot.body, (0, 0, 0), (0, 0, 0))
+        self._last_xy = (x_m, y_m)  # a teleport is not driven
 
     def ground_truth_frame(self, zoom: float = 1.0) -> tuple[NDArray[np.uint8], NDArray[np.int32]]:
         """The robot's camera image and a per-pixel object index (-1: not a fruit)."""
@@ -377,6 +425,7 @@ class World:
         # The rooms' floor slabs are the ground (a GEOM_PLANE would be drawn with pybullet's
         # checker texture and z-fight with them).
         self.floor_bodies = [self._floor(room.bounds, room.floor_rgb) for room in self.layout.rooms]
+        self._solid = {*self.furniture_bodies, *self.obstacle_bodies, *self.wall_bodies}
 
     def _spawn_fruit(self, placed: PlacedObject, cache_dir: Path | None) -> WorldObject:
         p = self._p
@@ -410,10 +459,10 @@ class World:
         return robot
 
 
-def _box_distance_m(spec: ObstacleSpec, x_m: float, y_m: float) -> float:
-    """Distance from a point to an obstacle's footprint (0 inside it)."""
+def _box_distance_m(spec: ObstacleSpec, x_m: Any, y_m: Any) -> Any:
+    """Distance from points (floats or arrays) to an obstacle's footprint (0 inside it)."""
     yaw = math.radians(spec.yaw_deg)
     dx, dy = x_m - spec.x_m, y_m - spec.y_m
-    lx = abs(math.cos(yaw) * dx + math.sin(yaw) * dy) - spec.size_m[0] / 2
-    ly = abs(-math.sin(yaw) * dx + math.cos(yaw) * dy) - spec.size_m[1] / 2
-    return math.hypot(max(lx, 0.0), max(ly, 0.0))
+    lx = np.abs(math.cos(yaw) * dx + math.sin(yaw) * dy) - spec.size_m[0] / 2
+    ly = np.abs(-math.sin(yaw) * dx + math.cos(yaw) * dy) - spec.size_m[1] / 2
+    return np.hypot(np.maximum(lx, 0.0), np.maximum(ly, 0.0))

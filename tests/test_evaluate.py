@@ -19,8 +19,16 @@ from executive.evaluate import (
     run_processes,
     shipped_suites,
 )
-from executive.report import confusion, metrics, roc, success, write_report
-from executive.runner import chosen_object
+from executive.report import (
+    confusion,
+    false_fetch,
+    honesty,
+    metrics,
+    roc,
+    success,
+    write_report,
+)
+from executive.scoring import chosen_object
 from tests.evaluation_jobs import behave
 
 
@@ -152,6 +160,20 @@ def test_the_paper_s_table_3_cells():
     assert m["accuracy"] == pytest.approx(2 / 7)
 
 
+def test_false_fetches_spl_and_collisions_per_suite():
+    rows = [_row("standard", 0, "fetched", True, 0, spl=0.8, collisions=0),
+            _row("standard", 0, "fetched", False, None, spl=0.0, collisions=2),  # false
+            _row("standard", 0, "not_found", False, None, spl=0.0, collisions=1),
+            _row("absent", None, "fetched", None, 1, spl=None, collisions=0),     # false
+            _row("absent", None, "not_found", None, None, spl=None, collisions=0)]
+    assert [false_fetch(r) for r in rows] == [False, True, False, True, False]
+    standard = honesty(rows[:3])
+    assert standard["false_fetch_rate"] == pytest.approx(1 / 3)
+    assert standard["spl"] == pytest.approx(0.8 / 3)
+    assert (standard["collisions_median"], standard["collisions_max"]) == (1, 2)
+    assert honesty(rows[3:])["spl"] is None and honesty([])["false_fetch_rate"] is None
+
+
 def test_the_roc_curve():
     perfect = [{"boxes": [[0.9, True], [0.8, True], [0.2, False], [0.1, False]]}]
     assert roc(perfect)[3] == pytest.approx(1.0)
@@ -164,7 +186,7 @@ def test_the_report_is_written_from_the_results(tmp_path):
     rows = [_row("standard", 0, "fetched", True, 0, chosen_variant="fresh orange",
                  expected_variant="fresh orange"),
             _row("disambiguation", 0, "fetched", False, 1, chosen_variant="fresh orange",
-                 expected_variant="greenish orange"),
+                 expected_variant="greenish orange", spl=0.0, collisions=1),
             _row("disambiguation", 0, "fetched", True, 0, detector="closed-set",
                  chosen_variant="greenish orange", expected_variant="greenish orange")]
     with (tmp_path / "results.csv").open("w", newline="") as f:
@@ -184,6 +206,7 @@ def test_the_report_is_written_from_the_results(tmp_path):
     assert "not comparable with the paper's Inception-v3 scores" in text
     assert "| standard | 1/1 (100 %) | - |" in text
     assert "| disambiguation | 0/1 (0 %) | 1/1 (100 %) |" in text
+    assert "| disambiguation | imagination | 1.000 | 0.000 | 1 (1) |" in text
     assert "greenish orange (disambiguation-x) | fresh orange x1 | greenish orange x1 |" in text
     for name in ("success.png", "roc.png", "phases.png"):
         assert (tmp_path / name).stat().st_size > 1000

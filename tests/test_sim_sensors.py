@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from behaviours.approach import ApproachConfig
-from executive.runner import REACHED_M
+from executive.scoring import REACHED_M
 from sim_world.house import Box2D, Wall
 from sim_world.robot import CAMERA_LINK, LIDAR_LINK
 from sim_world.world import World

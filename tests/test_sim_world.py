@@ -114,3 +114,40 @@ def test_a_slipping_wheel_moves_the_base_less_than_the_encoders_count():
         moved = world.robot_pose()[0] - 6.0
         counted = world.robot.odometry().x_m
         assert 0.2 < moved < 0.45 and 1.6 < counted / moved < 2.4
+
+
+def test_the_world_counts_driven_metres_and_separate_collisions_but_not_teleports():
+    scenario = _faulty([{"kind": "kidnap", "at_s": 8.6, "dx_m": 0.0, "dy_m": 1.0}],
+                       obstacles=[{"size": [0.3, 1.0, 0.5], "position": [6.8, 2.0]}])
+    with World(scenario) as world:
+        world.step(1)
+        world.robot.drive(0.3, 0.0)
+        for _ in range(40):  # 4 s at 10 Hz: into the box and pressing on
+            world.step(24)
+        pressed = world.robot_pose()[0] - 6.0
+        assert world.collisions == 1
+        assert abs(world.path_length_m - pressed) < 0.05
+        world.robot.drive(-0.3, 0.0)
+        world.step_seconds(1.5)
+        world.robot.drive(0.3, 0.0)
+        for _ in range(30):  # backed off; into it again
+            world.step(24)
+        assert world.collisions == 2
+        driven = world.path_length_m
+        world.robot.drive(0.0, 0.0)
+        world.step_seconds(0.5)  # the kidnap moves it 1 m: not driven
+        assert world.fault_log and world.path_length_m - driven < 0.05
+
+
+def test_free_cells_agree_with_the_footprint_test():
+    scenario = _faulty([], obstacles=[{"size": [0.6, 0.3, 0.5], "position": [7.5, 3.5],
+                                       "yaw": 30.0}])
+    with World(scenario) as world:
+        free, (x0, y0) = world.free_cells(0.1)
+        rng = np.random.default_rng(3)
+        for r, c in zip(rng.integers(0, free.shape[0], 300), rng.integers(0, free.shape[1], 300),
+                        strict=True):
+            x, y = x0 + (c + 0.5) * 0.1, y0 + (r + 0.5) * 0.1
+            assert free[r, c] == world.free_for_robot(x, y)
+        r, c = int((3.5 - y0) / 0.1), int((7.5 - x0) / 0.1)
+        assert not free[r, c]

@@ -1,0 +1,94 @@
+"""Scoring a run against the world's ground truth: what it stopped at, and how directly.
+
+Ground truth is read here for the summary and the evaluation, never by the tree. In reach
+(DESIGN.md, "Precise meanings"): the robot's centre within ``REACHED_M`` of the fruit's centre
+and the fruit within ``FACING_RAD`` of its heading.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from navigation.geodesic import shortest_to_region_m
+from sim_world.world import World
+
+REACHED_M = 0.5
+FACING_RAD = math.radians(30.0)
+SCORING_RESOLUTION_M = 0.05
+
+
+def chosen_object(rows: list[dict[str, float]]) -> int | None:
+    """The fruit the robot stopped at: the one it faces most directly, if any is in reach.
+
+    In reach: within ``REACHED_M`` (robot centre to fruit centre, in the plane) and
+    ``FACING_RAD`` of the robot's heading. Not the nearest of those: a robot pointed straight
+    at an apple 0.45 m ahead stopped at the apple, even with a banana nearer to its side.
+
+    Args:
+        rows: Per fruit, ``distance_m`` and ``bearing_deg`` (from the robot's heading).
+
+    Returns:
+        The index into ``rows``, or None when no fruit is within reach and in front.
+    """
+    near = [i for i, r in enumerate(rows) if r["distance_m"] <= REACHED_M
+            and abs(math.radians(r["bearing_deg"])) <= FACING_RAD]
+    return min(near, key=lambda i: abs(rows[i]["bearing_deg"])) if near else None
+
+
+def score_against_ground_truth(world: World, expected: int | None
+                               ) -> tuple[bool | None, int | None, list[dict[str, float]]]:
+    """(target_reached, chosen_object, per-object distance and bearing) from ground truth.
+
+    The chosen object is :func:`chosen_object`'s; the target is reached when it is the
+    expected one. With no object expected, target_reached is None.
+    """
+    x, y, yaw = world.robot_pose()
+    rows = []
+    for obj in world.objects:
+        dx, dy = obj.placed.x_m - x, obj.placed.y_m - y
+        rows.append({"distance_m": round(math.hypot(dx, dy), 3),
+                     "bearing_deg": round(math.degrees(math.remainder(math.atan2(dy, dx) - yaw,
+                                                                      math.tau)), 1)})
+    chosen = chosen_object(rows)
+    reached = None if expected is None or expected < 0 else chosen == expected
+    return reached, chosen, rows
+
+
+def shortest_reach_m(world: World, target: int) -> float | None:
+    """Length of the shortest driveable path from the start into reach of a fruit.
+
+    Over the world's true free space (walls, furniture and the scenario's obstacles, cleared
+    by the robot's radius); None when no free pose is in reach of it.
+    """
+    res = SCORING_RESOLUTION_M
+    free, (x0, y0) = world.free_cells(res)
+    sx, sy, _ = world.scenario.robot_start
+    obj = world.objects[target].placed
+    rows, cols = free.shape
+    gx, gy = np.meshgrid(x0 + (np.arange(cols) + 0.5) * res, y0 + (np.arange(rows) + 0.5) * res)
+    region = np.hypot(gx - obj.x_m, gy - obj.y_m) <= REACHED_M
+    start = (int((sy - y0) / res), int((sx - x0) / res))
+    return shortest_to_region_m(free, res, start, region)
+
+
+def path_efficiency(world: World, summary: dict[str, Any]) -> dict[str, Any]:
+    """``path_length_m``, ``collisions`` and ``spl`` for a run's summary (DESIGN.md).
+
+    SPL (Anderson et al. 2018): success x shortest / max(driven, shortest), where success is
+    fetching the commanded fruit; None where no success of that kind is possible (no fruit
+    commanded, a scenario that must end otherwise, or none in reach of any free pose).
+    """
+    driven = world.path_length_m
+    expected = world.scenario.expect_target
+    shortest = (shortest_reach_m(world, expected)
+                if expected is not None and expected >= 0
+                and world.scenario.expect_outcome is None else None)
+    spl = None
+    if shortest is not None:
+        won = summary["outcome"] == "fetched" and bool(summary["target_reached"])
+        spl = round(won * shortest / max(driven, shortest, 1e-9), 4)
+    return {"path_length_m": round(driven, 3), "collisions": world.collisions,
+            "shortest_path_m": None if shortest is None else round(shortest, 3), "spl": spl}
