@@ -111,12 +111,47 @@ class PlanPath(py_trees.behaviour.Behaviour):
         return Status.SUCCESS
 
 
+class MarkObstacles(py_trees.behaviour.Behaviour):
+    """Folds each scan into the planner's obstacle layer, on the pose estimate (every tick).
+
+    Args:
+        lidar_forward_m: The lidar's offset ahead of the robot's centre.
+
+    Blackboard variables:
+        /localisation/pose [r], /sensors/scan [r]
+        /services/planner [r]: the navigation stack (``observe``).
+    """
+
+    def __init__(self, lidar_forward_m: float = SensorModel().lidar_offset_m[0],
+                 name: str = "MarkObstacles") -> None:
+        super().__init__(name)
+        self.lidar_forward_m = lidar_forward_m
+        self.bb = self.attach_blackboard_client(name=name)
+        for key in (keys.POSE, keys.SCAN, keys.PLANNER):
+            self.bb.register_key(key, access=Access.READ)
+
+    def update(self) -> Status:
+        """SUCCESS always: a scan that does not fit the map marks nothing, which is no fault."""
+        planner = self.bb.get(keys.PLANNER)
+        scan = self.bb.get(keys.SCAN)
+        if scan is None or not hasattr(planner, "observe"):
+            return Status.SUCCESS
+        x, y, yaw = (float(v) for v in self.bb.get(keys.POSE)[:3])
+        lidar = (x + self.lidar_forward_m * math.cos(yaw),
+                 y + self.lidar_forward_m * math.sin(yaw), yaw)
+        changed = planner.observe(lidar, scan.ranges_m, scan.angles_rad)
+        self.feedback_message = (f"{planner.marked} cells marked" + (", changed" if changed
+                                                                     else ""))
+        return Status.SUCCESS
+
+
 class FollowPath(_DrivingBehaviour):
     """Pure pursuit along the planned path on the localiser's pose.
 
-    When the way stays blocked, the laser returns close ahead (something the map lacks, such
-    as a fruit on the floor) are marked on the planner's cost map before it fails, so that
-    the retry plans around them.
+    When the obstacle layer changes and the rest of the path crosses what it marked, the
+    path is planned again from where the robot is to the same goal; FAILURE when no route is
+    left (the retry samples another goal on the same cost map). When the way stays blocked
+    all the same, the laser returns close ahead are marked before it fails.
 
     Args:
         dt_s: Control period (the tick period).
@@ -142,17 +177,45 @@ class FollowPath(_DrivingBehaviour):
         self.mark_within_m = mark_within_m
         self.mark_half_angle_rad = mark_half_angle_rad
         self.lidar_forward_m = lidar_forward_m
-        for key in (keys.PATH, keys.POSE, keys.SCAN, keys.PLANNER):
+        for key in (keys.POSE, keys.SCAN, keys.PLANNER):
             self.bb.register_key(key, access=Access.READ)
+        self.bb.register_key(keys.PATH, access=Access.WRITE)
         self.follower: PurePursuit | None = None
         self.blocked_s = 0.0
+        self.revision = 0
+        self.replans = 0
 
     def initialise(self) -> None:
         """Start following the current path."""
         path = self.bb.get(keys.PATH)
-        self.follower = None if path is None else PurePursuit(
-            path, self.bb.get(keys.PLANNER).follower)
+        planner = self.bb.get(keys.PLANNER)
+        self.follower = None if path is None else PurePursuit(path, planner.follower)
         self.blocked_s = 0.0
+        self.revision = getattr(planner, "revision", 0)
+        self.replans = 0
+
+    def _replan_if_crossed(self, pose: np.ndarray) -> str | None:
+        """Plan again when the obstacle layer marked something on the rest of the path.
+
+        Returns why no route is left, or None (the path is clear, or was planned again).
+        """
+        planner = self.bb.get(keys.PLANNER)
+        revision = getattr(planner, "revision", 0)
+        if revision == self.revision:
+            return None
+        self.revision = revision
+        path, here = self.bb.get(keys.PATH), (float(pose[0]), float(pose[1]))
+        if path is None or not planner.blocked_ahead(path, here):
+            return None
+        goal = (float(path[-1][0]), float(path[-1][1]))
+        points = planner.smoothed_path(here, goal)
+        if points is None:
+            return (f"no route to ({goal[0]:.2f}, {goal[1]:.2f}) round the obstacles the laser "
+                    f"found ({planner.marked} cells)")
+        self.bb.set(keys.PATH, points)
+        self.follower = PurePursuit(points, planner.follower)
+        self.replans += 1
+        return None
 
     def update(self) -> Status:
         """RUNNING while driving; SUCCESS on arrival; FAILURE if blocked or pathless."""
@@ -160,6 +223,11 @@ class FollowPath(_DrivingBehaviour):
             self.feedback_message = "no path to follow"
             return Status.FAILURE
         pose, scan = self.bb.get(keys.POSE), self.bb.get(keys.SCAN)
+        no_route = self._replan_if_crossed(pose)
+        if no_route is not None:
+            self._drive(0.0, 0.0)
+            self.feedback_message = no_route
+            return Status.FAILURE
         v, w = self.follower.step((float(pose[0]), float(pose[1]), float(pose[2])), self.dt_s,
                                   scan.ranges_m, scan.angles_rad)
         status = self.follower.status
@@ -179,7 +247,8 @@ class FollowPath(_DrivingBehaviour):
             self.blocked_s = 0.0
         self._drive(v, w)
         self.feedback_message = (f"{self.follower.remaining_m:.1f} m to go, v {v:.2f} m/s, "
-                                 f"w {math.degrees(w):.0f} deg/s")
+                                 f"w {math.degrees(w):.0f} deg/s"
+                                 + (f", replanned {self.replans}x" if self.replans else ""))
         return Status.RUNNING
 
     def _mark_what_blocks(self, pose: np.ndarray, scan: LaserScan) -> int:

@@ -55,12 +55,12 @@ def load_rows(folder: Path) -> list[dict[str, Any]]:
 def success(row: dict[str, Any]) -> bool:
     """The run did what its suite asks.
 
-    It fetched the right object, or reported it absent, or ended with the outcome and reason
-    its scenario expects (a fault that must end it).
+    It fetched the right object, or reported it absent, or ended with the outcome its scenario
+    expects, with a reason that contains the expected words (a fault that must end it).
     """
     if row.get("expected_outcome") not in (None, "", "None"):
         return bool(row["outcome"] == row["expected_outcome"]
-                    and str(row["reason"]).startswith(str(row.get("expected_reason") or "")))
+                    and str(row.get("expected_reason") or "") in str(row["reason"]))
     if row["expected_target"] is None:
         return bool(row["outcome"] == "not_found")
     return bool(row["outcome"] == "fetched" and row["target_reached"])

@@ -159,17 +159,21 @@ class RunRecorder:
                                 append_images=self.frames[1:], duration=100, loop=0)
         (self.out_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
 
-    def _map_base(self, grid: Any) -> Image.Image:
-        """The occupancy map alone, ``MAP_SCALE`` pixels a cell, north up."""
+    def _map_base(self, grid: Any, marked: np.ndarray | None = None) -> Image.Image:
+        """The occupancy map, ``MAP_SCALE`` pixels a cell, north up; marked cells magenta."""
         occ = np.asarray(grid.data)
         shade = np.where(occ > 50, 40, np.where(occ < 0, 180, 255)).astype(np.uint8)
-        picture = Image.fromarray(np.flipud(shade)).convert("RGB")
+        rgb = np.repeat(shade[..., None], 3, axis=2)
+        if marked is not None:
+            rgb[marked] = MARKED_RGB
+        picture = Image.fromarray(np.flipud(rgb))
         return picture.resize((picture.width * MAP_SCALE, picture.height * MAP_SCALE),
                               Image.Resampling.NEAREST)
 
     def _map_picture(self, world: Any, stack: Any, path: np.ndarray | None) -> Image.Image:
         grid = stack.grid
-        picture = self._map_base(grid)
+        layer = getattr(stack, "layer", None)
+        picture = self._map_base(grid, None if layer is None else layer.marked)
         draw = ImageDraw.Draw(picture)
         rows = np.asarray(grid.data).shape[0]
 
@@ -200,8 +204,11 @@ class RunRecorder:
         return picture
 
 
+MARKED_RGB = (200, 0, 200)
 LEGEND = (("planned path", (255, 140, 0)), ("true trajectory", (0, 170, 0)),
-          ("estimated trajectory", (30, 80, 220)), ("particles (end)", (255, 0, 0)))
+          ("estimated trajectory", (30, 80, 220)), ("particles (end)", (255, 0, 0)),
+          ("marked by the laser", MARKED_RGB))
+"""Each line's label and colour (the marked cells: obstacles the map lacks, at the end)."""
 
 
 def _legend_and_scale(draw: ImageDraw.ImageDraw, height_px: int, resolution_m: float) -> None:

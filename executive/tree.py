@@ -2,7 +2,8 @@
 
 ```
 Executive (Parallel: succeeds when FetchAndReport does)
-├── Sensors2BB (Sequence): Camera2BB, Scan2BB, Odometry2BB, SensorHealth, Localise
+├── Sensors2BB (Sequence): Camera2BB, Scan2BB, Odometry2BB, SensorHealth, Localise,
+│                          MarkObstacles
 └── FetchAndReport (Sequence, memory)
     ├── Mission (Selector, memory)
     │   ├── SensorGuard (ends it when a sensor fault lasts) > MissionLimit (timeout)
@@ -43,7 +44,14 @@ from behaviours.approach import (
 )
 from behaviours.command import ClosedSetClass, Imagine, ParseCommand, Transcribe
 from behaviours.motion import BackUp, DriveOnHeading, TurnTo
-from behaviours.navigate import FollowPath, GoalSource, PlanPath, Radius, SampleGoal
+from behaviours.navigate import (
+    FollowPath,
+    GoalSource,
+    MarkObstacles,
+    PlanPath,
+    Radius,
+    SampleGoal,
+)
 from behaviours.outcome import Outcome
 from behaviours.report import Conclude, Declare, Report, SensorGuard, SimTimeout
 from behaviours.search import NextPlace, PlanSearch, RotateScan, StayHere
@@ -120,7 +128,7 @@ def sensors_branch() -> py_trees.behaviour.Behaviour:
     """Data gathering and the sensors' health, every tick."""
     camera = Camera2BB()
     return py_trees.composites.Sequence("Sensors2BB", memory=False, children=[
-        camera, Scan2BB(), Odometry2BB(), SensorHealth(camera), Localise()])
+        camera, Scan2BB(), Odometry2BB(), SensorHealth(camera), Localise(), MarkObstacles()])
 
 
 def understand(layout: HouseLayout, config: TreeConfig) -> py_trees.behaviour.Behaviour:

@@ -73,5 +73,5 @@ def sample_goal(
         if component is not None and not component[r, c]:
             continue
         return (x, y)
-    raise GoalSamplingError(f"no reachable free goal within {radius_m} m of {stored_xy_m} after "
-                            f"{max_tries} draws")
+    raise GoalSamplingError(f"no route to a free goal within {radius_m} m of {stored_xy_m} "
+                            f"({max_tries} draws)")

@@ -3,7 +3,10 @@
 It turns odometry increments into motion updates and scans into measurement updates,
 skipping measurement updates while the robot stands still (repeated identical scans would
 make the filter overconfident), except once every ``idle_update_s`` so that a robot moved
-without its knowledge is still noticed. Plain tuples in and out: no simulator types.
+without its knowledge is still noticed. An odometry increment faster than the base can move
+is a jump (a glitch of the encoders or a reset): it is counted, not applied as motion, and
+the particles are scattered by its size for the scan to settle. Plain tuples in and out: no
+simulator types.
 """
 
 from __future__ import annotations
@@ -26,12 +29,20 @@ class LocaliserConfig:
         min_translation_m: Measurement update after this much motion...
         min_rotation_rad: ...or this much turning...
         idle_update_s: ...or this long without one.
+        max_speed_mps: Odometry faster than this (plus ``jump_slack_m``) is a jump.
+        max_turn_radps: Odometry turning faster than this (plus ``jump_slack_rad``) is one.
+        jump_slack_m: See ``max_speed_mps``.
+        jump_slack_rad: See ``max_turn_radps``.
         filter: The particle filter's settings.
     """
 
     min_translation_m: float = 0.02
     min_rotation_rad: float = 0.03
     idle_update_s: float = 0.5
+    max_speed_mps: float = 1.5
+    max_turn_radps: float = 4.0
+    jump_slack_m: float = 0.05
+    jump_slack_rad: float = 0.1
     filter: FilterConfig = field(default_factory=FilterConfig)
 
 
@@ -51,6 +62,9 @@ class Localiser:
         self._odom: tuple[float, float, float] | None = None
         self._since_update = (0.0, 0.0)
         self._last_update_s = -math.inf
+        self._stamp_s: float | None = None
+        self.jumps = 0
+        """Odometry increments beyond what the base can do, so far."""
         self.pose = np.zeros(3)
         self.covariance = np.eye(3)
 
@@ -68,12 +82,18 @@ class Localiser:
     def step(self, odom_xyyaw: tuple[float, float, float], ranges_m: NDArray[np.floating],
              angles_rad: NDArray[np.floating], stamp_s: float) -> bool:
         """Fold in this tick's odometry and scan; returns True if a measurement was used."""
+        jumped = False
         if self._odom is not None:
-            self.filter.predict(self._odom, odom_xyyaw)
             dx = math.hypot(odom_xyyaw[0] - self._odom[0], odom_xyyaw[1] - self._odom[1])
             da = abs((odom_xyyaw[2] - self._odom[2] + math.pi) % (2 * math.pi) - math.pi)
+            jumped = self._is_jump(dx, da, stamp_s)
+            if jumped:
+                self.jumps += 1
+                self.filter.diffuse((dx, dx, da))
+            else:
+                self.filter.predict(self._odom, odom_xyyaw)
             self._since_update = (self._since_update[0] + dx, self._since_update[1] + da)
-        self._odom = odom_xyyaw
+        self._odom, self._stamp_s = odom_xyyaw, stamp_s
         moved = (self._since_update[0] >= self.config.min_translation_m
                  or self._since_update[1] >= self.config.min_rotation_rad)
         if not (moved or stamp_s - self._last_update_s >= self.config.idle_update_s):
@@ -84,6 +104,13 @@ class Localiser:
         self._last_update_s = stamp_s
         self._refresh()
         return True
+
+    def _is_jump(self, dx_m: float, da_rad: float, stamp_s: float) -> bool:
+        """Whether an odometry increment is beyond what the base can do since the last one."""
+        c = self.config
+        dt = max(0.0, stamp_s - self._stamp_s) if self._stamp_s is not None else 0.0
+        return (dx_m > c.max_speed_mps * dt + c.jump_slack_m
+                or da_rad > c.max_turn_radps * dt + c.jump_slack_rad)
 
     def _refresh(self) -> None:
         self.pose, self.covariance = self.filter.estimate()

@@ -254,6 +254,12 @@ class ParticleFilter:
             self.rng.uniform(-np.pi, np.pi, count),
         ])
 
+    def diffuse(self, std: tuple[float, float, float]) -> None:
+        """Scatter every particle by Gaussian noise (std in m, m, rad): a motion not believed."""
+        n = len(self.particles)
+        self.particles = self.particles + self.rng.normal(0.0, 1.0, (n, 3)) * np.asarray(std)
+        self.particles[:, 2] = _wrap(self.particles[:, 2])
+
     # ------------------------------------------------------------------ motion
 
     def predict(self, odom_from: tuple[float, float, float],

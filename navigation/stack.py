@@ -1,13 +1,17 @@
 """The navigation stack: map, cost map, A* planner with smoothing, localiser, follower settings.
 
-One stack serves one robot in one run (the particle filter holds the run's state); the cost
-map and planner are shared with the next run's stack. Obstacles the laser finds and the map
-lacks can be marked for later plans. Pure navigation: no py_trees, pybullet or torch.
+One stack serves one robot in one run (the particle filter and the obstacle layer hold the
+run's state); the static cost map and planner are shared with the next run's stack. Obstacles
+the laser finds and the map lacks go into the obstacle layer, and the cost map and planner
+are rebuilt from the map and the layer whenever the layer changes (``revision`` counts the
+rebuilds, so a path can tell it was planned on an older map). Pure navigation: no py_trees,
+pybullet or torch.
 """
 
 from __future__ import annotations
 
 import copy
+import itertools
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -15,6 +19,7 @@ import numpy as np
 from navigation.astar import CostMapPlanner
 from navigation.costmap import CostMap, inflate
 from navigation.localiser import Localiser
+from navigation.obstacle_layer import ObstacleLayer, ObstacleLayerConfig
 from navigation.occupancy_grid import OccupancyGrid
 from navigation.pure_pursuit import FollowerConfig
 from navigation.smoothing import convex_corner_cells, smooth
@@ -34,13 +39,14 @@ class NavigationStack:
     grid: OccupancyGrid
     rng: np.random.Generator
     follower: FollowerConfig = field(default_factory=FollowerConfig)
+    obstacles: ObstacleLayerConfig = field(default_factory=ObstacleLayerConfig)
 
     def __post_init__(self) -> None:
         self.localiser = Localiser(self.grid, self.rng)
         self._plan_on(self.grid)
         self._static = (self.costmap, self.planner, self.smooth_free, self.corners)
-        self._marked_grid: OccupancyGrid = self.grid
-        self.marked = 0
+        self.layer = ObstacleLayer(self.grid, self.obstacles)
+        self.revision = 0
 
     def _plan_on(self, grid: OccupancyGrid) -> None:
         self.costmap: CostMap = inflate(grid)
@@ -57,33 +63,65 @@ class NavigationStack:
         stack.rng = rng
         stack.localiser = Localiser(self.grid, rng)
         stack.costmap, stack.planner, stack.smooth_free, stack.corners = self._static
-        stack._marked_grid = self.grid
-        stack.marked = 0
+        stack.layer = ObstacleLayer(self.grid, self.obstacles)
+        stack.revision = 0
         return stack
 
-    def mark_obstacles(self, points_xy: np.ndarray) -> int:
-        """Mark laser-seen obstacles the map lacks (a fruit on the floor) for later plans.
+    @property
+    def marked(self) -> int:
+        """Cells the obstacle layer holds now."""
+        return int(self.layer.marked.sum())
 
-        The cost map is re-inflated with them; the localiser keeps the static map (they
-        are not landmarks). Returns how many new cells were marked.
+    def observe(self, lidar_pose: tuple[float, float, float], ranges_m: np.ndarray,
+                angles_rad: np.ndarray) -> bool:
+        """Fold a scan into the obstacle layer; True when the plans' cost map changed.
+
+        The localiser keeps the static map: what the layer marks is not a landmark.
+
+        Args:
+            lidar_pose: The lidar's (x, y, yaw) in the map frame, from the pose estimate.
+            ranges_m: Beam ranges.
+            angles_rad: Beam angles from the lidar's heading.
+        """
+        if not self.layer.update(lidar_pose, ranges_m, angles_rad):
+            return False
+        self._rebuild()
+        return True
+
+    def mark_obstacles(self, points_xy: np.ndarray) -> int:
+        """Mark laser returns outright (what blocks the robot); returns how many cells were new.
 
         Args:
             points_xy: (N, 2) map-frame points of laser returns.
         """
-        data = self._marked_grid.data.copy()
-        rows, cols = data.shape
-        new = 0
-        for x, y in np.asarray(points_xy, dtype=np.float64).reshape(-1, 2):
-            r, c = self.grid.world_to_cell(float(x), float(y))
-            if 0 <= r < rows and 0 <= c < cols and data[r, c] < 50:
-                data[r, c] = 100
-                new += 1
+        new = self.layer.mark_points(points_xy)
         if new:
-            self._marked_grid = OccupancyGrid(data, self.grid.resolution_m,
-                                              self.grid.origin_xy_m)
-            self._plan_on(self._marked_grid)
-            self.marked += new
+            self._rebuild()
         return new
+
+    def _rebuild(self) -> None:
+        self._plan_on(self.layer.combined())
+        self.revision += 1
+
+    def blocked_ahead(self, points_xy: np.ndarray, from_xy: tuple[float, float],
+                      skip_m: float = 0.3) -> bool:
+        """Whether the rest of a path crosses a cell the robot may not be in.
+
+        The rest: from the path's point nearest ``from_xy`` on, less its first ``skip_m``
+        (the robot's own surroundings), on the current cost map.
+        """
+        dense = densify(np.asarray(points_xy, dtype=np.float64).reshape(-1, 2),
+                        self.costmap.resolution_m / 2)
+        nearest = int(np.argmin(np.hypot(*(dense - np.asarray(from_xy)).T)))
+        ahead = dense[nearest:]
+        travelled = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(ahead, axis=0).T))])
+        free = self.costmap.traversable
+        rows, cols = free.shape
+        for x, y in ahead[travelled >= skip_m]:
+            r, c = self.costmap.world_to_cell(float(x), float(y))
+            if 0 <= r < rows and 0 <= c < cols and not free[r, c]:
+                return True
+        return False
 
     def smoothed_path(self, start_xy: tuple[float, float], goal_xy: tuple[float, float]
                       ) -> np.ndarray | None:
@@ -92,3 +130,14 @@ class NavigationStack:
         if path is None:
             return None
         return self.costmap.cells_to_world(smooth(path.cells, self.smooth_free, self.corners))
+
+
+def densify(points: np.ndarray, step_m: float) -> np.ndarray:
+    """A polyline's points with extra points on each segment at most ``step_m`` apart."""
+    if len(points) < 2:
+        return points
+    out = [points[:1]]
+    for a, b in itertools.pairwise(points):
+        n = max(1, int(np.ceil(np.hypot(*(b - a)) / step_m)))
+        out.append(a + (b - a) * (np.arange(1, n + 1) / n)[:, None])
+    return np.concatenate(out)

@@ -18,7 +18,7 @@ Format (see shared/DESIGN.md)::
     [expect]
     target = 0                                 # index into objects, or "none"
     outcome = "failed"                         # optional: the right outcome, if not the
-    reason = "sensor fault"                    # target's; and how its reason begins
+    reason = "sensor fault"                    # target's; and words its reason contains
     [lighting]
     randomise = true                           # optional
     [[obstacles]]                              # things the map does not have
@@ -189,7 +189,7 @@ class Scenario:
             the file says nothing.
         expect_outcome: The right outcome where it is not the target's (``failed`` when a
             fault must end the mission), else None.
-        expect_reason: How the right outcome's reason begins (with ``expect_outcome``).
+        expect_reason: Words the right outcome's reason contains (with ``expect_outcome``).
         randomise_lighting: Randomise lighting and furniture colours from the seed.
         source: Where it was read from (for messages).
         layout: The house.

@@ -26,7 +26,7 @@ def test_goal_in_a_closed_off_pocket_is_not_reachable():
     data[:, 30] = OCCUPIED  # a wall splits the map in two
     cm = inflate(OccupancyGrid(data, 0.05, (0.0, 0.0)), robot_radius_m=0.1,
                  inflation_radius_m=0.2)
-    with pytest.raises(GoalSamplingError, match=r"no reachable free goal within 0\.3 m"):
+    with pytest.raises(GoalSamplingError, match=r"no route to a free goal within 0\.3 m"):
         sample_goal((2.2, 1.5), cm, np.random.default_rng(0), radius_m=0.3,
                     reachable_from_xy_m=(0.5, 0.5))
     x, _ = sample_goal((2.2, 1.5), cm, np.random.default_rng(0), radius_m=0.3)
