@@ -152,6 +152,8 @@ class RotateScan(_DrivingBehaviour):
         # the blackboard may still hold the frame another one asked for (the plain turn's,
         # when the magnified turn starts), at another zoom than the match would record.
         self.asked = False
+        self.waiting = False  # a frame was asked for on the last tick
+        self.lost_frames = 0
 
     def initialise(self) -> None:
         """Start a turn from the current heading."""
@@ -163,6 +165,8 @@ class RotateScan(_DrivingBehaviour):
         self.best_place = None
         self.confirming = 0
         self.asked = False
+        self.waiting = False
+        self.lost_frames = 0
         self.elsewhere = 0
         self.bb.set(keys.MATCH, None)
 
@@ -238,6 +242,15 @@ class RotateScan(_DrivingBehaviour):
             self.turned_rad += abs(math.remainder(yaw - self.last_yaw, math.tau))
         self.last_yaw = yaw
         frame = self.bb.get(keys.CAMERA) if self.asked else None
+        if frame is None and self.waiting:
+            # The frame asked for was lost: hold the turn and ask again, so that no stretch
+            # of the turn goes unseen (a camera that stays dark is the sensor guard's).
+            self.lost_frames += 1
+            self._drive(0.0, 0.0)
+            self.bb.set(keys.CAMERA_REQUEST, self.zoom)
+            self.feedback_message = f"frame lost ({self.lost_frames} so far), asking again"
+            return Status.RUNNING
+        self.waiting = False
         if frame is not None:
             self.frames += 1
             match = self._score(frame)
@@ -260,7 +273,7 @@ class RotateScan(_DrivingBehaviour):
             return Status.FAILURE
         if self.ticks % self.frame_every == 0:
             self.bb.set(keys.CAMERA_REQUEST, self.zoom)
-            self.asked = True
+            self.asked = self.waiting = True
         self.ticks += 1
         self._drive(0.0, self.angular_radps)
         best = self.bb.get(keys.CANDIDATES)

@@ -146,6 +146,31 @@ def test_rotate_scan_stops_on_the_tick_a_frame_matches():
     assert robot.commands[-1] == (0.0, 0.0)
 
 
+def test_a_turn_asks_again_for_a_lost_frame_and_holds_until_it_comes():
+    class Flickering(FakeRobot):
+        """Every other frame is lost; the headings of those that come are kept."""
+
+        def __init__(self):
+            super().__init__()
+            self.calls, self.seen = 0, []
+
+        def camera(self, zoom=1.0):
+            self.calls += 1
+            if self.calls % 2:
+                return None
+            self.seen.append(self.yaw)
+            return super().camera(zoom)
+
+    robot = Flickering()
+    bb = _blackboard()
+    scan, camera = _rotate_scan(robot, bb, whole_turn=True)
+    statuses = [_tick(scan, robot, bb, camera) for _ in range(400)
+                if scan.status in (Status.INVALID, Status.RUNNING)]
+    assert statuses[-1] == Status.FAILURE and scan.lost_frames >= 10
+    gaps = np.abs(np.remainder(np.diff(np.unwrap(robot.seen)) + math.pi, math.tau) - math.pi)
+    assert gaps.max() <= 3 * 0.05 + 1e-6  # a frame every third tick of the turn, as unflickered
+
+
 def test_a_turn_scores_only_the_frames_it_asked_for():
     # The magnified turn starts in the tick the plain one ended, whose plain frame is still
     # on the blackboard: matched there, the box would be recorded as a magnified one.
