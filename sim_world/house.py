@@ -1,7 +1,8 @@
 """The house: rooms, walls, doorways, furniture and the rooms' stored search points.
 
-This is the paper's hard-coded dictionary of rooms, kept as data in one place. The
-default house is 10 m x 8 m with four rooms in a 2 x 2 grid::
+This is the paper's hard-coded dictionary of rooms, kept as data: a house is a TOML file
+(:mod:`sim_world.house_file`), and the shipped one, ``sim_world/houses/default.toml``, is
+10 m x 8 m with four rooms in a 2 x 2 grid::
 
     y=8 +-----------------+-----------------+
         |  bedroom        |  living room    |
@@ -228,149 +229,7 @@ class HouseLayout:
 WALL_THICKNESS_M = 0.1
 
 
-def _wall_x(x_m: float, y0_m: float, y1_m: float) -> Wall:
-    """A wall along y at x, from y0 to y1 (centre line)."""
-    h = WALL_THICKNESS_M / 2
-    return Wall(Box2D(x_m - h, y0_m - h, x_m + h, y1_m + h))
+# The shipped house is a file; its reader builds on the classes above.
+from sim_world.house_file import SHIPPED_HOUSE, load_house  # noqa: E402
 
-
-def _wall_y(y_m: float, x0_m: float, x1_m: float) -> Wall:
-    """A wall along x at y, from x0 to x1 (centre line)."""
-    h = WALL_THICKNESS_M / 2
-    return Wall(Box2D(x0_m - h, y_m - h, x1_m + h, y_m + h))
-
-
-def _door_x(x_m: float, y0_m: float, y1_m: float, rooms: tuple[str, str]) -> Doorway:
-    h = WALL_THICKNESS_M / 2
-    return Doorway(rooms, Box2D(x_m - h, y0_m + h, x_m + h, y1_m - h))
-
-
-def _door_y(y_m: float, x0_m: float, x1_m: float, rooms: tuple[str, str]) -> Doorway:
-    h = WALL_THICKNESS_M / 2
-    return Doorway(rooms, Box2D(x0_m + h, y_m - h, x1_m - h, y_m + h))
-
-
-WOOD = (0.55, 0.38, 0.22)
-DARK_WOOD = (0.36, 0.24, 0.14)
-WHITE = (0.9, 0.9, 0.88)
-CARDBOARD = (0.66, 0.52, 0.34)
-
-
-def _table(name: str, room: str, x: float, y: float, sx: float, sy: float, h: float) -> Furniture:
-    """A table: a top slab over a solid pedestal, so a low lidar sees it."""
-    top = Part(box_at(x, y, sx, sy), h - 0.04, h, WOOD)
-    body = Part(box_at(x, y, sx - 0.06, sy - 0.06), 0.0, h - 0.04, DARK_WOOD)
-    return Furniture(name, "table", room, (top, body))
-
-
-def _block(
-    name: str,
-    kind: str,
-    room: str,
-    x: float,
-    y: float,
-    sx: float,
-    sy: float,
-    h: float,
-    rgb: tuple[float, float, float],
-) -> Furniture:
-    return Furniture(name, kind, room, (Part(box_at(x, y, sx, sy), 0.0, h, rgb),))
-
-
-def _sofa(name: str, room: str, x: float, y: float) -> Furniture:
-    """A 2 m sofa against a north wall: seat and back."""
-    colour = (0.25, 0.35, 0.6)
-    seat = Part(box_at(x, y - 0.1, 2.0, 0.6), 0.0, 0.45, colour)
-    back = Part(box_at(x, y + 0.3, 2.0, 0.2), 0.0, 0.85, (0.2, 0.28, 0.5))
-    return Furniture(name, "sofa", room, (seat, back))
-
-
-def _default_house() -> HouseLayout:
-    """The shipped house: hall, kitchen, bedroom and living room, 10 m by 8 m."""
-    return HouseLayout(
-        name="default-house-v1",
-        extent=Box2D(0, 0, 10, 8),
-        rooms=_default_rooms(),
-        walls=_default_walls(),
-        doorways=_default_doorways(),
-        furniture=_default_furniture(),
-    )
-
-
-def _default_walls() -> tuple[Wall, ...]:
-    """The default house's exterior walls and the two interior walls with their gaps."""
-    return (
-        # Exterior.
-        _wall_y(0.0, 0.0, 10.0),
-        _wall_y(8.0, 0.0, 10.0),
-        _wall_x(0.0, 0.0, 8.0),
-        _wall_x(10.0, 0.0, 8.0),
-        # x = 5, doorways hall-kitchen y in [1.4, 2.6], bedroom-living y in [5.4, 6.6].
-        _wall_x(5.0, 0.0, 1.4),
-        _wall_x(5.0, 2.6, 5.4),
-        _wall_x(5.0, 6.6, 8.0),
-        # y = 4, doorways hall-bedroom x in [1.9, 3.1], kitchen-living x in [6.9, 8.1].
-        _wall_y(4.0, 0.0, 1.9),
-        _wall_y(4.0, 3.1, 6.9),
-        _wall_y(4.0, 8.1, 10.0),
-    )
-
-
-def _default_doorways() -> tuple[Doorway, ...]:
-    """The default house's four doorways, the gaps of its interior walls."""
-    return (
-        _door_x(5.0, 1.4, 2.6, ("hall", "kitchen")),
-        _door_x(5.0, 5.4, 6.6, ("bedroom", "living room")),
-        _door_y(4.0, 1.9, 3.1, ("hall", "bedroom")),
-        _door_y(4.0, 6.9, 8.1, ("kitchen", "living room")),
-    )
-
-
-def _corners(b: Box2D, inset: float = 0.8) -> tuple[tuple[float, float], ...]:
-    """A room's four search points, ``inset`` in from its corners."""
-    return (
-        (b.x_min_m + inset, b.y_min_m + inset),
-        (b.x_max_m - inset, b.y_min_m + inset),
-        (b.x_max_m - inset, b.y_max_m - inset),
-        (b.x_min_m + inset, b.y_max_m - inset),
-    )
-
-
-def _default_rooms() -> tuple[Room, ...]:
-    """The default house's four rooms, in layout order."""
-    hall_b, kitchen_b = Box2D(0, 0, 5, 4), Box2D(5, 0, 10, 4)
-    bedroom_b, living_b = Box2D(0, 4, 5, 8), Box2D(5, 4, 10, 8)
-    return (
-        Room("bedroom", bedroom_b, (3.2, 5.8), _corners(bedroom_b), (), (0.62, 0.55, 0.6)),
-        Room("living room", living_b, (7.5, 5.2), _corners(living_b), ("lounge",),
-             (0.6, 0.47, 0.33)),
-        Room("kitchen", kitchen_b, (7.0, 2.0), _corners(kitchen_b), (), (0.75, 0.75, 0.72)),
-        Room("hall", hall_b, (2.5, 2.0), _corners(hall_b), ("drawing room", "hallway"),
-             (0.5, 0.5, 0.52)),
-    )
-
-
-def _default_furniture() -> tuple[Furniture, ...]:
-    """The default house's furniture, room by room."""
-    return (
-        # Hall: table on the south wall, cupboard on the west wall, boxes.
-        _table("hall table", "hall", 2.5, 0.45, 1.0, 0.6, 0.5),
-        _block("hall cupboard", "cupboard", "hall", 0.35, 2.0, 0.5, 1.0, 0.9, WHITE),
-        _block("hall boxes", "box", "hall", 1.5, 0.3, 0.45, 0.45, 0.4, CARDBOARD),
-        # Kitchen: table on the east wall, fridge and a cupboard on the south wall.
-        _table("kitchen table", "kitchen", 9.55, 2.0, 0.8, 1.2, 0.75),
-        _block("fridge", "fridge", "kitchen", 7.5, 0.4, 0.7, 0.7, 1.6, (0.85, 0.87, 0.9)),
-        _block("kitchen cupboard", "cupboard", "kitchen", 6.5, 0.3, 0.6, 0.5, 0.9,
-               (0.7, 0.2, 0.15)),
-        # Living room: sofa on the north wall, coffee table, TV cabinet on the east wall.
-        _sofa("sofa", "living room", 7.5, 7.55),
-        _table("coffee table", "living room", 7.5, 6.3, 1.0, 0.5, 0.45),
-        _block("tv cabinet", "cupboard", "living room", 9.7, 6.0, 0.4, 1.2, 0.6, DARK_WOOD),
-        # Bedroom: bed on the west wall, wardrobe and a small table on the north wall.
-        _block("bed", "bed", "bedroom", 1.05, 6.0, 2.0, 1.4, 0.5, (0.8, 0.8, 0.9)),
-        _block("wardrobe", "cupboard", "bedroom", 3.0, 7.65, 1.2, 0.6, 1.8, (0.45, 0.3, 0.2)),
-        _table("bedroom table", "bedroom", 1.5, 7.7, 0.6, 0.5, 0.55),
-    )
-
-
-DEFAULT_HOUSE = _default_house()
+DEFAULT_HOUSE = load_house(SHIPPED_HOUSE)

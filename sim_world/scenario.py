@@ -4,6 +4,8 @@ Format (see shared/DESIGN.md)::
 
     name = "kitchen-orange"
     seed = 7                                   # one seed drives every random choice
+    house = "flat.toml"                        # optional: a house file (sim_world.house_file),
+                                               # relative to this file; default: the shipped one
     [robot]
     start = [1.0, 1.0, 90.0]                   # x m, y m, yaw degrees; optional
     [[objects]]
@@ -38,7 +40,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass
 from importlib import resources
@@ -49,6 +50,7 @@ import numpy as np
 
 from sim_world.fruit import VARIANTS, nominal_footprint_radius_m
 from sim_world.house import DEFAULT_HOUSE, Furniture, HouseLayout, Room
+from sim_world.toml_reader import TomlReader, read_toml
 
 ROBOT_RADIUS_M = 0.2
 OUTCOMES = ("fetched", "not_found", "failed")
@@ -57,11 +59,11 @@ _WALL_MARGIN_M = 0.12  # fruit centre to wall centre line, at least
 _STOP_CLEARANCE_M = (1.0, 0.6, 1.2)
 """A randomly placed floor fruit keeps this far from the room's stored goal, its corner search
 points and the doorways' centres (m). The robot stops at those points and drives through the
-doorways, and its planner knows only the map: a fruit lying there would block it (the
-navigation has no local avoidance of things the map lacks). A position given in the file is
-taken as given."""
-_TOP_KEYS = ("name", "seed", "robot", "objects", "command", "expect", "lighting", "obstacles",
-             "faults")
+doorways; a fruit there would be driven round once the laser marks it, but the suites keep
+their fruit where the search looks, not where it drives. A position given in the file is taken
+as given."""
+_TOP_KEYS = ("name", "seed", "house", "robot", "objects", "command", "expect", "lighting",
+             "obstacles", "faults")
 _OBJECT_KEYS = ("kind", "variant", "room", "position", "support", "yaw")
 _OBSTACLE_KEYS = ("size", "position", "yaw")
 _MAX_OBSTACLE_M = 5.0
@@ -244,18 +246,8 @@ def load_scenario(path: str | Path | None = None, layout: HouseLayout = DEFAULT_
         ScenarioError: On any problem, with a one-line message naming file and key.
     """
     file = Path(path) if path is not None else default_scenario_path()
-    where = str(file)
-    try:
-        text = file.read_text(encoding="utf-8")
-    except FileNotFoundError as e:
-        raise ScenarioError(f"{where}: no such file; give an existing scenario .toml") from e
-    except (OSError, UnicodeDecodeError) as e:
-        raise ScenarioError(f"{where}: cannot read it ({e}); give a UTF-8 TOML file") from e
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as e:
-        raise ScenarioError(f"{where}: not valid TOML: {e}") from e
-    return scenario_from_dict(data, where, layout, base_dir=file.parent)
+    data = read_toml(file, ScenarioError, "scenario")
+    return scenario_from_dict(data, str(file), layout, base_dir=file.parent)
 
 
 def scenario_from_dict(
@@ -269,8 +261,8 @@ def scenario_from_dict(
     Args:
         data: The parsed TOML.
         source: Name used in messages.
-        layout: The house.
-        base_dir: Folder that relative audio paths are resolved against.
+        layout: The house, unless the scenario names its own (``house``).
+        base_dir: Folder that relative audio and house paths are resolved against.
 
     Returns:
         The validated scenario.
@@ -280,6 +272,8 @@ def scenario_from_dict(
     """
     r = _Reader(source)
     r.keys(data, "", _TOP_KEYS)
+    if "house" in data:
+        layout = _house(r, data, base_dir)
     name = r.typed(data, "name", str, default=Path(source).stem)
     seed = r.typed(data, "seed", int, default=0)
     start = _robot_start(r, data, layout)
@@ -317,6 +311,19 @@ def scenario_from_dict(
         faults=faults,
     )
     return _build(scenario)
+
+
+def _house(r: _Reader, data: Mapping[str, Any], base_dir: Path | None) -> HouseLayout:
+    """The house file the scenario names (relative to the scenario's folder)."""
+    from sim_world.house_file import HouseError, load_house
+
+    path = Path(r.typed(data, "house", str))
+    if not path.is_absolute() and base_dir is not None:
+        path = base_dir / path
+    try:
+        return load_house(path)
+    except HouseError as e:
+        return r.fail("house", str(e))
 
 
 def _obstacle(r: _Reader, obs: Any, key: str, layout: HouseLayout) -> ObstacleSpec:
@@ -583,59 +590,8 @@ def _clear_of_stops(layout: HouseLayout, room: Room, x: float, y: float) -> bool
     return all(math.dist((x, y), d.opening.centre) >= door for d in layout.doorways)
 
 
-class _Reader:
-    """Typed access to TOML tables that fails with one-line, file-and-key messages."""
+class _Reader(TomlReader):
+    """The scenario's reader: every problem is a ScenarioError."""
 
     def __init__(self, source: str) -> None:
-        self.source = source
-
-    def fail(self, key: str, problem: str) -> Any:
-        raise ScenarioError(f"{self.source}: {key}: {problem}")
-
-    def keys(self, table: Mapping[str, Any], prefix: str, allowed: tuple[str, ...]) -> None:
-        for k in table:
-            if k not in allowed:
-                self.fail(prefix + k, f"unknown key; allowed: {', '.join(allowed)}")
-
-    def typed(self, table: Mapping[str, Any], key: str, kind: type, default: Any = ...,
-              prefix: str = "") -> Any:
-        if key not in table:
-            if default is ...:
-                self.fail(prefix + key, "is missing")
-            return default
-        value = table[key]
-        ok = isinstance(value, kind) and not (kind is int and isinstance(value, bool))
-        if not ok:
-            self.fail(prefix + key, f"is {value!r}; it must be a {kind.__name__}")
-        return value
-
-    def choice(self, table: Mapping[str, Any], key: str, allowed: tuple[str, ...], where: str,
-               default: str | None = None) -> str:
-        value = self.typed(table, key, str, default=default if default is not None else ...,
-                           prefix=where + ".")
-        if value not in allowed:
-            self.fail(f"{where}.{key}", f"unknown value {value!r}; allowed: {', '.join(allowed)}")
-        return str(value)
-
-    def table(self, data: Mapping[str, Any], key: str, allowed: tuple[str, ...]
-              ) -> Mapping[str, Any]:
-        value = data.get(key, {})
-        if not isinstance(value, dict):
-            self.fail(key, f"must be a table ([{key}])")
-        self.keys(value, key + ".", allowed)
-        return value
-
-    def array(self, data: Mapping[str, Any], key: str) -> list[Any]:
-        value = data.get(key, [])
-        if not isinstance(value, list):
-            self.fail(key, f"must be an array of tables ([[{key}]])")
-        return value
-
-    def numbers(self, value: Any, key: str, count: int) -> list[float]:
-        ok = isinstance(value, list) and len(value) == count and all(
-            isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
-            for v in value
-        )
-        if not ok:
-            self.fail(key, f"is {value!r}; it must be {count} finite number(s)")
-        return [float(v) for v in value]
+        super().__init__(source, ScenarioError)
