@@ -52,15 +52,49 @@ class _Parser(argparse.ArgumentParser):
 def _cmd_scene(args: argparse.Namespace) -> int:
     from executive.scene import describe_scenario, write_scene
 
+    scenario = _house_scenario(args)
     if args.list:
-        print("\n".join(describe_scenario(args.scenario)))
+        print("\n".join(describe_scenario(scenario)))
         return EXIT_OK
     if not args.out:
         raise UsageError("imagine scene: give --out DIR for the pictures, or --list")
-    files = write_scene(args.scenario, Path(args.out))
+    files = write_scene(scenario, Path(args.out))
     for path in (files.top_down, files.camera, files.lidar):
         print(path)
     return EXIT_OK
+
+
+def _cmd_house(args: argparse.Namespace) -> int:
+    from sim_world.house_file import write_house
+    from sim_world.house_gen import describe, generate_house
+
+    if args.seed < 0:
+        raise UsageError(f"imagine house: --seed {args.seed}: give 0 or more")
+    out = Path(args.out)
+    if out.suffix != ".toml":
+        raise UsageError(f"imagine house: --out {out} must name a .toml file")
+    if out.exists() and not args.force:
+        raise UsageError(f"imagine house: {out} exists; give --force to replace it")
+    house = generate_house(args.seed)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    write_house(house, out)
+    print(describe(house))
+    print(f"house file: {out} (draw it: imagine scene --house {out} --out DIR)")
+    return EXIT_OK
+
+
+def _house_scenario(args: argparse.Namespace) -> Any:
+    """The scenario of ``--scenario`` (default: the shipped one), in ``--house`` if given."""
+    from sim_world.house_file import HouseError, load_house
+    from sim_world.scenario import load_scenario
+
+    if getattr(args, "house", None) is None:
+        return load_scenario(args.scenario)
+    try:
+        house = load_house(args.house)
+    except HouseError as e:
+        raise UsageError(f"imagine {args.command}: --house: {e}") from e
+    return load_scenario(args.scenario, house=house)
 
 
 def _cmd_map(args: argparse.Namespace) -> int:
@@ -68,13 +102,12 @@ def _cmd_map(args: argparse.Namespace) -> int:
     from rich.progress import Progress
 
     from executive.mapping import build_map, write_map_picture
-    from sim_world.scenario import load_scenario
 
     out = Path(args.out)
     if out.suffix not in (".yaml", ".yml"):
         raise UsageError(f"imagine map: --out {out} must name a .yaml file (the .pgm goes "
                          "beside it)")
-    scenario = load_scenario(args.scenario)
+    scenario = _house_scenario(args)
     out.parent.mkdir(parents=True, exist_ok=True)
     with Progress(console=Console(stderr=True), transient=True) as bar:
         task = bar.add_task("surveying the house", total=None)
@@ -470,9 +503,9 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     sub.required = True
     for add in (_add_fetch_parser, _add_replay_parser, _add_scene_parser, _add_map_parser,
-                _add_hear_parser, _add_parse_parser, _add_picture_parser, _add_dataset_parser,
-                _add_train_parser, _add_classifier_parser, _add_tree_parser,
-                _add_evaluate_parser):
+                _add_house_parser, _add_hear_parser, _add_parse_parser, _add_picture_parser,
+                _add_dataset_parser, _add_train_parser, _add_classifier_parser,
+                _add_tree_parser, _add_evaluate_parser):
         add(sub)
     return parser
 
@@ -513,6 +546,7 @@ def _add_scene_parser(sub: argparse._SubParsersAction[_Parser]) -> None:
     p = sub.add_parser("scene", help="top-down picture, camera frame and lidar plot")
     p.add_argument("--scenario", help="scenario TOML (default: the shipped one)")
     p.add_argument("--out", help="output folder (required unless --list)")
+    p.add_argument("--house", help=HOUSE_HELP)
     p.add_argument("--list", action="store_true", help="print the rooms, the fruit and where "
                    "each lies, and the command; no pictures")
     p.set_defaults(run=_cmd_scene)
@@ -521,9 +555,22 @@ def _add_scene_parser(sub: argparse._SubParsersAction[_Parser]) -> None:
 def _add_map_parser(sub: argparse._SubParsersAction[_Parser]) -> None:
     p = sub.add_parser("map", help="build the occupancy map (PGM + YAML)")
     p.add_argument("--scenario")
+    p.add_argument("--house", help=HOUSE_HELP)
     p.add_argument("--out", required=True, help="FILE.yaml (FILE.pgm and a FILE.png preview "
                    "are written beside it)")
     p.set_defaults(run=_cmd_map)
+
+
+HOUSE_HELP = ("a house file (imagine house writes one): the scenario plays there, its fruit at "
+              "random in their rooms")
+
+
+def _add_house_parser(sub: argparse._SubParsersAction[_Parser]) -> None:
+    p = sub.add_parser("house", help="generate a plausible house file from a seed")
+    p.add_argument("--seed", type=int, required=True, help="the same seed, the same house")
+    p.add_argument("--out", required=True, help="FILE.toml")
+    p.add_argument("--force", action="store_true", help="replace an existing file")
+    p.set_defaults(run=_cmd_house)
 
 
 def _add_hear_parser(sub: argparse._SubParsersAction[_Parser]) -> None:

@@ -8,7 +8,7 @@ from pathlib import Path
 from PIL import Image
 
 from sim_world.pictures import FruitMark, TopDown, draw_scan
-from sim_world.scenario import load_scenario
+from sim_world.scenario import Scenario, load_scenario
 from sim_world.world import World
 
 
@@ -21,11 +21,11 @@ class SceneFiles:
     lidar: Path
 
 
-def write_scene(scenario_path: str | Path | None, out_dir: Path) -> SceneFiles:
+def write_scene(scenario_path: Scenario | str | Path | None, out_dir: Path) -> SceneFiles:
     """Build the scenario's world and write the top-down view, camera frame and lidar plot.
 
     Args:
-        scenario_path: A scenario file, or None for the default scenario.
+        scenario_path: A scenario, a scenario file, or None for the default scenario.
         out_dir: Folder for the PNGs (created if missing).
 
     Returns:
@@ -35,7 +35,7 @@ def write_scene(scenario_path: str | Path | None, out_dir: Path) -> SceneFiles:
         ScenarioError: If the scenario is bad.
         OSError: If the folder cannot be written.
     """
-    scenario = load_scenario(scenario_path)
+    scenario = _scenario(scenario_path)
     out_dir.mkdir(parents=True, exist_ok=True)
     with World(scenario) as world:
         rgb, intrinsics = world.robot.render()[:2]  # the start: no fault has fired
@@ -57,7 +57,11 @@ def write_scene(scenario_path: str | Path | None, out_dir: Path) -> SceneFiles:
     return files
 
 
-def describe_scenario(scenario_path: str | Path | None) -> list[str]:
+def _scenario(given: Scenario | str | Path | None) -> Scenario:
+    return given if isinstance(given, Scenario) else load_scenario(given)
+
+
+def describe_scenario(scenario_path: Scenario | str | Path | None) -> list[str]:
     """What a scenario holds, as lines: its command, the rooms, the fruit and where each lies.
 
     Reads the file and places its fruit (no simulator).
@@ -65,9 +69,7 @@ def describe_scenario(scenario_path: str | Path | None) -> list[str]:
     Raises:
         ScenarioError: If the scenario is bad.
     """
-    from sim_world.scenario import load_scenario
-
-    scenario = load_scenario(scenario_path)
+    scenario = _scenario(scenario_path)
     x, y, yaw = scenario.robot_start
     lines = [f"scenario {scenario.name} (seed {scenario.seed})",
              f"command: {scenario.command_text or scenario.command_audio or '(none)'}",

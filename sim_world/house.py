@@ -229,7 +229,15 @@ class HouseLayout:
 WALL_THICKNESS_M = 0.1
 
 
-# The shipped house is a file; its reader builds on the classes above.
-from sim_world.house_file import SHIPPED_HOUSE, load_house  # noqa: E402
+def __getattr__(name: str) -> HouseLayout:
+    """``DEFAULT_HOUSE``: the shipped house file, read on first use.
 
-DEFAULT_HOUSE = load_house(SHIPPED_HOUSE)
+    Its reader needs the classes above, so it cannot be read while this module loads.
+    """
+    if name != "DEFAULT_HOUSE":
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    from sim_world.house_file import SHIPPED_HOUSE, load_house
+
+    house = load_house(SHIPPED_HOUSE)
+    globals()["DEFAULT_HOUSE"] = house
+    return house

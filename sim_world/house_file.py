@@ -381,8 +381,9 @@ def _check_overlaps(r: _Reader, furniture: Sequence[Furniture]) -> None:
 def _insets(b: Box2D) -> tuple[tuple[float, float], ...]:
     """The four points ``CORNER_INSET_M`` in from a room's corners, counter-clockwise from SW."""
     k = CORNER_INSET_M
-    return ((b.x_min_m + k, b.y_min_m + k), (b.x_max_m - k, b.y_min_m + k),
-            (b.x_max_m - k, b.y_max_m - k), (b.x_min_m + k, b.y_max_m - k))
+    points = ((b.x_min_m + k, b.y_min_m + k), (b.x_max_m - k, b.y_min_m + k),
+              (b.x_max_m - k, b.y_max_m - k), (b.x_min_m + k, b.y_max_m - k))
+    return tuple((round(x, 6), round(y, 6)) for x, y in points)
 
 
 class Clearance:
@@ -422,7 +423,7 @@ class Clearance:
                       ) -> tuple[float, float] | None:
         """``xy`` if it is ``clear_m`` clear, else the nearest grid point of the room that is."""
         if room.contains(*xy) and self.at(*xy) >= clear_m:
-            return xy
+            return (round(xy[0], 6), round(xy[1], 6))
         ok = (self.distance >= clear_m) & (self.xs > room.x_min_m) & (self.xs < room.x_max_m) \
             & (self.ys > room.y_min_m) & (self.ys < room.y_max_m)
         if not ok.any():
@@ -494,13 +495,13 @@ def house_to_toml(layout: HouseLayout) -> str:
     for d in layout.doorways:
         o = d.opening
         out += ["", "[[doors]]", f"rooms = [{_q(d.rooms[0])}, {_q(d.rooms[1])}]",
-                f"at = {_nums(o.centre)}", f"width = {d.width_m:.6g}"]
+                f"at = {_nums(o.centre)}", f"width = {d.width_m:.10g}"]
     for f in layout.furniture:
         b = f.footprint
         corners = (b.x_min_m, b.y_min_m, b.x_max_m, b.y_max_m)
         out += ["", "[[furniture]]", f"kind = {_q(f.kind)}", f"name = {_q(f.name)}",
                 f"room = {_q(f.room)}", f"box = {_nums(corners)}",
-                f"height = {f.height_m:.6g}", f"rgb = {_nums(f.parts[0].rgb)}"]
+                f"height = {f.height_m:.10g}", f"rgb = {_nums(f.parts[0].rgb)}"]
     return "\n".join(out) + "\n"
 
 
@@ -516,4 +517,4 @@ def _q(text: str) -> str:
 
 
 def _nums(values: Sequence[float]) -> str:
-    return "[" + ", ".join(f"{float(v):.6g}" for v in values) + "]"
+    return "[" + ", ".join(f"{float(v):.10g}" for v in values) + "]"

@@ -232,12 +232,16 @@ def default_scenario_path() -> Path:
     return Path(str(resources.files("sim_world") / "scenarios" / DEFAULT_SCENARIO))
 
 
-def load_scenario(path: str | Path | None = None, layout: HouseLayout = DEFAULT_HOUSE) -> Scenario:
+def load_scenario(path: str | Path | None = None, layout: HouseLayout = DEFAULT_HOUSE,
+                  house: HouseLayout | None = None) -> Scenario:
     """Read and validate a scenario file (the shipped default when ``path`` is None).
 
     Args:
         path: A TOML file, or None for the default scenario.
-        layout: The house it plays in.
+        layout: The house it plays in, unless the file names one.
+        house: Play it in this house instead, whatever the file says: what is tied to
+            the file's own house goes (objects' positions, the robot's start, obstacles,
+            moved objects), and the objects are placed at random in their rooms.
 
     Returns:
         The validated scenario with resolved object poses.
@@ -247,7 +251,21 @@ def load_scenario(path: str | Path | None = None, layout: HouseLayout = DEFAULT_
     """
     file = Path(path) if path is not None else default_scenario_path()
     data = read_toml(file, ScenarioError, "scenario")
+    if house is not None:
+        data, layout = rehoused(data), house
     return scenario_from_dict(data, str(file), layout, base_dir=file.parent)
+
+
+def rehoused(data: Mapping[str, Any]) -> dict[str, Any]:
+    """A scenario's tables less what ties them to one house (see :func:`load_scenario`)."""
+    out = {k: v for k, v in data.items() if k not in ("house", "robot", "obstacles")}
+    if isinstance(data.get("objects"), list):
+        out["objects"] = [{k: v for k, v in o.items() if k != "position"}
+                          if isinstance(o, dict) else o for o in data["objects"]]
+    if isinstance(data.get("faults"), list):
+        out["faults"] = [f for f in data["faults"]
+                         if not (isinstance(f, dict) and f.get("kind") == "move_object")]
+    return out
 
 
 def scenario_from_dict(

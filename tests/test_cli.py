@@ -247,3 +247,21 @@ def test_evaluate_refuses_a_timeout_that_is_no_time(capsys, tmp_path, value):
 def test_picture_refuses_a_scale_out_of_range(capsys, tmp_path, scale):
     assert main(["picture", "an apple", "--scale", scale, "--out", str(tmp_path / "a.png")]) == 2
     _one_error(capsys, "--scale")
+
+
+def test_house_writes_a_house_file_that_scene_draws_and_refuses_bad_input(capsys, tmp_path):
+    out = tmp_path / "flat.toml"
+    assert main(["house", "--seed", "4", "--out", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert "generated-4" in printed and out.is_file()
+    assert main(["house", "--seed", "4", "--out", str(out)]) == 2
+    assert "exists; give --force" in capsys.readouterr().err
+    assert main(["house", "--seed", "-3", "--out", str(tmp_path / "x.toml")]) == 2
+    assert main(["house", "--seed", "1", "--out", str(tmp_path / "x.txt")]) == 2
+    capsys.readouterr()
+    assert main(["scene", "--house", str(out), "--list"]) == 0
+    listed = capsys.readouterr().out
+    assert "kitchen" in listed and "hall" in listed
+    assert main(["scene", "--house", str(tmp_path / "none.toml"), "--list"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "none.toml: no such file" in err
