@@ -139,18 +139,27 @@ class Imaginer:
 
         judge = self.kinds
         kind = None if judge is None else object_of(text)
+        # With no colour words, the appearance stage has no colour to paint, and what it
+        # learnt for none is the mean of every colour the kind comes in (a brown apple, an
+        # olive banana); the shape stage draws colours real fruit of the kind have, so its
+        # pictures join the pool and the critic ranks the two stages' draws together.
+        both = not said_hues(text) and isinstance(self.generator, FactorisedGenerator)
         drawn, shapes = self.draw_with_shapes(text, pool, rng)
+        candidates = [*drawn, *shapes] if both else drawn
         if judge is not None and kind is not None:
             right: list[NDArray[np.uint8]] = []
             for round_ in range(KIND_ROUNDS):
                 if round_:
                     drawn, shapes = self.draw_with_shapes(text, pool, rng)
-                right += [im for im, name in zip(drawn, judge.predict(shapes), strict=True)
-                          if kind_of(name) == kind]
+                    candidates = [*drawn, *shapes] if both else drawn
+                kinds = judge.predict(shapes)
+                right += [im for im, name in zip(candidates, kinds * (2 if both else 1),
+                                                 strict=True) if kind_of(name) == kind]
                 if len(right) >= n:
-                    drawn = right
+                    candidates = right
                     break
             # Else the generator cannot draw the kind: the last pool, ranked as usual.
+        drawn = candidates
         likelihood = None
         if self.critic is not None and wanted is not None and pool > n:
             likelihood = self.critic.probabilities(drawn)[

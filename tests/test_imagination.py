@@ -458,3 +458,37 @@ def test_a_kept_picture_is_never_of_another_kind_while_a_pool_can_give_it(tiny_c
     kept = Imaginer(tiny_checkpoint, critic=never, kinds=never).imagine(
         "a reddish fresh banana", 2, np.random.default_rng(4), pool=4)
     assert len(kept) == 2 and never.calls == 5  # four pools judged, the last ranked
+
+
+def test_without_colour_words_the_shape_stage_s_draws_join_the_pool_the_critic_ranks(tmp_path):
+    from perception.gan_models import FactorisedGenerator, build_generator
+
+    shape = GanSpec("tigan", width=0.125, text_code="sentence+colour", text_dim=768)
+    spec = FactorisedGenerator.spec_for(shape)
+    path = tmp_path / "f.safetensors"
+    export_generator(path, build_generator(spec).eval(), {"spec": spec.__dict__, "steps": 0})
+    pictures, scenes = Imaginer(path).draw_with_shapes("a banana", 4, np.random.default_rng(3))
+
+    class Prefers:
+        """The critic's fresh banana: the shape stage's draws (or the composites)."""
+
+        classes = ("fresh banana", "rotten banana")
+
+        def __init__(self, liked):
+            self.liked = [im.tobytes() for im in liked]
+
+        def probabilities(self, images):
+            p = np.array([[1.0 if im.tobytes() in self.liked else 0.1, 0.0] for im in images])
+            return p.astype(np.float32)
+
+    for liked in (scenes, pictures):
+        critic = Prefers(liked[1:3])
+        kept = Imaginer(path, critic=critic, kinds=_Recorder()).imagine(
+            "a banana", 2, np.random.default_rng(3), pool=4)
+        for image, want in zip(kept, liked[1:3], strict=True):
+            np.testing.assert_array_equal(image, want)
+    # A colour word: the appearance stage paints it, and only its composites are kept.
+    critic = Prefers(scenes)
+    red = Imaginer(path, critic=critic, kinds=_Recorder()).imagine(
+        "a red banana", 2, np.random.default_rng(3), pool=4)
+    assert not any(im.tobytes() in critic.liked for im in red)
