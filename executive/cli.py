@@ -442,7 +442,8 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
                               threshold=args.threshold, first_match=args.first_match,
                               imagine_pool=args.imagine_pool,
                               gancls=Path(args.gan_scores) if args.gan_scores else None,
-                              data_dir=Path(args.data), resume=args.resume)
+                              data_dir=Path(args.data), resume=args.resume,
+                              houses=args.houses)
     if options.gancls is not None and not options.gancls.is_file():
         raise UsageError(f"imagine evaluate: --gan-scores {options.gancls}: no such generator; "
                          "train one with `imagine train --model gancls`")
@@ -692,6 +693,9 @@ def _add_evaluate_parser(sub: argparse._SubParsersAction[_Parser]) -> None:
                    "and the ones after it)")
     p.add_argument("--seed-offset", type=int, default=0, metavar="N",
                    help="add N to every scenario's seed (seeds the suites' tuning never saw)")
+    p.add_argument("--houses", type=int, default=0, metavar="K",
+                   help="also run every scenario in K generated houses (imagine house --seed "
+                        "1000 and on), its fruit at random in their rooms; reported apart")
     p.add_argument("--workers", type=int, help="worker processes (default: the cores)")
     p.add_argument("--detector", choices=(*DETECTORS, "both"),
                    default="both", help="which robot runs (default: both, side by side)")

@@ -16,6 +16,8 @@ from __future__ import annotations
 
 import csv
 import dataclasses
+import functools
+import itertools
 import json
 import math
 import multiprocessing
@@ -42,8 +44,10 @@ COLUMNS = ("suite", "scenario", "seed", "detector", "status", "outcome", "reason
            "target_reached", "chosen_object", "chosen_variant", "expected_target",
            "expected_variant", "match_score", "wall_time_s", "sim_time_s", *PHASE_KEYS,
            "run_dir", "expected_outcome", "expected_reason", "collisions", "path_length_m",
-           "shortest_path_m", "spl")
+           "shortest_path_m", "spl", "house")
 PROBE_HEADINGS = 12
+HOUSE_SEEDS = 1000
+"""The first seed of ``--houses``' generated houses (seeds no setting was chosen on)."""
 Job = Callable[["RunSpec"], tuple[dict[str, Any], dict[str, Any]]]
 
 
@@ -66,6 +70,8 @@ class RunSpec:
             instead of turning the whole way and going back to the best.
         imagine_pool: Pictures the imagination robot draws to keep its four from (see
             executive.tree.TreeConfig; None: the tree's default).
+        house_seed: Play the scenario in the house ``imagine house --seed`` generates from
+            this seed, its fruit placed at random in their rooms (None: its own house).
     """
 
     suite: str
@@ -76,6 +82,7 @@ class RunSpec:
     threshold: float | None = None
     first_match: bool = False
     imagine_pool: int | None = None
+    house_seed: int | None = None
 
 
 def shipped_suites() -> list[str]:
@@ -109,17 +116,22 @@ def resolve(items: Sequence[str]) -> list[tuple[str, Path]]:
 
 def plan(items: Sequence[str], seeds: int, detectors: Sequence[str], out_dir: Path,
          threshold: float | None = None, first_match: bool = False,
-         seed_offset: int = 0, imagine_pool: int | None = None) -> list[RunSpec]:
+         seed_offset: int = 0, imagine_pool: int | None = None,
+         houses: int = 0) -> list[RunSpec]:
     """Every run of the evaluation, scenario files checked first (a bad one fails early).
 
     Each scenario runs under its file's seed plus ``seed_offset`` and the ``seeds - 1``
     seeds after it. An offset gives seeds that choosing settings on the suites never saw.
+    With ``houses``, each of those runs also runs in that many generated houses (seeds from
+    ``HOUSE_SEEDS``, which no setting was chosen on).
     """
     from executive.tree import TreeConfig
     from sim_world.scenario import load_scenario
 
     if seeds < 1:
         raise EvaluationError(f"--seeds {seeds}: need 1 or more")
+    if not 0 <= houses <= 100:
+        raise EvaluationError(f"--houses {houses}: allowed 0..100")
     if imagine_pool is not None:
         try:
             TreeConfig(imagine_pool=imagine_pool)
@@ -137,12 +149,36 @@ def plan(items: Sequence[str], seeds: int, detectors: Sequence[str], out_dir: Pa
                                   f"{-scenario.seed} or more")
         for k in range(seeds):
             seed = scenario.seed + seed_offset + k
-            for detector in detectors:
-                name = f"{suite}/{path.stem}-s{seed}-{detector}"
+            for detector, house in itertools.product(
+                    detectors, [None, *range(HOUSE_SEEDS, HOUSE_SEEDS + houses)]):
+                where = "" if house is None else f"-h{house}"
+                name = f"{suite}/{path.stem}-s{seed}{where}-{detector}"
                 runs.append(RunSpec(suite, path, seed, detector, out_dir / "runs" / name,
                                     threshold if detector == "imagination" else None,
-                                    first_match, imagine_pool))
+                                    first_match, imagine_pool, house))
+    if houses:
+        _check_in_houses(runs)
     return runs
+
+
+def _check_in_houses(runs: Sequence[RunSpec]) -> None:
+    """Each scenario loads in each generated house (a table its fruit needs, for one)."""
+    from sim_world.scenario import ScenarioError, load_scenario
+
+    for spec in {(r.path, r.house_seed): r for r in runs if r.house_seed is not None}.values():
+        try:
+            load_scenario(spec.path, house=generated(spec.house_seed))
+        except ScenarioError as e:
+            raise EvaluationError(f"--houses: in generated house {spec.house_seed}: {e}") from e
+
+
+@functools.lru_cache(maxsize=32)
+def generated(seed: int | None) -> Any:
+    """The house generated from a seed (once per process)."""
+    from sim_world.house_gen import generate_house
+
+    assert seed is not None
+    return generate_house(seed)
 
 
 def run_one(spec: RunSpec) -> tuple[dict[str, Any], dict[str, Any]]:
@@ -152,7 +188,8 @@ def run_one(spec: RunSpec) -> tuple[dict[str, Any], dict[str, Any]]:
     from perception.matcher import MatchConfig
     from sim_world.scenario import load_scenario
 
-    scenario = load_scenario(spec.path).with_seed(spec.seed)
+    house = None if spec.house_seed is None else generated(spec.house_seed)
+    scenario = load_scenario(spec.path, house=house).with_seed(spec.seed)
     tree = TreeConfig(detector=spec.detector, match=MatchConfig(threshold=spec.threshold),
                       whole_turn=not spec.first_match)
     if spec.imagine_pool is not None:
@@ -181,6 +218,7 @@ def run_one(spec: RunSpec) -> tuple[dict[str, Any], dict[str, Any]]:
         "expected_outcome": scenario.expect_outcome, "expected_reason": scenario.expect_reason,
         **{key: summary.get(key) for key in ("collisions", "path_length_m", "shortest_path_m",
                                              "spl")},
+        "house": scenario.layout.name,
     }
     probe = {"suite": spec.suite, "scenario": spec.path.stem, "seed": spec.seed,
              "detector": spec.detector, "boxes": detection_probe(scenario, tree)}
@@ -449,6 +487,7 @@ class EvaluateOptions:
             Table 2), or None to skip the GAN scores.
         data_dir: The captioned renders the GAN scores' real images come from.
         resume: Go on with the evaluation in ``out_dir``: keep its rows, run the rest.
+        houses: Every run also in this many generated houses (see :func:`plan`).
     """
 
     items: tuple[str, ...]
@@ -466,6 +505,7 @@ class EvaluateOptions:
     gancls: Path | None = None
     data_dir: Path = Path("runs/dataset")
     resume: bool = False
+    houses: int = 0
 
 
 def plan_of(options: EvaluateOptions) -> list[RunSpec]:
@@ -477,7 +517,7 @@ def plan_of(options: EvaluateOptions) -> list[RunSpec]:
     """
     runs = plan(options.items, options.seeds, options.detectors, options.out_dir,
                 options.threshold, options.first_match, options.seed_offset,
-                options.imagine_pool)
+                options.imagine_pool, options.houses)
     out = options.out_dir
     done = _rows_in(out)
     if done and not options.resume:

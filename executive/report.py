@@ -28,6 +28,18 @@ from typing import Any
 from executive.evaluate import PHASE_KEYS
 
 
+def suite_label(suite: str, house: str | None) -> str:
+    """A row's line in the report: its suite, apart for runs outside the shipped house.
+
+    Runs in ``imagine house``'s generated houses share one line per suite; a house file of
+    one's own gets its own line.
+    """
+    if house in (None, "", "None", "default-house-v1"):
+        return suite
+    return f"{suite}, generated houses" if house.startswith("generated-") else (
+        f"{suite}, {house}")
+
+
 def _truthy(value: str | None) -> bool | None:
     if value in (None, ""):
         return None
@@ -40,6 +52,7 @@ def load_rows(folder: Path) -> list[dict[str, Any]]:
     with (folder / "results.csv").open(newline="") as f:
         for row in csv.DictReader(f):
             typed: dict[str, Any] = dict(row)
+            typed["suite"] = suite_label(row["suite"], row.get("house"))
             typed["target_reached"] = _truthy(row["target_reached"])
             typed["expected_target"] = (None if row["expected_target"] in ("", "None")
                                         else int(row["expected_target"]))

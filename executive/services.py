@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from executive.mapping import cached_house_map
+from executive.mapping import cached_house_map, layout_key
 from navigation.occupancy_grid import OccupancyGrid
 from navigation.stack import NavigationStack
 from perception.fruit_classifier import FruitClassifier
@@ -85,17 +85,25 @@ def shipped_imaginer(checkpoint: Path | None = None) -> Imaginer:
 def load_services(layout: HouseLayout, audio: bool = False) -> Services:
     """The process's services for a house, loaded on first call.
 
-    The speech model loads when first asked for.
+    The models are loaded once per process and shared by every house; each house gets its
+    own map (cached on disk by its layout) and grammar. The speech model loads when first
+    asked for.
     """
-    services = _LOADED.get(layout.name)
+    key = f"{layout.name}-{layout_key(layout)}"
+    services = _LOADED.get(key)
     if services is None:
         from sim_world.scenario import load_scenario
 
-        grid = cached_house_map(load_scenario(layout=layout))
-        imaginer = shipped_imaginer()
-        services = Services(imaginer, DeepSimilarity(), grid, layout,
-                            classifier=imaginer.critic)
-        _LOADED[layout.name] = services
+        grid = cached_house_map(load_scenario(house=layout))
+        models = next(iter(_LOADED.values()), None)
+        if models is None:
+            imaginer = shipped_imaginer()
+            services = Services(imaginer, DeepSimilarity(), grid, layout,
+                                classifier=imaginer.critic)
+        else:
+            services = Services(models.imaginer, models.similarity, grid, layout,
+                                classifier=models.classifier)
+        _LOADED[key] = services
     if audio and services.transcriber is None:
         services.transcriber = Transcriber(layout.room_aliases)
     return services

@@ -174,6 +174,21 @@ def test_false_fetches_spl_and_collisions_per_suite():
     assert honesty(rows[3:])["spl"] is None and honesty([])["false_fetch_rate"] is None
 
 
+def test_houses_add_runs_in_generated_houses_reported_apart():
+    from executive.evaluate import HOUSE_SEEDS, plan
+    from executive.report import suite_label
+
+    runs = plan(["standard"], 1, ["imagination"], Path("/tmp/e"), houses=2)
+    per_scenario = [r for r in runs if r.path.stem == "kitchen-orange"]
+    assert [r.house_seed for r in per_scenario] == [None, HOUSE_SEEDS, HOUSE_SEEDS + 1]
+    assert len({r.out_dir for r in runs}) == len(runs)
+    assert suite_label("standard", "default-house-v1") == "standard"
+    assert suite_label("standard", "generated-1003") == "standard, generated houses"
+    assert suite_label("standard", "my-flat") == "standard, my-flat"
+    with pytest.raises(EvaluationError, match="--houses 101"):
+        plan(["standard"], 1, ["imagination"], Path("/tmp/e"), houses=101)
+
+
 def test_the_roc_curve():
     perfect = [{"boxes": [[0.9, True], [0.8, True], [0.2, False], [0.1, False]]}]
     assert roc(perfect)[3] == pytest.approx(1.0)
