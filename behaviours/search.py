@@ -72,6 +72,16 @@ localisation's error. A pose estimate itself further than this outside the room 
 localiser, and boxes are then not placed against the room at all."""
 
 
+def room_bounds(rooms: Mapping[str, Box2D] | None, room: str) -> Box2D | None:
+    """The commanded room's bounds, if the rooms are known (None: match anywhere)."""
+    if rooms is None:
+        return None
+    if room not in rooms:
+        raise KeyError(f"RotateScan: the commanded room {room!r} is not one of "
+                       f"{', '.join(sorted(rooms))}")
+    return rooms[room]
+
+
 class RotateScan(_DrivingBehaviour):
     """One full turn in place, matching every frame; then back to the best match.
 
@@ -190,20 +200,11 @@ class RotateScan(_DrivingBehaviour):
                                  extents_in(frame.intrinsics, self.bb.get(keys.SCAN)))
         threshold = share * threshold_of(reference, self.config)
         kept, elsewhere = in_room(candidates, frame, self._pose(), self.bb.get(keys.REJECTED),
-                                  self._room_bounds(), self.room_margin_m, threshold)
+                                  room_bounds(self.rooms, self.bb.get(keys.ROOM)),
+                                  self.room_margin_m, threshold)
         self.elsewhere += elsewhere
         self.bb.set(keys.CANDIDATES, kept)
         return best_match(kept, threshold)
-
-    def _room_bounds(self) -> Box2D | None:
-        """The commanded room's bounds, if this scan knows the rooms."""
-        if self.rooms is None:
-            return None
-        room = self.bb.get(keys.ROOM)
-        if room not in self.rooms:
-            raise KeyError(f"RotateScan: the commanded room {room!r} is not one of "
-                           f"{', '.join(sorted(self.rooms))}")
-        return self.rooms[room]
 
     def _return_to_best(self, yaw: float, best_score: float, heading: float) -> Status:
         """Turn back to the best match's heading, then take it from a fresh frame."""

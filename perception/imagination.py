@@ -137,29 +137,7 @@ class Imaginer:
             pool = n  # nothing to choose by: draw only what is kept
         from perception.command import object_of
 
-        judge = self.kinds
-        kind = None if judge is None else object_of(text)
-        # With no colour words, the appearance stage has no colour to paint, and what it
-        # learnt for none is the mean of every colour the kind comes in (a brown apple, an
-        # olive banana); the shape stage draws colours real fruit of the kind have, so its
-        # pictures join the pool and the critic ranks the two stages' draws together.
-        both = not said_hues(text) and isinstance(self.generator, FactorisedGenerator)
-        drawn, shapes = self.draw_with_shapes(text, pool, rng)
-        candidates = [*drawn, *shapes] if both else drawn
-        if judge is not None and kind is not None:
-            right: list[NDArray[np.uint8]] = []
-            for round_ in range(KIND_ROUNDS):
-                if round_:
-                    drawn, shapes = self.draw_with_shapes(text, pool, rng)
-                    candidates = [*drawn, *shapes] if both else drawn
-                kinds = judge.predict(shapes)
-                right += [im for im, name in zip(candidates, kinds * (2 if both else 1),
-                                                 strict=True) if kind_of(name) == kind]
-                if len(right) >= n:
-                    candidates = right
-                    break
-            # Else the generator cannot draw the kind: the last pool, ranked as usual.
-        drawn = candidates
+        drawn = self._pool(text, n, pool, rng, object_of(text))
         likelihood = None
         if self.critic is not None and wanted is not None and pool > n:
             likelihood = self.critic.probabilities(drawn)[
@@ -167,6 +145,32 @@ class Imaginer:
         kept = keep_said_colours(drawn, text, n, likelihood=likelihood)
         hue = said_colour(text) if self.paint else None
         return kept if hue is None else [paint_said_colour(image, hue) for image in kept]
+
+    def _pool(self, text: str, n: int, pool: int, rng: np.random.Generator, kind: str | None
+              ) -> list[NDArray[np.uint8]]:
+        """The draws to rank: of the described kind, if the kind judge can tell (see imagine).
+
+        With no colour words, the appearance stage has no colour to paint, and what it learnt
+        for none is the mean of every colour the kind comes in (a brown apple, an olive
+        banana); the shape stage draws colours real fruit of the kind have, so its pictures
+        join the pool and the critic ranks the two stages' draws together.
+        """
+        both = not said_hues(text) and isinstance(self.generator, FactorisedGenerator)
+        drawn, shapes = self.draw_with_shapes(text, pool, rng)
+        candidates = [*drawn, *shapes] if both else drawn
+        if self.kinds is None or kind is None:
+            return candidates
+        right: list[NDArray[np.uint8]] = []
+        for round_ in range(KIND_ROUNDS):
+            if round_:
+                drawn, shapes = self.draw_with_shapes(text, pool, rng)
+                candidates = [*drawn, *shapes] if both else drawn
+            kinds = self.kinds.predict(shapes)
+            right += [im for im, name in zip(candidates, kinds * (2 if both else 1), strict=True)
+                      if kind_of(name) == kind]
+            if len(right) >= n:
+                return right
+        return candidates  # the generator cannot draw the kind: the last pool, ranked as usual
 
     def _draw(self, text: str, n: int, rng: np.random.Generator) -> list[NDArray[np.uint8]]:
         return self.draw_with_shapes(text, n, rng)[0]

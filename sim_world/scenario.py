@@ -290,8 +290,7 @@ def scenario_from_dict(
     """
     r = _Reader(source)
     r.keys(data, "", _TOP_KEYS)
-    if "house" in data:
-        layout = _house(r, data, base_dir)
+    layout = _house(r, data, base_dir) if "house" in data else layout
     name = r.typed(data, "name", str, default=Path(source).stem)
     seed = r.typed(data, "seed", int, default=0)
     start = _robot_start(r, data, layout)
