@@ -72,10 +72,8 @@ localisation's error. A pose estimate itself further than this outside the room 
 localiser, and boxes are then not placed against the room at all."""
 
 
-def room_bounds(rooms: Mapping[str, Box2D] | None, room: str) -> Box2D | None:
-    """The commanded room's bounds, if the rooms are known (None: match anywhere)."""
-    if rooms is None:
-        return None
+def room_bounds(rooms: Mapping[str, Box2D], room: str) -> Box2D:
+    """The commanded room's bounds."""
     if room not in rooms:
         raise KeyError(f"RotateScan: the commanded room {room!r} is not one of "
                        f"{', '.join(sorted(rooms))}")
@@ -200,7 +198,8 @@ class RotateScan(_DrivingBehaviour):
                                  extents_in(frame.intrinsics, self.bb.get(keys.SCAN)))
         threshold = share * threshold_of(reference, self.config)
         kept, elsewhere = in_room(candidates, frame, self._pose(), self.bb.get(keys.REJECTED),
-                                  room_bounds(self.rooms, self.bb.get(keys.ROOM)),
+                                  None if self.rooms is None
+                                  else room_bounds(self.rooms, self.bb.get(keys.ROOM)),
                                   self.room_margin_m, threshold)
         self.elsewhere += elsewhere
         self.bb.set(keys.CANDIDATES, kept)
