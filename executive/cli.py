@@ -427,7 +427,7 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     import math
 
     from executive.evaluate import EvaluateOptions, EvaluationError, evaluate, plan_of
-    from executive.report import false_fetch
+    from executive.report import false_fetch, load_rows
 
     if args.workers is not None and args.workers < 1:
         raise UsageError(f"imagine evaluate: --workers {args.workers}: need 1 or more")
@@ -475,8 +475,9 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
         signal.signal(signal.SIGINT, previous)
     out = Path(args.out)
     print(f"{len(rows)} runs; results: {out / 'results.csv'}; report: {out / 'report.md'}")
-    false = sum(map(false_fetch, rows))
-    print(f"false fetch rate {false / max(1, len(rows)):.3f}: {false} runs claimed fetched "
+    typed = load_rows(out) if (out / "results.csv").is_file() else []
+    false = sum(map(false_fetch, typed))
+    print(f"false fetch rate {false / max(1, len(typed)):.3f}: {false} runs claimed fetched "
           "without the commanded fruit in reach")
     if stop.is_set():
         print(f"interrupted: {len(rows)} of {len(runs)} runs finished; the same command with "

@@ -173,11 +173,10 @@ def _check_in_houses(runs: Sequence[RunSpec]) -> None:
 
 
 @functools.lru_cache(maxsize=32)
-def generated(seed: int | None) -> Any:
+def generated(seed: int) -> Any:
     """The house generated from a seed (once per process)."""
     from sim_world.house_gen import generate_house
 
-    assert seed is not None
     return generate_house(seed)
 
 
@@ -221,7 +220,8 @@ def run_one(spec: RunSpec) -> tuple[dict[str, Any], dict[str, Any]]:
         "house": scenario.layout.name,
     }
     probe = {"suite": spec.suite, "scenario": spec.path.stem, "seed": spec.seed,
-             "detector": spec.detector, "boxes": detection_probe(scenario, tree)}
+             "detector": spec.detector, "house": scenario.layout.name,
+             "boxes": detection_probe(scenario, tree)}
     return row, probe
 
 
@@ -545,7 +545,8 @@ def _rows_in(out_dir: Path) -> list[dict[str, str]]:
 
 
 def _probe_key(record: dict[str, Any]) -> tuple[str, ...]:
-    return tuple(str(record.get(k)) for k in ("suite", "scenario", "seed", "detector"))
+    values = (record.get(k) for k in ("suite", "scenario", "seed", "detector", "house"))
+    return tuple("" if v in (None, "", "None") else str(v) for v in values)
 
 
 def _keep_finished(out_dir: Path, runs: Sequence[RunSpec]) -> list[dict[str, str]]:

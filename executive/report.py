@@ -34,9 +34,12 @@ def suite_label(suite: str, house: str | None) -> str:
     Runs in ``imagine house``'s generated houses share one line per suite; a house file of
     one's own gets its own line.
     """
-    if house in (None, "", "None", "default-house-v1"):
+    from sim_world.house import DEFAULT_HOUSE
+    from sim_world.house_gen import NAME_PREFIX
+
+    if house in (None, "", "None", DEFAULT_HOUSE.name):
         return suite
-    return f"{suite}, generated houses" if house.startswith("generated-") else (
+    return f"{suite}, generated houses" if house.startswith(NAME_PREFIX) else (
         f"{suite}, {house}")
 
 

@@ -92,9 +92,10 @@ def load_services(layout: HouseLayout, audio: bool = False) -> Services:
     key = f"{layout.name}-{layout_key(layout)}"
     services = _LOADED.get(key)
     if services is None:
-        from sim_world.scenario import load_scenario
+        from sim_world.scenario import scenario_from_dict
 
-        grid = cached_house_map(load_scenario(house=layout))
+        # The house alone: the map is of walls and furniture, whatever a run's scenario holds.
+        grid = cached_house_map(scenario_from_dict({}, f"<{layout.name}>", layout))
         models = next(iter(_LOADED.values()), None)
         if models is None:
             imaginer = shipped_imaginer()

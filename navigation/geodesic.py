@@ -1,4 +1,4 @@
-"""Shortest driveable distances over a grid of free cells (Dijkstra, 8-connected).
+"""Shortest driveable distances over a grid of free cells (Dijkstra, 16-connected).
 
 Used to score runs (the shortest path of SPL) and to tell whether a goal region can be
 reached at all. Pure: no simulator; scipy's sparse-graph Dijkstra does the search.

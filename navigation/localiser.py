@@ -82,12 +82,10 @@ class Localiser:
     def step(self, odom_xyyaw: tuple[float, float, float], ranges_m: NDArray[np.floating],
              angles_rad: NDArray[np.floating], stamp_s: float) -> bool:
         """Fold in this tick's odometry and scan; returns True if a measurement was used."""
-        jumped = False
         if self._odom is not None:
             dx = math.hypot(odom_xyyaw[0] - self._odom[0], odom_xyyaw[1] - self._odom[1])
             da = abs((odom_xyyaw[2] - self._odom[2] + math.pi) % (2 * math.pi) - math.pi)
-            jumped = self._is_jump(dx, da, stamp_s)
-            if jumped:
+            if self._is_jump(dx, da, stamp_s):
                 self.jumps += 1
                 self.filter.diffuse((dx, dx, da))
             else:

@@ -1,6 +1,7 @@
 """Plausible houses from a seed (``imagine house --seed N``): 4 to 6 rooms, furnished.
 
-Two rows of rooms, each room 3 m to 5.5 m wide and each row 3 m to 5 m deep; the bedroom,
+Two rows of rooms, each room 3 m to 6.5 m wide (drawn 3 m to 5.5 m, the narrower row then
+widened to the house's width) and each row 3 m to 5 m deep; the bedroom,
 living room, kitchen and hall always, a study or a dining room besides in some. Doors join
 rooms side by side in a row and rooms across the two rows where they share 1.6 m or more of
 wall: a random spanning tree of those, then each other pair with a chance. Each room gets the
@@ -41,6 +42,8 @@ FURNITURE: dict[str, tuple[tuple[str, str, float, float, float, bool], ...]] = {
                     ("cupboard", "sideboard", 1.2, 0.45, 0.9, True)),
 }
 TRIES = 30
+NAME_PREFIX = "generated-"
+"""A generated house's name: this and its seed."""
 
 
 def generate_house(seed: int) -> HouseLayout:
@@ -108,7 +111,7 @@ def _rooms_and_doors(rng: np.random.Generator, seed: int) -> dict[str, Any]:
             x0 = x1
         grid.append(row)
         y0 += depths[r]
-    data: dict[str, Any] = {"name": f"generated-{seed}",
+    data: dict[str, Any] = {"name": f"{NAME_PREFIX}{seed}",
                             "size": [round(width, 1), round(sum(depths), 1)], "rooms": rooms}
     data["doors"] = _doors(rng, grid)
     return data
@@ -151,7 +154,7 @@ def _door(rng: np.random.Generator, a: dict[str, Any], b: dict[str, Any], axis: 
         at, lo, hi = a["box"][2], a["box"][1], a["box"][3]
     else:
         at, lo, hi = a["box"][3], max(a["box"][0], b["box"][0]), min(a["box"][2], b["box"][2])
-    margin = width / 2 + 0.35
+    margin = min(width / 2 + 0.35, (hi - lo) / 2)  # a short shared wall: the door in its middle
     along = round(float(rng.uniform(lo + margin, hi - margin)), 2)
     return {"rooms": [a["name"], b["name"]], "width": width,
             "at": [at, along] if axis == "x" else [along, at]}
