@@ -64,11 +64,10 @@ def shortest_reach_m(world: World, target: int) -> float | None:
     by the robot's radius); None when no free pose is in reach of it.
     """
     res = SCORING_RESOLUTION_M
-    free, (x0, y0) = world.free_cells(res)
+    free, gx, gy = world.free_cells(res)
+    x0, y0 = world.layout.extent.x_min_m, world.layout.extent.y_min_m
     sx, sy, _ = world.scenario.robot_start
     obj = world.objects[target].placed
-    rows, cols = free.shape
-    gx, gy = np.meshgrid(x0 + (np.arange(cols) + 0.5) * res, y0 + (np.arange(rows) + 0.5) * res)
     region = np.hypot(gx - obj.x_m, gy - obj.y_m) <= REACHED_M
     start = (int((sy - y0) / res), int((sx - x0) / res))
     return shortest_to_region_m(free, res, start, region)

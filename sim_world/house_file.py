@@ -433,10 +433,11 @@ class Clearance:
         return (round(float(self.xs[k]), 3), round(float(self.ys[k]), 3))
 
 
-def clearance_grid(extent: Box2D, walls: Sequence[Wall], furniture: Sequence[Furniture]
-                   ) -> Clearance:
+def clearance_grid(extent: Box2D, walls: Sequence[Wall], furniture: Sequence[Furniture],
+                   resolution_m: float = GRID_M) -> Clearance:
     """The clearance of a house's walls and furniture."""
-    return Clearance(extent, [w.footprint for w in walls] + [f.footprint for f in furniture])
+    return Clearance(extent, [w.footprint for w in walls] + [f.footprint for f in furniture],
+                     resolution_m)
 
 
 def _start(r: _Reader, data: Mapping[str, Any], rooms: Sequence[Room],

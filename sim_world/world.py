@@ -28,6 +28,7 @@ from sim_world._quiet import quiet_c_output
 from sim_world.config import WorldConfig
 from sim_world.fruit import FruitAsset, fruit_asset
 from sim_world.house import Box2D
+from sim_world.house_file import clearance_grid
 from sim_world.robot import PybulletRobot, robot_urdf_path
 from sim_world.scenario import ROBOT_RADIUS_M, FaultSpec, ObstacleSpec, PlacedObject, Scenario
 
@@ -244,28 +245,18 @@ class World:
         return all(_box_distance_m(o, x_m, y_m) >= ROBOT_RADIUS_M
                    for o in self.scenario.obstacles)
 
-    def free_cells(self, resolution_m: float) -> tuple[NDArray[np.bool_], tuple[float, float]]:
-        """:meth:`free_for_robot` on a grid over the house: (rows, cols) mask and its origin.
+    def free_cells(self, resolution_m: float
+                   ) -> tuple[NDArray[np.bool_], NDArray[np.float64], NDArray[np.float64]]:
+        """:meth:`free_for_robot` on a grid over the house (ground truth).
 
-        Cell (r, c) is centred at origin + ((c + 0.5), (r + 0.5)) x resolution (ground truth).
+        Returns the (rows, cols) mask and each cell's centre x and y.
         """
-        ext = self.layout.extent
-        xs = ext.x_min_m + (np.arange(round((ext.x_max_m - ext.x_min_m) / resolution_m))
-                            + 0.5) * resolution_m
-        ys = ext.y_min_m + (np.arange(round((ext.y_max_m - ext.y_min_m) / resolution_m))
-                            + 0.5) * resolution_m
-        gx, gy = np.meshgrid(xs, ys)
-        r = ROBOT_RADIUS_M
-        free = ((gx >= ext.x_min_m + r) & (gx <= ext.x_max_m - r)
-                & (gy >= ext.y_min_m + r) & (gy <= ext.y_max_m - r))
-        for box in [w.footprint for w in self.layout.walls] + [
-                f.footprint for f in self.layout.furniture]:
-            dx = np.maximum(np.maximum(box.x_min_m - gx, gx - box.x_max_m), 0.0)
-            dy = np.maximum(np.maximum(box.y_min_m - gy, gy - box.y_max_m), 0.0)
-            free &= np.hypot(dx, dy) >= r
+        clear = clearance_grid(self.layout.extent, self.layout.walls, self.layout.furniture,
+                               resolution_m)
+        free = clear.distance >= ROBOT_RADIUS_M
         for o in self.scenario.obstacles:
-            free &= _box_distance_m(o, gx, gy) >= r
-        return free, (ext.x_min_m, ext.y_min_m)
+            free &= _box_distance_m(o, clear.xs, clear.ys) >= ROBOT_RADIUS_M
+        return free, clear.xs, clear.ys
 
     def _free_along(self, start: tuple[float, float], end: tuple[float, float]
                     ) -> tuple[float, float]:

@@ -143,11 +143,9 @@ def test_free_cells_agree_with_the_footprint_test():
     scenario = _faulty([], obstacles=[{"size": [0.6, 0.3, 0.5], "position": [7.5, 3.5],
                                        "yaw": 30.0}])
     with World(scenario) as world:
-        free, (x0, y0) = world.free_cells(0.1)
+        free, xs, ys = world.free_cells(0.1)
         rng = np.random.default_rng(3)
         for r, c in zip(rng.integers(0, free.shape[0], 300), rng.integers(0, free.shape[1], 300),
                         strict=True):
-            x, y = x0 + (c + 0.5) * 0.1, y0 + (r + 0.5) * 0.1
-            assert free[r, c] == world.free_for_robot(x, y)
-        r, c = int((3.5 - y0) / 0.1), int((7.5 - x0) / 0.1)
-        assert not free[r, c]
+            assert free[r, c] == world.free_for_robot(xs[r, c], ys[r, c])
+        assert not free[35, 75] and abs(xs[35, 75] - 7.55) < 1e-9  # the obstacle's centre
