@@ -427,8 +427,6 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     import math
 
     from executive.evaluate import EvaluateOptions, EvaluationError, evaluate, plan_of
-    from executive.report import false_fetch, load_rows
-
     if args.workers is not None and args.workers < 1:
         raise UsageError(f"imagine evaluate: --workers {args.workers}: need 1 or more")
     if not (math.isfinite(args.timeout_s) and args.timeout_s > 0):
@@ -475,15 +473,22 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
         signal.signal(signal.SIGINT, previous)
     out = Path(args.out)
     print(f"{len(rows)} runs; results: {out / 'results.csv'}; report: {out / 'report.md'}")
-    typed = load_rows(out) if (out / "results.csv").is_file() else []
-    false = sum(map(false_fetch, typed))
-    print(f"false fetch rate {false / max(1, len(typed)):.3f}: {false} runs claimed fetched "
-          "without the commanded fruit in reach")
+    _print_false_fetches(out)
     if stop.is_set():
         print(f"interrupted: {len(rows)} of {len(runs)} runs finished; the same command with "
               "--resume runs the rest")
         return EXIT_INTERRUPTED
     return EXIT_OK
+
+
+def _print_false_fetches(out: Path) -> None:
+    """The evaluation's runs that claimed a fetch ground truth denies, as a rate."""
+    from executive.report import false_fetch, load_rows
+
+    typed = load_rows(out) if (out / "results.csv").is_file() else []
+    false = sum(map(false_fetch, typed))
+    print(f"false fetch rate {false / max(1, len(typed)):.3f}: {false} runs claimed fetched "
+          "without the commanded fruit in reach")
 
 
 def _first_interrupt_sets(flag: threading.Event) -> Callable[[int, object], None]:
