@@ -427,6 +427,7 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     import math
 
     from executive.evaluate import EvaluateOptions, EvaluationError, evaluate, plan_of
+
     if args.workers is not None and args.workers < 1:
         raise UsageError(f"imagine evaluate: --workers {args.workers}: need 1 or more")
     if not (math.isfinite(args.timeout_s) and args.timeout_s > 0):
