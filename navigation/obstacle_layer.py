@@ -138,9 +138,8 @@ class ObstacleLayer:
 def stopped_at_the_map(distance_m: NDArray[np.floating], grid: GridGeometry,
                        lidar_pose: tuple[float, float, float], ranges_m: NDArray[np.floating],
                        angles_rad: NDArray[np.floating], half_angle_rad: float = 0.17,
-                       within_m: float = 0.6, on_m: float = 0.03, share: float = 0.6,
-                       nearest_m: float = 0.05) -> bool:
-    """Whether the laser's nearest returns ahead lie on the map's own obstacles.
+                       within_m: float = 0.6, on_m: float = 0.03, share: float = 0.6) -> bool:
+    """Whether the laser's near returns ahead lie on the map's own obstacles.
 
     A robot stopped in front of furniture or a wall the map has did not stop at a fruit,
     which the map never holds: it may be on that furniture, or behind it. A fruit lying
@@ -154,19 +153,15 @@ def stopped_at_the_map(distance_m: NDArray[np.floating], grid: GridGeometry,
         ranges_m: Beam ranges.
         angles_rad: Beam angles from the lidar's heading.
         half_angle_rad: The returns within this of straight ahead are judged.
-        within_m: ... and nearer than this, and of those the ones within ``nearest_m`` of
-            the nearest.
+        within_m: ... and nearer than this.
         on_m: A return this near a mapped obstacle is on it.
         share: The share of the judged returns that must be on the map.
-        nearest_m: See ``within_m``.
     """
     ranges = np.asarray(ranges_m, dtype=np.float64)
     angles = np.asarray(angles_rad, dtype=np.float64)
     near = (np.abs(angles) <= half_angle_rad) & np.isfinite(ranges) & (ranges < within_m)
     if not near.any():
         return False
-    # What the robot stopped at: the nearest returns; a wall a fruit lies by is further on.
-    near &= ranges <= ranges[near].min() + nearest_m
     x, y, yaw = lidar_pose
     px = x + ranges[near] * np.cos(yaw + angles[near])
     py = y + ranges[near] * np.sin(yaw + angles[near])

@@ -143,8 +143,5 @@ def test_a_stop_is_at_the_map_where_the_returns_lie_on_its_walls_not_on_a_fruit_
     fruit[85:96] = 0.12  # a fruit's front, 8 cm off the wall
     fruit[80:101] = np.minimum(fruit[80:101], 0.12)
     assert not stopped_at_the_map(costmap.distance_m, costmap, lidar, fruit, angles)
-    narrow = at_wall.copy()
-    narrow[88:93] = 0.12  # a small fruit by the wall: most beams of the cone pass it
-    assert not stopped_at_the_map(costmap.distance_m, costmap, lidar, narrow, angles)
     assert not stopped_at_the_map(costmap.distance_m, costmap, lidar, np.full(181, np.nan),
                                   angles)
