@@ -27,16 +27,11 @@ from behaviours.motion import TURN_TOLERANCE_RAD, turn_rate
 from behaviours.sensors import _DrivingBehaviour
 from behaviours.track import FollowedObject, TrackConfig
 from navigation.detour import DetourConfig, clearer_side, plan_detour
-from navigation.obstacle_layer import lidar_pose, stopped_at_the_map
-from navigation.particle_filter import SensorModel
 from navigation.stall import StallConfig, StallMonitor
 from perception.geometry import BlockedTest, object_beyond_stop
 from perception.matcher import Match, MatchConfig
 from perception.proposals import Box
 from sim_world.interface import Frame
-
-LIDAR_FORWARD_M = SensorModel().lidar_offset_m[0]
-"""The lidar's offset ahead of the robot's centre (the localiser's sensor model's)."""
 
 
 @dataclass(frozen=True)
@@ -122,7 +117,7 @@ class _Approaching(_DrivingBehaviour):
         super().__init__(name)
         self.config = config or ApproachConfig()
         for key in (keys.TRACK, keys.MATCH, keys.CAMERA, keys.SCAN, keys.ODOMETRY,
-                    keys.REFERENCE, keys.POSE, keys.PLANNER):
+                    keys.REFERENCE):
             self.bb.register_key(key, access=Access.READ)
         for key in (keys.CAMERA_REQUEST, keys.REJECTED):
             self.bb.register_key(key, access=Access.WRITE)
@@ -152,27 +147,6 @@ class _Approaching(_DrivingBehaviour):
         if self.track.missing < self.config.reacquire_frames:
             return Status.RUNNING
         self._reject()
-        return Status.FAILURE
-
-    def _at_the_map(self) -> bool:
-        """Whether the laser's returns ahead lie on the map's own furniture or walls.
-
-        The map never holds a fruit: stopped there, the robot stopped at something else.
-        """
-        planner = self.bb.get(keys.PLANNER) if self.bb.exists(keys.PLANNER) else None
-        if planner is None or not hasattr(planner, "static_costmap"):
-            return False
-        costmap, scan = planner.static_costmap, self.bb.get(keys.SCAN)
-        return stopped_at_the_map(costmap.distance_m, costmap,
-                                  lidar_pose(self.bb.get(keys.POSE), LIDAR_FORWARD_M),
-                                  scan.ranges_m, scan.angles_rad)
-
-    def _not_the_object(self, range_m: float) -> Status:
-        """FAILURE, the place rejected: what the robot stopped at is the map's, not the object."""
-        self._drive(0.0, 0.0)
-        self._reject()
-        self.feedback_message = (f"stopped {range_m:.2f} m from furniture or a wall the map "
-                                 "has, not the object")
         return Status.FAILURE
 
     def _reject(self) -> None:
@@ -302,8 +276,6 @@ class DriveToBox(_Approaching):
             if beyond is not None:
                 return self._detour(ahead, beyond, 0.0, f"blocked {ahead:.2f} m ahead, the "
                                     f"object {beyond:.1f} m or more away")
-            if self._at_the_map():
-                return self._not_the_object(ahead)
             self.bb.set(keys.STOP, Stop(StopReason.AT_OBJECT, ahead))
             self.feedback_message = f"stopped {ahead:.2f} m from the object"
             return Status.SUCCESS
@@ -361,8 +333,6 @@ class LastStretch(_Approaching):
         stop = (StopReason.BY_LASER if near_m <= c.safe_distance_m else StopReason.STALLED
                 if self.stall.update(self._odometry()[:2], near_m, scan.ranges_m) else None)
         if stop is not None:
-            if self._at_the_map():
-                return self._not_the_object(near_m)
             self._drive(0.0, 0.0)
             self.bb.set(keys.STOP, Stop(stop, near_m))
             self.feedback_message = f"stopped {near_m:.2f} m from the object: {stop.value}"

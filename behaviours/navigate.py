@@ -18,7 +18,6 @@ from py_trees.common import Access, Status
 from behaviours import keys
 from behaviours.sensors import _DrivingBehaviour
 from navigation.goal_sampling import GoalSamplingError, sample_goal
-from navigation.obstacle_layer import lidar_pose
 from navigation.particle_filter import SensorModel
 from navigation.pure_pursuit import FollowStatus, PurePursuit
 from sim_world.interface import LaserScan
@@ -137,7 +136,9 @@ class MarkObstacles(py_trees.behaviour.Behaviour):
         scan = self.bb.get(keys.SCAN)
         if scan is None or not hasattr(planner, "observe"):
             return Status.SUCCESS
-        lidar = lidar_pose(self.bb.get(keys.POSE), self.lidar_forward_m)
+        x, y, yaw = (float(v) for v in self.bb.get(keys.POSE)[:3])
+        lidar = (x + self.lidar_forward_m * math.cos(yaw),
+                 y + self.lidar_forward_m * math.sin(yaw), yaw)
         changed = planner.observe(lidar, scan.ranges_m, scan.angles_rad)
         self.feedback_message = (f"{planner.marked} cells marked" + (", changed" if changed
                                                                      else ""))
@@ -257,7 +258,8 @@ class FollowPath(_DrivingBehaviour):
             return 0
         angles, ranges = scan.angles_rad, scan.ranges_m
         near = (ranges < self.mark_within_m) & (np.abs(angles) <= self.mark_half_angle_rad)
-        lx, ly, yaw = lidar_pose(pose, self.lidar_forward_m)
+        x, y, yaw = (float(v) for v in pose[:3])
+        lx, ly = x + self.lidar_forward_m * math.cos(yaw), y + self.lidar_forward_m * math.sin(yaw)
         points = np.stack([lx + ranges[near] * np.cos(yaw + angles[near]),
                            ly + ranges[near] * np.sin(yaw + angles[near])], axis=1)
         return int(planner.mark_obstacles(points))

@@ -12,15 +12,13 @@ raytracing, ``obstacle_max_range``, ``raytrace_max_range``).
 
 from __future__ import annotations
 
-import math
-from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
 from scipy import ndimage
 
-from navigation.occupancy_grid import OCCUPIED, GridGeometry, OccupancyGrid
+from navigation.occupancy_grid import OCCUPIED, OccupancyGrid
 
 
 @dataclass(frozen=True)
@@ -133,48 +131,3 @@ class ObstacleLayer:
         """The static map with the marked cells occupied."""
         data = np.where(self.marked, np.int8(OCCUPIED), self.grid.data).astype(self.grid.data.dtype)
         return OccupancyGrid(data, self.grid.resolution_m, self.grid.origin_xy_m)
-
-
-def stopped_at_the_map(distance_m: NDArray[np.floating], grid: GridGeometry,
-                       lidar_pose: tuple[float, float, float], ranges_m: NDArray[np.floating],
-                       angles_rad: NDArray[np.floating], half_angle_rad: float = 0.17,
-                       within_m: float = 0.6, on_m: float = 0.03, share: float = 0.6) -> bool:
-    """Whether the laser's near returns ahead lie on the map's own obstacles.
-
-    A robot stopped in front of furniture or a wall the map has did not stop at a fruit,
-    which the map never holds: it may be on that furniture, or behind it. A fruit lying
-    against furniture still reads as itself: its front is a fruit's depth, more than
-    ``on_m``, off the furniture.
-
-    Args:
-        distance_m: Each cell's distance to the static map's nearest obstacle.
-        grid: The geometry of ``distance_m``.
-        lidar_pose: The lidar's map-frame (x, y, yaw), from the pose estimate.
-        ranges_m: Beam ranges.
-        angles_rad: Beam angles from the lidar's heading.
-        half_angle_rad: The returns within this of straight ahead are judged.
-        within_m: ... and nearer than this.
-        on_m: A return this near a mapped obstacle is on it.
-        share: The share of the judged returns that must be on the map.
-    """
-    ranges = np.asarray(ranges_m, dtype=np.float64)
-    angles = np.asarray(angles_rad, dtype=np.float64)
-    near = (np.abs(angles) <= half_angle_rad) & np.isfinite(ranges) & (ranges < within_m)
-    if not near.any():
-        return False
-    x, y, yaw = lidar_pose
-    px = x + ranges[near] * np.cos(yaw + angles[near])
-    py = y + ranges[near] * np.sin(yaw + angles[near])
-    rows, cols = distance_m.shape
-    on = []
-    for u, v in zip(px, py, strict=True):
-        r, c = grid.world_to_cell(float(u), float(v))
-        on.append(0 <= r < rows and 0 <= c < cols and float(distance_m[r, c]) <= on_m)
-    return float(np.mean(on)) >= share
-
-
-def lidar_pose(pose: Sequence[float] | NDArray[np.floating], forward_m: float
-               ) -> tuple[float, float, float]:
-    """The lidar's map-frame pose from the robot's (it sits ``forward_m`` ahead of the centre)."""
-    x, y, yaw = (float(v) for v in pose[:3])
-    return (x + forward_m * math.cos(yaw), y + forward_m * math.sin(yaw), yaw)

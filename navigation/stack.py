@@ -68,11 +68,6 @@ class NavigationStack:
         return stack
 
     @property
-    def static_costmap(self) -> CostMap:
-        """The cost map of the static map alone (what the house has, none of the marks)."""
-        return self._static[0]
-
-    @property
     def marked(self) -> int:
         """Cells the obstacle layer holds now."""
         return int(self.layer.marked.sum())

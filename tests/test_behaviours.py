@@ -480,33 +480,6 @@ def test_align_turns_towards_the_box_then_stops_at_the_safe_distance(side):
     assert robot.commands[-1] == (0.0, 0.0) and "DriveRound" not in ran
 
 
-def test_a_stop_at_furniture_the_map_has_is_not_taken_for_the_object():
-    # The laser stops the approach where the map has a table (a fruit is never in the map):
-    # the robot did not reach the object, it says so and the place is rejected.
-    from navigation.occupancy_grid import OccupancyGrid
-    from navigation.stack import NavigationStack
-
-    def approach_with(table):
-        data = np.zeros((80, 100), np.int8)  # x -1..4 m, y -2..2 m at 5 cm
-        if table:
-            x0 = OBJECT_XY[0] - 0.05
-            data[30:50, round((x0 + 1.0) / 0.05):round((x0 + 1.3) / 0.05)] = 100
-        robot = FakeRobot(ahead_m=lambda x: OBJECT_XY[0] - x - 0.05, objects=(OBJECT,))
-        robot.frames = _orange_at(robot)
-        bb = _blackboard()
-        bb.set(keys.PLANNER, NavigationStack(OccupancyGrid(data, 0.05, (-1.0, -2.0)),
-                                             np.random.default_rng(0)))
-        _match_the_orange_in_view(robot, bb)
-        root, statuses, _ran = _approach(robot, bb, 400, safe_distance_m=0.2)
-        drive = next(n for n in root.iterate() if n.name == "DriveToBox")
-        return statuses[-1], bb, drive.status
-
-    status, bb, drive = approach_with(table=True)
-    assert status == Status.FAILURE and bb.get(keys.STOP) is None and drive == Status.FAILURE
-    status, bb, _ = approach_with(table=False)
-    assert status == Status.SUCCESS and bb.get(keys.STOP).reason is StopReason.AT_OBJECT
-
-
 def test_an_obstacle_in_front_of_the_object_is_driven_round_not_taken_for_it():
     # A small orange 3 m ahead; something low on the floor 0.8 m ahead, in the laser's plane
     # and not in the picture. The laser stops the approach at it, where the orange's box is

@@ -127,21 +127,3 @@ def test_follow_path_fails_cleanly_when_no_route_is_left():
     follow, closest = _drive(robot, stack)
     assert follow.status == Status.FAILURE and "no route" in follow.feedback_message
     assert closest > 0.2
-
-
-def test_a_stop_is_at_the_map_where_the_returns_lie_on_its_walls_not_on_a_fruit_by_them():
-    from navigation.costmap import inflate
-    from navigation.obstacle_layer import stopped_at_the_map
-
-    costmap = inflate(_room_map())  # the east wall's inner face at x = 3.95
-    angles = np.radians(np.arange(-90, 91, dtype=np.float64))
-    at_wall = np.full(181, 5.0)
-    at_wall[80:101] = 0.2 / np.cos(angles[80:101])  # the wall's face, 0.2 m ahead
-    lidar = (3.75, 1.0, 0.0)
-    assert stopped_at_the_map(costmap.distance_m, costmap, lidar, at_wall, angles)
-    fruit = at_wall.copy()
-    fruit[85:96] = 0.12  # a fruit's front, 8 cm off the wall
-    fruit[80:101] = np.minimum(fruit[80:101], 0.12)
-    assert not stopped_at_the_map(costmap.distance_m, costmap, lidar, fruit, angles)
-    assert not stopped_at_the_map(costmap.distance_m, costmap, lidar, np.full(181, np.nan),
-                                  angles)
