@@ -111,6 +111,12 @@ class PlanPath(py_trees.behaviour.Behaviour):
         return Status.SUCCESS
 
 
+def _lidar_pose(pose: Any, forward_m: float) -> tuple[float, float, float]:
+    """The lidar's map-frame (x, y, yaw) from the robot's pose; it sits ``forward_m`` ahead."""
+    x, y, yaw = (float(v) for v in pose[:3])
+    return x + forward_m * math.cos(yaw), y + forward_m * math.sin(yaw), yaw
+
+
 class MarkObstacles(py_trees.behaviour.Behaviour):
     """Folds each scan into the planner's obstacle layer, on the pose estimate (every tick).
 
@@ -136,9 +142,7 @@ class MarkObstacles(py_trees.behaviour.Behaviour):
         scan = self.bb.get(keys.SCAN)
         if scan is None or not hasattr(planner, "observe"):
             return Status.SUCCESS
-        x, y, yaw = (float(v) for v in self.bb.get(keys.POSE)[:3])
-        lidar = (x + self.lidar_forward_m * math.cos(yaw),
-                 y + self.lidar_forward_m * math.sin(yaw), yaw)
+        lidar = _lidar_pose(self.bb.get(keys.POSE), self.lidar_forward_m)
         changed = planner.observe(lidar, scan.ranges_m, scan.angles_rad)
         self.feedback_message = (f"{planner.marked} cells marked" + (", changed" if changed
                                                                      else ""))
@@ -258,8 +262,7 @@ class FollowPath(_DrivingBehaviour):
             return 0
         angles, ranges = scan.angles_rad, scan.ranges_m
         near = (ranges < self.mark_within_m) & (np.abs(angles) <= self.mark_half_angle_rad)
-        x, y, yaw = (float(v) for v in pose[:3])
-        lx, ly = x + self.lidar_forward_m * math.cos(yaw), y + self.lidar_forward_m * math.sin(yaw)
+        lx, ly, yaw = _lidar_pose(pose, self.lidar_forward_m)
         points = np.stack([lx + ranges[near] * np.cos(yaw + angles[near]),
                            ly + ranges[near] * np.sin(yaw + angles[near])], axis=1)
         return int(planner.mark_obstacles(points))

@@ -243,12 +243,12 @@ class RotateScan(_DrivingBehaviour):
         self.last_yaw = yaw
         frame = self.bb.get(keys.CAMERA) if self.asked else None
         if frame is None and self.waiting:
-            # The frame asked for was lost: hold the turn and ask again, so that no stretch
-            # of the turn goes unseen (a camera that stays dark is the sensor guard's).
+            # The frame asked for was lost (Camera2BB keeps the request for the next tick):
+            # hold the turn until it comes, so that no stretch of the turn goes unseen (a
+            # camera that stays dark is the sensor guard's).
             self.lost_frames += 1
             self._drive(0.0, 0.0)
-            self.bb.set(keys.CAMERA_REQUEST, self.zoom)
-            self.feedback_message = f"frame lost ({self.lost_frames} so far), asking again"
+            self.feedback_message = f"frame lost ({self.lost_frames} so far), waiting for it"
             return Status.RUNNING
         self.waiting = False
         if frame is not None:
