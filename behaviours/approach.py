@@ -27,10 +27,12 @@ from behaviours.motion import TURN_TOLERANCE_RAD, turn_rate
 from behaviours.sensors import _DrivingBehaviour
 from behaviours.track import FollowedObject, TrackConfig
 from navigation.detour import DetourConfig, clearer_side, plan_detour
+from navigation.reach import ReachConfig
 from navigation.stall import StallConfig, StallMonitor
 from perception.geometry import BlockedTest, object_beyond_stop
 from perception.matcher import Match, MatchConfig
 from perception.proposals import Box
+from perception.support import CameraMount
 from sim_world.interface import Frame
 
 
@@ -56,6 +58,8 @@ class ApproachConfig:
         blocked: When a stop is at an obstacle, not the object.
         detour: The way round.
         stall: When the robot is stalled.
+        reach: When the object is in reach, and from where on a table (behaviours.reach).
+        mount: The camera's and the lidar's mounting (the robot's calibration).
     """
 
     align_px: float = 8.0
@@ -72,6 +76,8 @@ class ApproachConfig:
     blocked: BlockedTest = field(default_factory=BlockedTest)
     detour: DetourConfig = field(default_factory=DetourConfig)
     stall: StallConfig = field(default_factory=StallConfig)
+    reach: ReachConfig = field(default_factory=ReachConfig)
+    mount: CameraMount = field(default_factory=CameraMount)
 
     @property
     def match(self) -> MatchConfig:
@@ -166,12 +172,13 @@ class StartTrack(_Approaching):
     Blackboard variables:
         /search/match [r], /sensors/camera [r], /imagination/reference [r]
         /approach/track [w]: a new FollowedObject.
-        /approach/detour [w], /approach/stop [w]: cleared.
+        /approach/detour [w], /approach/stop [w], /approach/support [w], /approach/reach [w]:
+        cleared.
     """
 
     def __init__(self, config: ApproachConfig | None = None, name: str = "StartTrack") -> None:
         super().__init__(config, name)
-        for key in (keys.TRACK, keys.DETOUR, keys.STOP):
+        for key in (keys.TRACK, keys.DETOUR, keys.STOP, keys.SUPPORT, keys.REACH):
             self.bb.register_key(key, access=Access.WRITE)
             self.bb.set(key, None, overwrite=False)
 
@@ -191,8 +198,8 @@ class StartTrack(_Approaching):
         track = FollowedObject(self.bb.get(keys.REFERENCE), self.config.track)
         track.start(frame, box)
         self.bb.set(keys.TRACK, track)
-        self.bb.set(keys.DETOUR, None)
-        self.bb.set(keys.STOP, None)
+        for key in (keys.DETOUR, keys.STOP, keys.SUPPORT, keys.REACH):
+            self.bb.set(key, None)
         self.feedback_message = f"tracking {box.as_tuple()}"
         return Status.SUCCESS
 

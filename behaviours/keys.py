@@ -49,6 +49,8 @@ PLACE = "/search/place"               # SearchPlace | None: where it turns now
 TRACK = "/approach/track"             # behaviours.track.FollowedObject | None: the tracked object
 DETOUR = "/approach/detour"           # navigation.detour.DetourPlan | None: the way round
 STOP = "/approach/stop"               # behaviours.approach.Stop | None: where and why it stopped
+SUPPORT = "/approach/support"         # perception.support.OnSupport | None: the table it stands on
+REACH = "/approach/reach"             # navigation.reach.ReachPose | None: the side to reach it from
 
 # Outcome.
 OUTCOME = "/outcome"                  # Outcome | None

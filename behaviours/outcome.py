@@ -1,4 +1,4 @@
-"""The mission's outcome: ``fetched``, ``not_found`` or ``failed`` with a reason."""
+"""The mission's outcome (``fetched``, ``not_found``, ``out_of_reach``, ``failed``) and why."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ from typing import Any
 
 from behaviours import keys
 
-OUTCOMES = ("fetched", "not_found", "failed")
+OUTCOMES = ("fetched", "not_found", "out_of_reach", "failed")
 
 
 @dataclass(frozen=True)
@@ -15,7 +15,8 @@ class Outcome:
     """How the mission ended.
 
     Attributes:
-        kind: ``fetched``, ``not_found`` or ``failed``.
+        kind: ``fetched``, ``not_found``, ``out_of_reach`` (seen, and no side it can be
+            reached from) or ``failed``.
         reason: Why, in one line.
     """
 

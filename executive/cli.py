@@ -311,8 +311,8 @@ def _cmd_fetch(args: argparse.Namespace) -> int:
         console.print(f"the live view closed; see it again: imagine replay {out}")
     print(f"run folder: {out}")
     print(json.dumps(summary))
-    return {"fetched": EXIT_OK, "not_found": EXIT_NOT_FOUND}.get(summary["outcome"],
-                                                                 EXIT_FAILED)
+    return {"fetched": EXIT_OK, "not_found": EXIT_NOT_FOUND,
+            "out_of_reach": EXIT_NOT_FOUND}.get(summary["outcome"], EXIT_FAILED)
 
 
 def _fetch_input(args: argparse.Namespace) -> tuple[Any, Path]:

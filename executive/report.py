@@ -57,6 +57,7 @@ def load_rows(folder: Path) -> list[dict[str, Any]]:
             typed: dict[str, Any] = dict(row)
             typed["suite"] = suite_label(row["suite"], row.get("house"))
             typed["target_reached"] = _truthy(row["target_reached"])
+            typed["target_reachable"] = _truthy(row.get("target_reachable"))
             typed["expected_target"] = (None if row["expected_target"] in ("", "None")
                                         else int(row["expected_target"]))
             typed["chosen_object"] = (None if row["chosen_object"] in ("", "None")
@@ -71,14 +72,18 @@ def load_rows(folder: Path) -> list[dict[str, Any]]:
 def success(row: dict[str, Any]) -> bool:
     """The run did what its suite asks.
 
-    It fetched the right object, or reported it absent, or ended with the outcome its scenario
-    expects, with a reason that contains the expected words (a fault that must end it).
+    It fetched the right object, or reported it absent, or reported it ``out_of_reach``
+    where ground truth says no free pose reaches it (and the robot did not get there), or
+    ended with the outcome its scenario expects, with a reason that contains the expected
+    words (a fault that must end it).
     """
     if row.get("expected_outcome") not in (None, "", "None"):
         return bool(row["outcome"] == row["expected_outcome"]
                     and str(row.get("expected_reason") or "") in str(row["reason"]))
     if row["expected_target"] is None:
         return bool(row["outcome"] == "not_found")
+    if row.get("target_reachable") is False and not row["target_reached"]:
+        return bool(row["outcome"] == "out_of_reach")
     return bool(row["outcome"] == "fetched" and row["target_reached"])
 
 
@@ -244,8 +249,9 @@ def _success_lines(rows: list[dict[str, Any]], detectors: list[str],
              f"{len(rows)} runs: {len(scenarios)} scenarios of {', '.join(suites)}, "
              f"{seeds:g} seeds each; detectors: {', '.join(detectors)}.",
              "", "## Success per suite", "",
-             "Standard and disambiguation: fetched and stopped at the commanded fruit; absent: "
-             "`not_found`.", "",
+             "Right: fetched and stopped at the commanded fruit; `out_of_reach` where no free "
+             "pose has it in reach (ground truth); absent: `not_found`; or the outcome the "
+             "scenario expects (a fault that must end it).", "",
              "| suite | " + " | ".join(detectors) + " |",
              "| --- |" + " --- |" * len(detectors)]
     for s in suites:
@@ -259,9 +265,12 @@ def _success_lines(rows: list[dict[str, Any]], detectors: list[str],
               "not in reach (ground truth; its goal is zero). SPL: success weighted by the "
               "shortest path over the driven one (Anderson et al. 2018), mean over the runs "
               "where a fetch was possible. Collisions: separate contacts of the robot with "
-              "walls, furniture or obstacles.", "",
-              "| suite | detector | false fetch rate | SPL | collisions, median (max) |",
-              "| --- | --- | --- | --- | --- |"]
+              "walls, furniture or obstacles. Reachable reached: of the runs whose commanded "
+              "fruit some free pose has in reach, those that reached it; out of reach, right: "
+              "of the runs where none has, those that said `out_of_reach`.", "",
+              "| suite | detector | false fetch rate | SPL | collisions, median (max) | "
+              "reachable reached | out of reach, right |",
+              "| --- | --- | --- | --- | --- | --- | --- |"]
     for s in suites:
         for d in detectors:
             sel = [r for r in rows if r["detector"] == d and r["suite"] == s]
@@ -270,9 +279,19 @@ def _success_lines(rows: list[dict[str, Any]], detectors: list[str],
             h = honesty(sel)
             lines.append(f"| {s} | {d} | {_fmt(h['false_fetch_rate'])} | {_fmt(h['spl'])} | "
                          + ("-" if h["collisions_median"] is None else
-                            f"{h['collisions_median']:g} ({h['collisions_max']:g})") + " |")
+                            f"{h['collisions_median']:g} ({h['collisions_max']:g})") + " | "
+                         + _share([r for r in sel if r.get("target_reachable") is True],
+                                  lambda r: bool(r["target_reached"])) + " | "
+                         + _share([r for r in sel if r.get("target_reachable") is False],
+                                  lambda r: r["outcome"] == "out_of_reach") + " |")
     lines.append("")
     return lines
+
+
+def _share(rows: list[dict[str, Any]], right: Any) -> str:
+    """``k/n (p %)`` of the rows that are right, or ``-`` for none."""
+    k = sum(1 for r in rows if right(r))
+    return f"{k}/{len(rows)} ({100 * k / len(rows):.0f} %)" if rows else "-"
 
 
 def _fmt(value: float | None) -> str:

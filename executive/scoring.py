@@ -74,7 +74,11 @@ def shortest_reach_m(world: World, target: int) -> float | None:
 
 
 def path_efficiency(world: World, summary: dict[str, Any]) -> dict[str, Any]:
-    """``path_length_m``, ``collisions`` and ``spl`` for a run's summary (DESIGN.md).
+    """``path_length_m``, ``collisions``, ``spl`` and ``target_reachable`` for a summary.
+
+    ``target_reachable``: whether any free pose has the commanded fruit in reach (None where
+    no fruit is commanded or the scenario must end otherwise); ``out_of_reach`` is right only
+    where it is False (DESIGN.md, "Precise meanings").
 
     SPL (Anderson et al. 2018): success x shortest / max(driven, shortest), where success is
     fetching the commanded fruit; None where no success of that kind is possible (no fruit
@@ -89,5 +93,8 @@ def path_efficiency(world: World, summary: dict[str, Any]) -> dict[str, Any]:
     if shortest is not None:
         won = summary["outcome"] == "fetched" and bool(summary["target_reached"])
         spl = round(won * shortest / max(driven, shortest, 1e-9), 4)
+    reachable = (shortest is not None if expected is not None and expected >= 0
+                 and world.scenario.expect_outcome is None else None)
     return {"path_length_m": round(driven, 3), "collisions": world.collisions,
-            "shortest_path_m": None if shortest is None else round(shortest, 3), "spl": spl}
+            "shortest_path_m": None if shortest is None else round(shortest, 3), "spl": spl,
+            "target_reachable": reachable}

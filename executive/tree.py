@@ -11,11 +11,13 @@ Executive (Parallel: succeeds when FetchAndReport does)
     │   │       ├── Understand: Transcribe, ParseCommand, Imagine
     │   │       ├── GoToRoom: Retry(Timeout(SampleGoal, PlanPath, FollowPath))
     │   │       ├── FindAndReach: Retry, once more if the approach loses the object
-    │   │       │   └── Attempt: StillLooking, Search, Timeout(AlignAndApproach)
+    │   │       │   └── Attempt: StillLooking, Search, Timeout(AlignAndApproach), ReachIt
     │   │       │       Search: PlanSearch, CornerTour (Repeat: NextPlace, GoToPlace,
     │   │       │               Turn: RotateScan, RotateScan x2), Found or NotFound
     │   │       │       AlignAndApproach: StartTrack, Reach (Selector: FollowBox,
     │   │       │               DriveRound: the detour's legs, LookForObject, FollowBox again)
+    │   │       │       ReachIt (Selector): InReach, ReachOnSupport (PlanReach, GoToSide,
+    │   │       │               FaceStop, DriveIn, FaceObjectOnTable, InReachNow)
     │   │       └── Fetched
     │   └── Conclude (records why the steps failed)
     └── Report
@@ -53,12 +55,14 @@ from behaviours.navigate import (
     SampleGoal,
 )
 from behaviours.outcome import Outcome
+from behaviours.reach import AtApproach, CheckReach, PlanReach
 from behaviours.report import Conclude, Declare, Report, SensorGuard, SimTimeout
 from behaviours.search import NextPlace, PlanSearch, RotateScan, StayHere
 from behaviours.sensors import Camera2BB, Localise, Odometry2BB, Scan2BB, SensorHealth
 from executive.detectors import DETECTORS
 from perception.magnify import MAGNIFY_ZOOM
 from perception.matcher import MatchConfig
+from perception.support import Support
 from sim_world.house import HouseLayout
 
 IMAGINE_POOL = 32
@@ -195,7 +199,7 @@ def search(layout: HouseLayout, config: TreeConfig) -> py_trees.behaviour.Behavi
         py_trees.composites.Selector("Found", memory=True, children=[matched, not_found])])
 
 
-def _detour(name: str) -> Any:
+def _attr(name: str) -> Any:
     return lambda plan: getattr(plan, name)
 
 
@@ -210,17 +214,41 @@ def align_and_approach(config: ApproachConfig) -> py_trees.behaviour.Behaviour:
     c, d = config, keys.DETOUR
     drive_round = py_trees.composites.Sequence("DriveRound", memory=True, children=[
         DetourPlanned(),
-        BackUp("BackUp", d, _detour("back_m"), c.speed_mps),
-        TurnTo("TurnOut", d, _detour("out_heading_rad"), c.turn_radps),
-        DriveOnHeading("DriveOut", d, _detour("out_m"), c.speed_mps, c.detour.clear_m),
-        TurnTo("TurnBack", d, _detour("heading_rad"), c.turn_radps),
-        DriveOnHeading("DrivePast", d, _detour("past_m"), c.speed_mps, c.detour.clear_m),
-        TurnTo("FaceObject", d, _detour("face_xy_m"), c.turn_radps),
+        BackUp("BackUp", d, _attr("back_m"), c.speed_mps),
+        TurnTo("TurnOut", d, _attr("out_heading_rad"), c.turn_radps),
+        DriveOnHeading("DriveOut", d, _attr("out_m"), c.speed_mps, c.detour.clear_m),
+        TurnTo("TurnBack", d, _attr("heading_rad"), c.turn_radps),
+        DriveOnHeading("DrivePast", d, _attr("past_m"), c.speed_mps, c.detour.clear_m),
+        TurnTo("FaceObject", d, _attr("face_xy_m"), c.turn_radps),
         LookForObject(config), follow(" again", False)])
     reach = py_trees.composites.Selector("Reach", memory=True, children=[
         follow("", True), drive_round])
     return py_trees.composites.Sequence("AlignAndApproach", memory=True, children=[
         StartTrack(config), reach])
+
+
+def supports_of(layout: HouseLayout) -> list[Support]:
+    """The map's tables, as the reach checks take them."""
+    return [Support(f.name, (f.footprint.x_min_m, f.footprint.y_min_m, f.footprint.x_max_m,
+                             f.footprint.y_max_m), f.height_m)
+            for f in layout.furniture if f.is_support]
+
+
+def reach_it(layout: HouseLayout, config: TreeConfig) -> py_trees.behaviour.Behaviour:
+    """In reach where the approach stopped; or round the table to its nearest free side."""
+    c, r, supports = config.approach, keys.REACH, supports_of(layout)
+    get_there = py_trees.composites.Selector("Get to the side", memory=True, children=[
+        AtApproach(), go_to("GoToSide", lambda bb: bb.get(r).approach_xy, config,
+                            c.reach.approach_radius_m, reads=(r,))])
+    round_table = py_trees.composites.Sequence("ReachOnSupport", memory=True, children=[
+        PlanReach(c.reach), get_there,
+        TurnTo("FaceStop", r, _attr("stop_xy"), c.turn_radps, in_map=True),
+        DriveOnHeading("DriveIn", r, _attr("stop_xy"), c.speed_mps / 2, c.reach.stop_laser_m,
+                       in_map=True, limit_m=c.reach.drive_in_limit_m),
+        TurnTo("FaceObjectOnTable", keys.SUPPORT, lambda on: on.xy, c.turn_radps, in_map=True),
+        CheckReach(supports, c, declare=True, name="InReachNow")])
+    return py_trees.composites.Selector("ReachIt", memory=True, children=[
+        CheckReach(supports, c), round_table])
 
 
 def find_and_reach(layout: HouseLayout, config: TreeConfig) -> py_trees.behaviour.Behaviour:
@@ -234,7 +262,7 @@ def find_and_reach(layout: HouseLayout, config: TreeConfig) -> py_trees.behaviou
     approach = SimTimeout(align_and_approach(config.approach), config.approach_limit_s,
                           name="Timeout AlignAndApproach")
     attempt = py_trees.composites.Sequence("Attempt", memory=True, children=[
-        still_looking, search(layout, config), approach])
+        still_looking, search(layout, config), approach, reach_it(layout, config)])
     return py_trees.decorators.Retry("FindAndReach", attempt, num_failures=2)
 
 

@@ -53,7 +53,7 @@ from sim_world.house import DEFAULT_HOUSE, Furniture, HouseLayout, Room
 from sim_world.toml_reader import TomlReader, read_toml
 
 ROBOT_RADIUS_M = 0.2
-OUTCOMES = ("fetched", "not_found", "failed")
+OUTCOMES = ("fetched", "not_found", "out_of_reach", "failed")
 SUPPORTS = ("floor", "table")
 _WALL_MARGIN_M = 0.12  # fruit centre to wall centre line, at least
 _STOP_CLEARANCE_M = (1.0, 0.6, 1.2)

@@ -613,7 +613,8 @@ def test_the_tree_has_every_phase_once():
                  "SampleGoal GoToRoom", "PlanPath GoToRoom", "FollowPath GoToRoom",
                  "PlanSearch", "NextPlace", "RotateScan", "RotateScan x2", "CornerTour",
                  "AlignAndApproach", "StartTrack", "AlignOnBox", "DriveToBox", "LastStretch",
-                 "DriveRound", "BackUp", "TurnOut", "DriveOut", "LookForObject", "Report"):
+                 "DriveRound", "BackUp", "TurnOut", "DriveOut", "LookForObject", "InReach",
+                 "PlanReach", "GoToSide", "DriveIn", "InReachNow", "Report"):
         assert names.count(name) == 1, name
     assert len(names) == len(set(names))  # events and snapshots name each node unambiguously
     scans = [b for b in root.iterate() if isinstance(b, RotateScan)]

@@ -33,7 +33,7 @@ from tests.evaluation_jobs import behave
 
 
 def test_the_shipped_suites_resolve_and_plan():
-    assert shipped_suites() == ["absent", "disambiguation", "faults", "standard"]
+    assert shipped_suites() == ["absent", "disambiguation", "faults", "furniture", "standard"]
     files = resolve(["standard", "absent"])
     assert {s for s, _ in files} == {"standard", "absent"} and len(files) == 8
     runs = plan(["disambiguation"], seeds=2, detectors=("imagination", "closed-set"),
@@ -264,3 +264,14 @@ def test_a_small_suite_is_evaluated_end_to_end(tmp_path, backend):
     probes = [json.loads(line) for line in (out / "probe.jsonl").open()]
     assert len(probes) == len(rows) and all(p["boxes"] for p in probes)
     assert "## Detection (the paper's Table 3)" in (out / "report.md").read_text()
+
+
+def test_out_of_reach_is_right_only_where_no_free_pose_reaches_the_fruit():
+    unreachable = {"target_reachable": False}
+    rows = [_row("furniture", 0, "out_of_reach", False, None, **unreachable),   # right
+            _row("furniture", 0, "fetched", False, None, **unreachable),        # false fetch
+            _row("furniture", 0, "fetched", True, 0, **unreachable),  # got nearer than ruled
+            _row("furniture", 0, "out_of_reach", False, None, target_reachable=True),
+            _row("furniture", 0, "fetched", True, 0, target_reachable=True)]
+    assert [success(r) for r in rows] == [True, False, True, False, True]
+    assert [false_fetch(r) for r in rows] == [False, True, False, False, False]

@@ -1,0 +1,179 @@
+"""Whether a seen object stands on furniture, and where on it: the camera's rays and the map.
+
+The lidar cuts the world a few centimetres above the floor, so for a fruit on a table it reads
+the table's pedestal, not the fruit; the camera, on a mast above table height, sees the fruit
+on the top. Two facts then say the fruit is on the table. The box's lowest row lies above the
+floor line at the laser's range: a thing standing on the floor where the laser stopped would
+reach down to that row. And the ray through the box's centre meets the plane of a table's top
+(raised by a fruit's half height) inside that table's outline, the outline the map holds, with
+the laser's return at that table. Where it meets the plane is the object's place; it is
+precise to a centimetre or two close up and coarse far off, where the ray grazes the plane.
+Plain numbers in and out: the caller gives the camera's mount, the pose and the map's tables.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from perception.proposals import Box
+
+
+@dataclass(frozen=True)
+class CameraMount:
+    """Where the camera sits on the robot (the robot's calibration, as in its URDF).
+
+    Attributes:
+        forward_m: Ahead of the robot's centre.
+        height_m: Above the floor.
+        pitch_rad: Tilt down from the horizontal.
+        lidar_forward_m: Where the lidar sits ahead of the robot's centre.
+    """
+
+    forward_m: float = 0.13
+    height_m: float = 0.9
+    pitch_rad: float = 0.576
+    lidar_forward_m: float = 0.17
+
+
+@dataclass(frozen=True)
+class Intrinsics:
+    """A frame's pinhole camera, in pixels."""
+
+    fx_px: float
+    fy_px: float
+    cx_px: float
+    cy_px: float
+
+
+@dataclass(frozen=True)
+class Support:
+    """A piece of furniture fruit may stand on, as the map holds it.
+
+    Attributes:
+        name: Its name in the map.
+        bounds: Outline (x_min, y_min, x_max, y_max), metres.
+        height_m: Height of its top.
+    """
+
+    name: str
+    bounds: tuple[float, float, float, float]
+    height_m: float
+
+    def gap_m(self, x: float, y: float) -> float:
+        """Distance from a point to the outline (0 inside)."""
+        x0, y0, x1, y1 = self.bounds
+        return math.hypot(max(x0 - x, 0.0, x - x1), max(y0 - y, 0.0, y - y1))
+
+
+@dataclass(frozen=True)
+class OnSupport:
+    """An object found standing on a support: which one and where (map frame, metres)."""
+
+    support: Support
+    xy: tuple[float, float]
+
+
+@dataclass(frozen=True)
+class SupportTest:
+    """Settings of :func:`locate_on_support`.
+
+    Attributes:
+        floor_line_px: The box's lowest row must lie this far above the floor line at the
+            laser's range (a fruit on the floor there reaches it, less the box's dilation).
+        centre_above_m: The box centre's ray meets the plane this far above the top (about
+            a fruit's half height).
+        on_margin_m: The meeting point may lie this far outside the outline (the pose's and
+            the ray's error), and is then drawn inside it.
+        laser_margin_m: The laser's return in the box's bearing lies within this of the
+            support's outline (the pedestal stands a few centimetres inside the top).
+    """
+
+    floor_line_px: float = 4.0
+    centre_above_m: float = 0.04
+    on_margin_m: float = 0.25
+    laser_margin_m: float = 0.15
+
+
+def pixel_ray(u_px: float, v_px: float, k: Intrinsics, mount: CameraMount,
+              pose: tuple[float, float, float]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """The map-frame ray (origin, unit direction) through a pixel of a frame taken at ``pose``."""
+    x, y, yaw = pose
+    c, s, p = math.cos(yaw), math.sin(yaw), mount.pitch_rad
+    forward = np.array([math.cos(p) * c, math.cos(p) * s, -math.sin(p)])
+    right = np.array([s, -c, 0.0])
+    down = np.array([-math.sin(p) * c, -math.sin(p) * s, -math.cos(p)])
+    d = forward + right * ((u_px - k.cx_px) / k.fx_px) + down * ((v_px - k.cy_px) / k.fy_px)
+    origin = np.array([x + mount.forward_m * c, y + mount.forward_m * s, mount.height_m])
+    return origin, d / np.linalg.norm(d)
+
+
+def at_height(origin: NDArray[np.float64], direction: NDArray[np.float64], z_m: float
+              ) -> tuple[float, float] | None:
+    """Where the ray crosses the plane ``z = z_m`` ahead of its origin (None if it does not)."""
+    if direction[2] >= -1e-6 or origin[2] <= z_m:
+        return None
+    t = (z_m - origin[2]) / direction[2]
+    return float(origin[0] + t * direction[0]), float(origin[1] + t * direction[1])
+
+
+def floor_row(range_m: float, bearing_rad: float, k: Intrinsics, mount: CameraMount) -> float:
+    """The image row of the floor under the laser's return at ``range_m`` in ``bearing_rad``."""
+    ahead = mount.lidar_forward_m + range_m * math.cos(bearing_rad) - mount.forward_m
+    p = mount.pitch_rad
+    # The point's depth along the optical axis and its drop below it; a pinhole camera's
+    # row does not depend on the sideways offset.
+    depth = ahead * math.cos(p) + mount.height_m * math.sin(p)
+    below = -ahead * math.sin(p) + mount.height_m * math.cos(p)
+    return k.cy_px + k.fy_px * below / max(depth, 1e-6)
+
+
+def locate_on_support(box: Box, k: Intrinsics, mount: CameraMount,
+                      pose: tuple[float, float, float], laser_range_m: float | None,
+                      supports: Sequence[Support], test: SupportTest | None = None
+                      ) -> OnSupport | None:
+    """The support a box's object stands on and its place there; None on the floor.
+
+    Args:
+        box: The object's box in a frame taken at ``pose`` (zoom-1 or not: ``k`` says).
+        k: That frame's camera.
+        mount: The camera's and the lidar's mounting.
+        pose: The robot's map-frame (x, y, yaw) for that frame.
+        laser_range_m: The lidar's nearest return within the box's bearings (None: unknown).
+        supports: The map's tables.
+        test: Settings.
+
+    Returns:
+        The nearest support whose top plane the box centre's ray meets inside (or within
+        ``on_margin_m`` of) its outline, with the point drawn inside the outline; None when
+        the box reaches down to the floor line or no support fits.
+    """
+    test = test or SupportTest()
+    u, v = box.x + 0.5 * box.w, box.y + 0.5 * box.h
+    bearing = math.atan2(k.cx_px - u, k.fx_px)
+    if laser_range_m is not None and math.isfinite(laser_range_m):
+        if box.y + box.h >= floor_row(laser_range_m, bearing, k, mount) - test.floor_line_px:
+            return None
+        x, y, yaw = pose
+        ahead = mount.lidar_forward_m
+        hit = (x + ahead * math.cos(yaw) + laser_range_m * math.cos(yaw + bearing),
+               y + ahead * math.sin(yaw) + laser_range_m * math.sin(yaw + bearing))
+    else:
+        hit = None
+    origin, direction = pixel_ray(u, v, k, mount, pose)
+    found: list[tuple[float, OnSupport]] = []
+    for s in supports:
+        xy = at_height(origin, direction, s.height_m + test.centre_above_m)
+        if xy is None or s.gap_m(*xy) > test.on_margin_m:
+            continue
+        if hit is not None and s.gap_m(*hit) > test.laser_margin_m:
+            continue
+        x0, y0, x1, y1 = s.bounds
+        inside = (min(max(xy[0], x0), x1), min(max(xy[1], y0), y1))
+        found.append((math.dist(inside, (float(origin[0]), float(origin[1]))),
+                      OnSupport(s, inside)))
+    return min(found, key=lambda f: f[0])[1] if found else None
