@@ -3,7 +3,8 @@
 CheckReach judges by the robot's own sensors (perception.support): an object whose box
 reaches down to the floor at the laser's stop is on the floor and in reach (the laser stopped
 the safe distance from it); one on a table is where the ray through its box meets the top,
-and in reach only within ``reach_m`` and ahead (navigation.reach.in_reach). PlanReach picks
+and in reach only within ``reach_m`` and ahead (navigation.reach.in_reach); one beyond what the
+laser stopped at is not in reach. PlanReach picks
 the table's side nearest the object that the map leaves free (navigation.reach.reach_poses)
 or, with none, ends the mission as ``out_of_reach`` with the distance in the reason. The
 subtree (``executive.tree.reach_it``) then drives there, in, faces the object and checks
@@ -27,7 +28,7 @@ from navigation.costmap import LETHAL, CostMap
 from navigation.reach import Occupied, ReachConfig, in_reach, nearest_side_m, reach_poses
 from perception.geometry import box_extent
 from perception.proposals import Box
-from perception.support import Intrinsics, OnSupport, Support, locate_on_support
+from perception.support import Intrinsics, OnSupport, Place, Placement, Support, place_object
 from sim_world.interface import Frame
 
 
@@ -39,8 +40,11 @@ def _pose(bb: py_trees.blackboard.Client) -> tuple[float, float, float]:
 class CheckReach(_Approaching):
     """SUCCESS where the object is in reach by the robot's own estimate, else FAILURE.
 
-    Where the object's box is not in this frame (lost close up), the place found before
-    (``/approach/support``) decides, else the track's last box.
+    Placed by :func:`perception.support.place_object` on this frame's box: on the floor, the
+    laser's stop is in reach; on a table, the object's point must be in reach; beyond what
+    the laser stopped at (on the floor behind a table), it is not. Where the box is not in
+    this frame (lost close up), the place found before (``/approach/support``) decides, or,
+    with none, the laser's stop.
 
     A place found again that lies further than ``moved_m`` from the one found before is of
     another fruit on the same table: the place found before stands.
@@ -77,14 +81,18 @@ class CheckReach(_Approaching):
         scan, pose = self.bb.get(keys.SCAN), _pose(self.bb)
         box = self.track.follow(frame, scan) or self.track.refind(frame, scan)
         before: OnSupport | None = self.bb.get(keys.SUPPORT)
-        where = before
-        if box is not None or before is None:
-            box = box or self.track.box
-            where = None if box is None else self._locate(box, frame, pose)
+        if box is not None:
+            seen = self._place(box, frame, pose)
+            if seen.place is Place.BEYOND:
+                self.feedback_message = "beyond what the laser stopped at: not in reach"
+                return Status.FAILURE
+            where = seen.on
             if before is not None and (where is None or math.dist(where.xy, before.xy)
                                        > self.moved_m):
                 where = before
-            self.bb.set(keys.SUPPORT, where)
+        else:
+            where = before  # not in view: where it was placed before, or the laser's stop
+        self.bb.set(keys.SUPPORT, where)
         if where is None:
             self.feedback_message = "on the floor, at the laser's stop: in reach"
             return Status.SUCCESS
@@ -98,13 +106,12 @@ class CheckReach(_Approaching):
                                     f", {d:.2f} m from the robot (reach {self.reach.reach_m} m)"))
         return Status.FAILURE
 
-    def _locate(self, box: Box, frame: Frame, pose: tuple[float, float, float]
-                ) -> OnSupport | None:
+    def _place(self, box: Box, frame: Frame, pose: tuple[float, float, float]) -> Placement:
         k, scan = frame.intrinsics, self.bb.get(keys.SCAN)
         extent = box_extent(box, k.fx_px, k.fy_px, k.cx_px, scan.angles_rad, scan.ranges_m)
-        return locate_on_support(box, Intrinsics(k.fx_px, k.fy_px, k.cx_px, k.cy_px),
-                                 self.mount, pose, None if extent is None else extent.range_m,
-                                 self.supports)
+        return place_object(box, Intrinsics(k.fx_px, k.fy_px, k.cx_px, k.cy_px), self.mount,
+                            pose, None if extent is None else extent.range_m, self.supports,
+                            k.height_px)
 
 
 def occupied_in(costmap: CostMap) -> Occupied:

@@ -2,17 +2,20 @@
 
 The lidar cuts the world a few centimetres above the floor, so for a fruit on a table it reads
 the table's pedestal, not the fruit; the camera, on a mast above table height, sees the fruit
-on the top. Two facts then say the fruit is on the table. The box's lowest row lies above the
-floor line at the laser's range: a thing standing on the floor where the laser stopped would
-reach down to that row. And the ray through the box's centre meets the plane of a table's top
-(raised by a fruit's half height) inside that table's outline, the outline the map holds, with
-the laser's return at that table. Where it meets the plane is the object's place; it is
-precise to a centimetre or two close up and coarse far off, where the ray grazes the plane.
+on the top. Two facts then say the fruit is on the table. The ray through the box's lowest row
+meets the floor well beyond the laser's return: a thing standing on the floor where the laser
+stopped would reach down nearer. And the ray through the box's centre meets the plane of a
+table's top (raised by a fruit's half height) inside that table's outline, the outline the map
+holds, with the laser's return at that table. Where it meets the plane is the object's place;
+it is precise to a centimetre or two close up and coarse far off, where the ray grazes the
+plane. Neither on the floor there nor on a table, the object stands beyond what the laser
+stopped at (a fruit on the floor behind a table).
 Plain numbers in and out: the caller gives the camera's mount, the pose and the map's tables.
 """
 
 from __future__ import annotations
 
+import enum
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -83,20 +86,25 @@ class SupportTest:
     """Settings of :func:`locate_on_support`.
 
     Attributes:
-        floor_line_px: The box's lowest row must lie this far above the floor line at the
-            laser's range (a fruit on the floor there reaches it, less the box's dilation).
+        floor_excess_m: On the floor where the ray through the box's lowest row meets the
+            floor no further than this beyond the laser's return.
+        cut_px: A box whose lowest row is within this of the frame's lower edge is cut by it.
         centre_above_m: The box centre's ray meets the plane this far above the top (about
             a fruit's half height).
         on_margin_m: The meeting point may lie this far outside the outline (the pose's and
             the ray's error), and is then drawn inside it.
         laser_margin_m: The laser's return in the box's bearing lies within this of the
             support's outline (the pedestal stands a few centimetres inside the top).
+        edge_margin_m: The ray through the box's lowest row meets the top within this of
+            the outline.
     """
 
-    floor_line_px: float = 4.0
+    floor_excess_m: float = 0.2
+    cut_px: float = 2.0
     centre_above_m: float = 0.04
     on_margin_m: float = 0.25
     laser_margin_m: float = 0.15
+    edge_margin_m: float = 0.05
 
 
 def pixel_ray(u_px: float, v_px: float, k: Intrinsics, mount: CameraMount,
@@ -121,22 +129,44 @@ def at_height(origin: NDArray[np.float64], direction: NDArray[np.float64], z_m: 
     return float(origin[0] + t * direction[0]), float(origin[1] + t * direction[1])
 
 
-def floor_row(range_m: float, bearing_rad: float, k: Intrinsics, mount: CameraMount) -> float:
-    """The image row of the floor under the laser's return at ``range_m`` in ``bearing_rad``."""
-    ahead = mount.lidar_forward_m + range_m * math.cos(bearing_rad) - mount.forward_m
-    p = mount.pitch_rad
-    # The point's depth along the optical axis and its drop below it; a pinhole camera's
-    # row does not depend on the sideways offset.
-    depth = ahead * math.cos(p) + mount.height_m * math.sin(p)
-    below = -ahead * math.sin(p) + mount.height_m * math.cos(p)
-    return k.cy_px + k.fy_px * below / max(depth, 1e-6)
+class Place(enum.Enum):
+    """Where a seen object stands, as far as the camera and the laser tell."""
+
+    FLOOR = "on the floor, where the laser stopped"
+    SUPPORT = "on a table"
+    BEYOND = "beyond what the laser stopped at"
 
 
-def locate_on_support(box: Box, k: Intrinsics, mount: CameraMount,
-                      pose: tuple[float, float, float], laser_range_m: float | None,
-                      supports: Sequence[Support], test: SupportTest | None = None
-                      ) -> OnSupport | None:
-    """The support a box's object stands on and its place there; None on the floor.
+@dataclass(frozen=True)
+class Placement:
+    """A :class:`Place`, and for ``SUPPORT`` the table and the object's point on it."""
+
+    place: Place
+    on: OnSupport | None = None
+
+
+def _laser_point(pose: tuple[float, float, float], range_m: float, bearing_rad: float,
+                 mount: CameraMount) -> tuple[float, float]:
+    """The map-frame point of a laser return."""
+    x, y, yaw = pose
+    ahead = mount.lidar_forward_m
+    return (x + ahead * math.cos(yaw) + range_m * math.cos(yaw + bearing_rad),
+            y + ahead * math.sin(yaw) + range_m * math.sin(yaw + bearing_rad))
+
+
+def place_object(box: Box, k: Intrinsics, mount: CameraMount, pose: tuple[float, float, float],
+                 laser_range_m: float | None, supports: Sequence[Support],
+                 frame_height_px: int, test: SupportTest | None = None) -> Placement:
+    """Where a box's object stands: on the floor where the laser stopped, on a table, beyond.
+
+    On the floor: the ray through the box's lowest row meets the floor within
+    ``floor_excess_m`` beyond the laser's return (a fruit's near side stops the laser, its
+    silhouette's lowest point is under its centre), or the box is cut by the frame's lower
+    edge (its lowest row is not seen), or there is no laser range. Otherwise on the nearest
+    table whose top the centre's ray meets inside (or within ``on_margin_m`` of) its outline,
+    with the lowest row's ray meeting the top within ``edge_margin_m`` of the outline (a
+    fruit on the floor behind a table shows above the top's far edge) and the laser's return
+    at the table; else beyond.
 
     Args:
         box: The object's box in a frame taken at ``pose`` (zoom-1 or not: ``k`` says).
@@ -145,35 +175,32 @@ def locate_on_support(box: Box, k: Intrinsics, mount: CameraMount,
         pose: The robot's map-frame (x, y, yaw) for that frame.
         laser_range_m: The lidar's nearest return within the box's bearings (None: unknown).
         supports: The map's tables.
+        frame_height_px: The frame's height.
         test: Settings.
-
-    Returns:
-        The nearest support whose top plane the box centre's ray meets inside (or within
-        ``on_margin_m`` of) its outline, with the point drawn inside the outline; None when
-        the box reaches down to the floor line or no support fits.
     """
     test = test or SupportTest()
-    u, v = box.x + 0.5 * box.w, box.y + 0.5 * box.h
+    u, bottom = box.x + 0.5 * box.w, float(box.y + box.h)
     bearing = math.atan2(k.cx_px - u, k.fx_px)
-    if laser_range_m is not None and math.isfinite(laser_range_m):
-        if box.y + box.h >= floor_row(laser_range_m, bearing, k, mount) - test.floor_line_px:
-            return None
-        x, y, yaw = pose
-        ahead = mount.lidar_forward_m
-        hit = (x + ahead * math.cos(yaw) + laser_range_m * math.cos(yaw + bearing),
-               y + ahead * math.sin(yaw) + laser_range_m * math.sin(yaw + bearing))
-    else:
-        hit = None
-    origin, direction = pixel_ray(u, v, k, mount, pose)
+    if (laser_range_m is None or not math.isfinite(laser_range_m)
+            or bottom >= frame_height_px - test.cut_px):
+        return Placement(Place.FLOOR)
+    origin, low = pixel_ray(u, bottom, k, mount, pose)
+    floor = at_height(origin, low, 0.0)
+    hit = _laser_point(pose, laser_range_m, bearing, mount)
+    eye = (float(origin[0]), float(origin[1]))
+    if floor is not None and math.dist(floor, eye) - math.dist(hit, eye) <= test.floor_excess_m:
+        return Placement(Place.FLOOR)
+    _, centre = pixel_ray(u, box.y + 0.5 * box.h, k, mount, pose)
     found: list[tuple[float, OnSupport]] = []
     for s in supports:
-        xy = at_height(origin, direction, s.height_m + test.centre_above_m)
-        if xy is None or s.gap_m(*xy) > test.on_margin_m:
-            continue
-        if hit is not None and s.gap_m(*hit) > test.laser_margin_m:
+        xy = at_height(origin, centre, s.height_m + test.centre_above_m)
+        foot = at_height(origin, low, s.height_m)
+        if (xy is None or s.gap_m(*xy) > test.on_margin_m or foot is None
+                or s.gap_m(*foot) > test.edge_margin_m or s.gap_m(*hit) > test.laser_margin_m):
             continue
         x0, y0, x1, y1 = s.bounds
         inside = (min(max(xy[0], x0), x1), min(max(xy[1], y0), y1))
-        found.append((math.dist(inside, (float(origin[0]), float(origin[1]))),
-                      OnSupport(s, inside)))
-    return min(found, key=lambda f: f[0])[1] if found else None
+        found.append((math.dist(inside, eye), OnSupport(s, inside)))
+    if not found:
+        return Placement(Place.BEYOND)
+    return Placement(Place.SUPPORT, min(found, key=lambda f: f[0])[1])

@@ -15,14 +15,7 @@ from navigation.costmap import inflate
 from navigation.occupancy_grid import OccupancyGrid
 from navigation.reach import ReachConfig, in_reach, nearest_side_m, reach_poses
 from perception.proposals import Box
-from perception.support import (
-    CameraMount,
-    Intrinsics,
-    Support,
-    floor_row,
-    locate_on_support,
-    pixel_ray,
-)
+from perception.support import CameraMount, Intrinsics, Place, Support, pixel_ray, place_object
 from sim_world.interface import CameraIntrinsics, Frame, LaserScan, Odometry
 from tests.fakes import FakeRobot
 
@@ -67,31 +60,43 @@ def test_a_pixels_ray_passes_through_the_point_it_was_projected_from():
     assert origin + t * direction == pytest.approx(point, abs=1e-6)
 
 
+def _place(box, pose, laser_m, supports=(LOW, TABLE)):
+    return place_object(box, K, MOUNT, pose, laser_m, supports, 240)
+
+
 def test_a_fruit_on_a_table_is_placed_on_its_top_within_a_few_centimetres():
     pose = (0.0, 0.0, 0.0)
     fruit = (2.2, 0.3, TABLE.height_m + 0.04)
-    box = fruit_box(fruit, pose)
     # The laser, under the top, stops at the table's pedestal.
-    found = locate_on_support(box, K, MOUNT, pose, laser_range_to(2.03, pose), [LOW, TABLE])
-    assert found is not None and found.support is TABLE
-    assert found.xy == pytest.approx(fruit[:2], abs=0.06)
+    seen = _place(fruit_box(fruit, pose), pose, laser_range_to(2.03, pose))
+    assert seen.place is Place.SUPPORT and seen.on.support is TABLE
+    assert seen.on.xy == pytest.approx(fruit[:2], abs=0.06)
 
 
-def test_a_fruit_on_the_floor_reaches_the_floor_line_and_is_on_no_table():
+def test_a_fruit_on_the_floor_where_the_laser_stopped_is_on_the_floor():
+    for x in (0.9, 1.6, 2.5):
+        pose = (0.0, 0.0, 0.0)
+        box = fruit_box((x, 0.0, 0.04), pose)
+        assert _place(box, pose, laser_range_to(x - 0.04, pose)).place is Place.FLOOR
+    # Close up its lowest rows are below the frame: the laser's stop decides.
+    cut = Box(150, 200, 30, 40)
+    assert _place(cut, (0.0, 0.0, 0.0), 0.2).place is Place.FLOOR
+
+
+def test_a_fruit_behind_what_the_laser_stopped_at_is_beyond_it():
+    # On the floor 1.3 m behind the low table, seen over it from 0.5 m before its near edge;
+    # the laser stops at the pedestal. Its lowest row meets the top's plane beyond the table.
+    near = (1.5, 1.0, math.pi / 2)
+    behind = fruit_box((1.5, 3.3, 0.04), near)
+    assert _place(behind, near, 1.53 - 1.0 - MOUNT.lidar_forward_m).place is Place.BEYOND
+    on_top = fruit_box((1.5, 1.9, LOW.height_m + 0.04), near)
+    assert _place(on_top, near, 1.53 - 1.0 - MOUNT.lidar_forward_m).place is Place.SUPPORT
     pose = (0.0, 0.0, 0.0)
-    fruit = (1.6, 0.0, 0.04)
-    box = fruit_box(fruit, pose)
-    assert box.y + box.h >= floor_row(laser_range_to(1.56, pose), 0.0, K, MOUNT) - 4
-    assert locate_on_support(box, K, MOUNT, pose, laser_range_to(1.56, pose), [TABLE]) is None
-
-
-def test_a_box_above_the_floor_line_is_on_a_table_only_where_the_laser_stops_at_it():
-    pose = (0.0, 0.0, 0.0)
+    # Above the floor line with something else a metre short of the table stopping the laser.
     box = fruit_box((2.2, 0.3, TABLE.height_m + 0.04), pose)
-    # Something else a metre short of the table stopped the laser.
-    assert locate_on_support(box, K, MOUNT, pose, laser_range_to(1.0, pose), [TABLE]) is None
+    assert _place(box, pose, laser_range_to(1.0, pose)).place is Place.BEYOND
     # No table where the ray meets table height: on no known support.
-    assert locate_on_support(box, K, MOUNT, pose, None, [LOW]) is None
+    assert _place(box, pose, laser_range_to(2.03, pose), [LOW]).place is Place.BEYOND
 
 
 def _free(xs, _ys):
@@ -290,7 +295,7 @@ def test_the_simulators_camera_puts_a_fruit_on_its_table():
         k = frame.intrinsics
         box = Box(*boxes[0])
         extent = box_extent(box, k.fx_px, k.fy_px, k.cx_px, scan.angles_rad, scan.ranges_m)
-        found = locate_on_support(box, Intrinsics(k.fx_px, k.fy_px, k.cx_px, k.cy_px), MOUNT,
-                                  world.robot_pose(), extent.range_m, tables)
-    assert found is not None and found.support.name == "kitchen table"
-    assert found.xy == pytest.approx((9.6, 2.45), abs=0.05)
+        seen = place_object(box, Intrinsics(k.fx_px, k.fy_px, k.cx_px, k.cy_px), MOUNT,
+                            world.robot_pose(), extent.range_m, tables, k.height_px)
+    assert seen.place is Place.SUPPORT and seen.on.support.name == "kitchen table"
+    assert seen.on.xy == pytest.approx((9.6, 2.45), abs=0.05)
