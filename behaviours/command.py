@@ -1,12 +1,16 @@
 """Understanding the command: transcribe (if spoken), parse, imagine.
 
-Each behaviour does its work in one tick (transcription and imagination take well under a
-second on this machine, so polling a worker would only add machinery) and records a failed
-outcome with the reason when the command cannot be acted on.
+Transcribing and parsing take one tick each and record a failed outcome with the reason when
+the command cannot be acted on. Imagining is started in a background thread
+(:class:`StartImagine`) as soon as the command is parsed, so that the robot drives to the
+room while the models load and the pictures are drawn, and is collected (:class:`Imagine`)
+when the search needs the pictures; that tick waits for the thread, so that a run's ticks
+never depend on how long the drawing took.
 """
 
 from __future__ import annotations
 
+from concurrent.futures import Future, ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
 
@@ -94,8 +98,17 @@ class ParseCommand(py_trees.behaviour.Behaviour):
         return Status.SUCCESS
 
 
-class Imagine(py_trees.behaviour.Behaviour):
-    """Imagines the described object; writes the pictures, their colours and the search reference.
+def resolved(value: Any) -> Any:
+    """A service from the blackboard, waiting for it where it is still loading (a Future)."""
+    return value.result() if isinstance(value, Future) else value
+
+
+_IMAGINING = ThreadPoolExecutor(max_workers=1, thread_name_prefix="imagine")
+"""Draws pictures while the tree ticks on (torch's work runs outside the GIL)."""
+
+
+class StartImagine(py_trees.behaviour.Behaviour):
+    """Starts imagining the described object in the background; SUCCESS at once.
 
     Args:
         count: Pictures to imagine.
@@ -106,12 +119,13 @@ class Imagine(py_trees.behaviour.Behaviour):
 
     Blackboard variables:
         /mission/description [r]
-        /services/imagine [r]: perception.imagination.Imaginer.
-        /services/similarity [r]: perception.similarity.DeepSimilarity.
-        /imagination/images [w], /imagination/colours [w], /imagination/reference [w]
+        /services/imagine [r]: perception.imagination.Imaginer, or its Future.
+        /services/similarity [r]: perception.similarity.DeepSimilarity, or its Future.
+        /imagination/job [w]: the Future of (pictures, reference).
     """
 
-    def __init__(self, count: int = 4, pool: int | None = None, name: str = "Imagine") -> None:
+    def __init__(self, count: int = 4, pool: int | None = None,
+                 name: str = "StartImagine") -> None:
         super().__init__(name)
         self.count = count
         self.pool = pool
@@ -119,8 +133,7 @@ class Imagine(py_trees.behaviour.Behaviour):
         self.bb = self.attach_blackboard_client(name=name)
         for key in (keys.DESCRIPTION, keys.IMAGINE, keys.SIMILARITY):
             self.bb.register_key(key, access=Access.READ)
-        for key in (keys.IMAGES, keys.COLOURS, keys.REFERENCE):
-            self.bb.register_key(key, access=Access.WRITE)
+        self.bb.register_key(keys.IMAGINATION_JOB, access=Access.WRITE)
 
     def setup(self, **kwargs: Any) -> None:
         """Take a stream of its own from the mission's random generator (``rng=``), if given.
@@ -132,10 +145,37 @@ class Imagine(py_trees.behaviour.Behaviour):
             self.rng = kwargs["rng"].spawn(1)[0]
 
     def update(self) -> Status:
-        """SUCCESS with the pictures."""
-        images = self.bb.get(keys.IMAGINE).imagine(self.bb.get(keys.DESCRIPTION), self.count,
-                                                   self.rng, pool=self.pool)
-        reference = Imagined.from_images(images, self.bb.get(keys.SIMILARITY))
+        """SUCCESS with the drawing started."""
+        self.bb.set(keys.IMAGINATION_JOB, _IMAGINING.submit(
+            self._imagine, self.bb.get(keys.DESCRIPTION), self.bb.get(keys.IMAGINE),
+            self.bb.get(keys.SIMILARITY)))
+        self.feedback_message = "imagining in the background"
+        return Status.SUCCESS
+
+    def _imagine(self, description: str, imaginer: Any, similarity: Any
+                 ) -> tuple[list[Any], Imagined]:
+        images = resolved(imaginer).imagine(description, self.count, self.rng, pool=self.pool)
+        return images, Imagined.from_images(images, resolved(similarity))
+
+
+class Imagine(py_trees.behaviour.Behaviour):
+    """Collects the pictures StartImagine is drawing; writes them, their colours, the reference.
+
+    Blackboard variables:
+        /imagination/job [r]
+        /imagination/images [w], /imagination/colours [w], /imagination/reference [w]
+    """
+
+    def __init__(self, name: str = "Imagine") -> None:
+        super().__init__(name)
+        self.bb = self.attach_blackboard_client(name=name)
+        self.bb.register_key(keys.IMAGINATION_JOB, access=Access.READ)
+        for key in (keys.IMAGES, keys.COLOURS, keys.REFERENCE):
+            self.bb.register_key(key, access=Access.WRITE)
+
+    def update(self) -> Status:
+        """SUCCESS with the pictures (this tick waits for them if they are not drawn yet)."""
+        images, reference = self.bb.get(keys.IMAGINATION_JOB).result()
         self.bb.set(keys.IMAGES, images)
         self.bb.set(keys.COLOURS, reference.colours)
         self.bb.set(keys.REFERENCE, reference)
@@ -154,7 +194,8 @@ class ClosedSetClass(py_trees.behaviour.Behaviour):
 
     Blackboard variables:
         /mission/kind [r]
-        /services/classifier [r]: perception.fruit_classifier.FruitClassifier.
+        /services/classifier [r]: perception.fruit_classifier.FruitClassifier, or its
+        Future (this tick waits for it).
         /imagination/images [w]: empty, /imagination/reference [w]
     """
 
@@ -170,7 +211,7 @@ class ClosedSetClass(py_trees.behaviour.Behaviour):
         """SUCCESS with the class as the reference; FAILURE if the kind is unknown."""
         kind = self.bb.get(keys.KIND)
         try:
-            reference = ClosedSet(self.bb.get(keys.CLASSIFIER), kind)
+            reference = ClosedSet(resolved(self.bb.get(keys.CLASSIFIER)), kind)
         except ValueError as e:
             record(self.bb, Outcome("failed", str(e)))
             self.feedback_message = str(e)

@@ -27,6 +27,7 @@ DESCRIPTION = "/mission/description"  # str: the object as described
 KIND = "/mission/kind"                # str: apple | orange | banana
 
 # Imagination.
+IMAGINATION_JOB = "/imagination/job"  # Future of (images, reference): StartImagine's drawing
 IMAGES = "/imagination/images"        # list of (64, 64, 3) uint8
 COLOURS = "/imagination/colours"      # list[Colour]: dominant colours over the images
 REFERENCE = "/imagination/reference"  # perception.matcher.Imagined: what boxes are scored against

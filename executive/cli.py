@@ -294,13 +294,15 @@ def _cmd_fetch(args: argparse.Namespace) -> int:
     console = Console(highlight=False, soft_wrap=True)
     console.print(f"imagine fetch: {scenario.command_text or scenario.command_audio} "
                   f"(scenario {scenario.name}, seed {scenario.seed}); run folder {out}")
-    with console.status("loading the models and the map…"):
-        from executive.runner import FetchOptions, run_fetch
+    with console.status("loading the map…"):
         from executive.services import load_services
-        from executive.tree import TreeConfig
 
-        services = load_services(scenario.layout, audio=scenario.command_audio is not None)
-    console.print("[green]✓[/] loaded the models and the map")
+        # The models load in a thread: the robot drives to the room meanwhile.
+        services = load_services(scenario.layout, audio=scenario.command_audio is not None,
+                                 background=True)
+        from executive.runner import FetchOptions, run_fetch
+        from executive.tree import TreeConfig
+    console.print("[green]✓[/] loaded the map; the models load while the robot drives")
     options = FetchOptions(scenario, out, snapshots=args.snapshots, unicode=args.unicode,
                            gui=args.gui, progress=True, view_port=args.view,
                            on_view=lambda url: console.print(f"web view: {url} (live)"),

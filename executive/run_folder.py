@@ -26,7 +26,6 @@ import numpy as np
 import py_trees
 from PIL import Image, ImageDraw
 
-from perception.imagination import grid as image_grid
 from sim_world.scenario import Scenario
 
 GIF_MAX_FRAMES = 240
@@ -150,6 +149,8 @@ class RunRecorder:
         self._events.close()
         (self.out_dir / "snapshot.txt").write_text(snapshot + "\n")
         if images:
+            from perception.imagination import grid as image_grid  # torch: not before a run
+
             Image.fromarray(image_grid(list(images), columns=len(images))).resize(
                 (96 * len(images), 96), Image.Resampling.NEAREST).save(
                 self.out_dir / "imagined.png")

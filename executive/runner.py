@@ -158,12 +158,7 @@ def run_fetch(options: FetchOptions, services: Services | None = None,
         recorder.event(world.time_s, "start", command=scenario.command_text, seed=scenario.seed,
                        audio=str(scenario.command_audio or "") or None)
         try:
-            while root.status not in (Status.SUCCESS, Status.FAILURE):
-                tree.tick()
-                record.after_tick(world)
-                if root.status in (Status.SUCCESS, Status.FAILURE):
-                    break
-                world.step(steps_per_tick)
+            _tick_until_done(tree, record, world, steps_per_tick)
         finally:
             world.robot.drive(0.0, 0.0)
             tree.shutdown()
@@ -181,6 +176,20 @@ def run_fetch(options: FetchOptions, services: Services | None = None,
     return summary
 
 
+def _tick_until_done(tree: py_trees.trees.BehaviourTree, record: _TickRecord, world: World,
+                     steps_per_tick: int) -> None:
+    """Tick, record and step the physics until the root has succeeded or failed."""
+    root = tree.root
+    while root.status not in (Status.SUCCESS, Status.FAILURE):
+        started = time.perf_counter()
+        tree.tick()
+        record.after_tick(world)
+        if root.status in (Status.SUCCESS, Status.FAILURE):
+            break
+        world.step(steps_per_tick)
+        record.phases.tick_took(time.perf_counter() - started)
+
+
 def _runner_client(scenario: Scenario, services: Services, stack: Any
                    ) -> py_trees.blackboard.Client:
     """The runner's blackboard client: the command and the services written, the rest read."""
@@ -193,12 +202,12 @@ def _runner_client(scenario: Scenario, services: Services, stack: Any
         bb.register_key(key, access=py_trees.common.Access.READ)
     bb.set(keys.UTTERANCE, scenario.command_audio)
     bb.set(keys.TEXT, scenario.command_text)
-    bb.set(keys.IMAGINE, services.imaginer)
-    bb.set(keys.SIMILARITY, services.similarity)
+    bb.set(keys.IMAGINE, services.later("imaginer"))
+    bb.set(keys.SIMILARITY, services.later("similarity"))
     bb.set(keys.PLANNER, stack)
     bb.set(keys.LOCALISER, stack.localiser)
     bb.set(keys.TRANSCRIBER, services.transcriber)
-    bb.set(keys.CLASSIFIER, services.classifier)
+    bb.set(keys.CLASSIFIER, services.later("classifier"))
     return bb
 
 
@@ -220,11 +229,14 @@ class _TickRecord:
         self.phases = _PhaseClock(root, lines)
         self.ticks = 0
         self.faults_logged = 0
+        self.first_motion_unix_s: float | None = None
         _written_keys()
 
     def after_tick(self, world: World) -> None:
         """Record the tick that just ran."""
         self.ticks += 1
+        if self.first_motion_unix_s is None and world.robot.command != (0.0, 0.0):
+            self.first_motion_unix_s = time.time()  # the wall clock, for benchmarks/mission.py
         now, bb, recorder = world.time_s, self.bb, self.recorder
         changed = _status_changes(self.snapshot, self.nodes)
         for node in changed:
@@ -284,6 +296,7 @@ def _summary(bb: py_trees.blackboard.Client, world: World, options: FetchOptions
         "scenario": scenario.name,
         "seed": scenario.seed,
         "detector": options.tree.detector,
+        "first_motion_unix_s": record.first_motion_unix_s,
     }
     return summary | path_efficiency(world, summary)
 
@@ -326,6 +339,12 @@ class _PhaseClock:
         self.lines = lines
         self.started: dict[str, tuple[float, float]] = {}
         self.done: dict[str, dict[str, float | str]] = {}
+        self.tick_s: dict[str, list[float]] = {}
+
+    def tick_took(self, wall_s: float) -> None:
+        """A tick's wall time (tree, records and physics), counted in each running phase."""
+        for name in self.started:
+            self.tick_s.setdefault(name, []).append(wall_s)
 
     def update(self, now_s: float) -> None:
         wall = time.perf_counter()
@@ -347,4 +366,10 @@ class _PhaseClock:
                     self.lines.ended(name, status.name, now_s - t0, wall - w0)
 
     def table(self) -> dict[str, dict[str, float | str]]:
-        return dict(self.done)
+        """Per phase: sim_s, wall_s, runs, status, and tick_ms_p50 / tick_ms_p95."""
+        out = {name: dict(row) for name, row in self.done.items()}
+        for name, row in out.items():
+            if self.tick_s.get(name):
+                p50, p95 = np.percentile(np.asarray(self.tick_s[name]) * 1000.0, [50, 95])
+                row["tick_ms_p50"], row["tick_ms_p95"] = round(float(p50), 1), round(float(p95), 1)
+        return out

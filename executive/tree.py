@@ -8,8 +8,9 @@ Executive (Parallel: succeeds when FetchAndReport does)
     ├── Mission (Selector, memory)
     │   ├── SensorGuard (ends it when a sensor fault lasts) > MissionLimit (timeout)
     │   │   └── Steps (Sequence, memory)
-    │   │       ├── Understand: Transcribe, ParseCommand, Imagine
+    │   │       ├── Understand: Transcribe, ParseCommand, StartImagine (in the background)
     │   │       ├── GoToRoom: Retry(Timeout(SampleGoal, PlanPath, FollowPath))
+    │   │       ├── Imagine: the pictures (or ClosedSetClass, the baseline's class)
     │   │       ├── FindAndReach: Retry, once more if the approach loses the object
     │   │       │   └── Attempt: StillLooking, Search, Timeout(AlignAndApproach), ReachIt
     │   │       │       Search: PlanSearch, CornerTour (Repeat: NextPlace, GoToPlace,
@@ -44,7 +45,7 @@ from behaviours.approach import (
     LookForObject,
     StartTrack,
 )
-from behaviours.command import ClosedSetClass, Imagine, ParseCommand, Transcribe
+from behaviours.command import ClosedSetClass, Imagine, ParseCommand, StartImagine, Transcribe
 from behaviours.motion import BackUp, DriveOnHeading, TurnTo
 from behaviours.navigate import (
     FollowPath,
@@ -136,11 +137,16 @@ def sensors_branch() -> py_trees.behaviour.Behaviour:
 
 
 def understand(layout: HouseLayout, config: TreeConfig) -> py_trees.behaviour.Behaviour:
-    """Transcribe (if audio), parse, imagine (or, for the closed-set baseline, pick the class)."""
-    reference = (Imagine(config.imagined, config.imagine_pool) if config.detector == "imagination"
-                 else ClosedSetClass())
+    """Transcribe (if audio), parse, and start imagining (not for the closed-set baseline)."""
+    start = ([StartImagine(config.imagined, config.imagine_pool)]
+             if config.detector == "imagination" else [])
     return py_trees.composites.Sequence("Understand", memory=True, children=[
-        Transcribe(), ParseCommand(layout.room_aliases), reference])
+        Transcribe(), ParseCommand(layout.room_aliases), *start])
+
+
+def reference(config: TreeConfig) -> py_trees.behaviour.Behaviour:
+    """What the search matches against: the imagined pictures, or the closed-set class."""
+    return Imagine() if config.detector == "imagination" else ClosedSetClass()
 
 
 def go_to(name: str, desired: GoalSource, config: TreeConfig, radius_m: Radius,
@@ -280,6 +286,7 @@ def create_root(layout: HouseLayout, config: TreeConfig | None = None
     steps = py_trees.composites.Sequence("Steps", memory=True, children=[
         understand(layout, config),
         go_to("GoToRoom", room_goal, config, config.goal_radius_m),
+        reference(config),
         find_and_reach(layout, config),
         Declare(Outcome("fetched", "stopped at the matched object"), Status.SUCCESS,
                 name="Fetched"),

@@ -13,13 +13,16 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
 
 from perception.colours import Colour
-from perception.fruit_classifier import FruitClassifier
 from perception.matcher import Scores
+
+if TYPE_CHECKING:
+    from perception.fruit_classifier import FruitClassifier
 
 CLOSED_SET_THRESHOLD = 0.5
 """A box is the object when the classifier gives its kind more than even odds."""

@@ -20,12 +20,16 @@ from __future__ import annotations
 from collections.abc import Sequence
 from pathlib import Path
 
+from typing import TYPE_CHECKING
+
 import cv2
 import numpy as np
-import torch
 from numpy.typing import NDArray
 
 from perception.errors import CheckpointError
+
+if TYPE_CHECKING:
+    import torch
 
 IMAGENET_MEAN = (0.485, 0.456, 0.406)
 IMAGENET_STD = (0.229, 0.224, 0.225)
@@ -89,6 +93,7 @@ class DeepSimilarity:
     """
 
     def __init__(self, weights: Path | None = None, input_px: int = INPUT_PX) -> None:
+        import torch  # here, not at import: a mission drives off before the models load
         from efficientnet_lite_pytorch import EfficientNet
 
         path = weights or _weights_path()
@@ -112,6 +117,8 @@ class DeepSimilarity:
         self._std = torch.tensor(IMAGENET_STD).view(1, 3, 1, 1)
 
     def _batch(self, images: Sequence[NDArray[np.uint8]]) -> torch.Tensor:
+        import torch
+
         side = self.input_px
         resized = [cv2.resize(np.ascontiguousarray(im), (side, side),
                               interpolation=cv2.INTER_AREA if min(im.shape[:2]) > side
@@ -128,6 +135,8 @@ class DeepSimilarity:
             unit: Scaled to unit length (for cosines); False keeps their size (for
                 distribution distances such as the Frechet distance).
         """
+        import torch
+
         if len(images) == 0:
             return np.zeros((0, 1280), np.float32)
         with torch.inference_mode():

@@ -609,7 +609,8 @@ def test_follow_path_preempted_stops_the_wheels():
 def test_the_tree_has_every_phase_once():
     root = create_root(DEFAULT_HOUSE, TreeConfig())
     names = [b.name for b in root.iterate()]
-    for name in ("Sensors2BB", "Camera2BB", "Localise", "Transcribe", "ParseCommand", "Imagine",
+    for name in ("Sensors2BB", "Camera2BB", "Localise", "Transcribe", "ParseCommand",
+                 "StartImagine", "Imagine",
                  "SampleGoal GoToRoom", "PlanPath GoToRoom", "FollowPath GoToRoom",
                  "PlanSearch", "NextPlace", "RotateScan", "RotateScan x2", "CornerTour",
                  "AlignAndApproach", "StartTrack", "AlignOnBox", "DriveToBox", "LastStretch",
@@ -622,7 +623,7 @@ def test_the_tree_has_every_phase_once():
     assert len(scans) == 2 and all(s.rooms is not None and s.rooms["kitchen"] == room.bounds
                                    for s in scans)
     imagine = next(b for b in create_root(DEFAULT_HOUSE, TreeConfig(imagine_pool=20)).iterate()
-                   if b.name == "Imagine")
+                   if b.name == "StartImagine")
     assert (imagine.count, imagine.pool) == (4, 20)
     with pytest.raises(ValueError, match=r"imagine_pool 3: allowed 4\.\.64"):
         TreeConfig(imagine_pool=3)
@@ -846,3 +847,35 @@ def test_a_robot_driving_far_from_a_return_that_comes_no_nearer_is_not_stalled()
     _root, statuses, _ran = _approach(robot, bb, ticks=100)
     assert statuses[-1] == Status.RUNNING and robot.x > 1.0
     assert bb.get(keys.DETOUR) is None
+
+
+def test_imagining_runs_in_the_background_and_is_collected_when_the_search_needs_it():
+    from concurrent.futures import Future
+
+    from behaviours.command import Imagine, StartImagine
+
+    class SlowImaginer:
+        def imagine(self, text, n, rng, pool=None):
+            disc = np.full((64, 64, 3), (200, 200, 205), np.uint8)
+            cv2.circle(disc, (32, 32), 20, (235, 130, 20), -1)
+            return [disc] * n
+
+    class Features(StubSimilarity):
+        def features(self, images):
+            return np.zeros((len(images), 1280), np.float32)
+
+    bb = py_trees.blackboard.Client(name="test-imagine")
+    for key in (keys.DESCRIPTION, keys.IMAGINE, keys.SIMILARITY, keys.IMAGES, keys.REFERENCE):
+        bb.register_key(key, access=Access.WRITE)
+    loading: Future = Future()  # the models, still loading
+    bb.set(keys.DESCRIPTION, "fresh ripe orange")
+    bb.set(keys.IMAGINE, loading)
+    bb.set(keys.SIMILARITY, Features())
+    start = StartImagine(count=3)
+    start.tick_once()
+    assert start.status == Status.SUCCESS  # not waiting for the models
+    loading.set_result(SlowImaginer())
+    collect = Imagine()
+    collect.tick_once()
+    assert collect.status == Status.SUCCESS
+    assert len(bb.get(keys.IMAGES)) == 3 and bb.get(keys.REFERENCE).colours
