@@ -168,7 +168,8 @@ class PlanReach(py_trees.behaviour.Behaviour):
                             self.reach)
         if not poses:
             d = nearest_side_m(where.xy, bounds, self.reach)
-            why = (f"{d:.2f} m from the nearest stop beside it" if d > self.reach.reach_m
+            why = (f"{d:.2f} m from the nearest stop beside it"
+                   if d > self.reach.reach_m + self.reach.plan_slack_m
                    else "the map leaves no way to the sides near enough to it")
             record(self.bb, Outcome("out_of_reach", f"out of reach: on the {where.support.name}"
                                     f", {why} (reach {self.reach.reach_m} m)"))

@@ -5,8 +5,8 @@ foot of the perpendicular from the object, or slid along the side from there (ke
 ``end_margin_m`` inside the side's ends); the
 robot gets there by a pose ``approach_m`` out, which the planner can reach, and a straight
 drive in. A side counts when that drive and the stop keep the robot's base clear of anything
-the map holds but the table itself, and the stop is within ``reach_m`` of the object. None
-counts: the object is out of reach. Plain geometry: the caller passes the outline and a test
+the map holds but the table itself, and the stop is within ``reach_m`` of the object (and
+``plan_slack_m``, for a place seen from afar). None counts: the object is out of reach. Plain geometry: the caller passes the outline and a test
 of the map's occupied points.
 """
 
@@ -42,6 +42,9 @@ class ReachConfig:
             slides along the side this far at a time ...
         slide_steps: ... this many times to either side.
         approach_radius_m: The planner's goal is drawn within this of the approach pose.
+        plan_slack_m: A side is planned for while its stop is within ``reach_m`` and this of
+            the object: the place seen from afar is a few centimetres off, and the check at
+            the stop, close up, decides.
         robot_radius_m: The base's radius.
         clear_m: The gap the base keeps to anything but the table on the way in (a
             narrower slot beside the table is not driven into: the laser's and the
@@ -59,7 +62,8 @@ class ReachConfig:
     reach_m: float = 0.46
     facing_deg: float = 25.0
     standoff_m: float = 0.18
-    approach_m: tuple[float, ...] = (0.55, 0.45, 0.35)
+    approach_m: tuple[float, ...] = (0.55, 0.45, 0.35, 0.3)
+    plan_slack_m: float = 0.08
     end_margin_m: float = 0.1
     slide_step_m: float = 0.05
     slide_steps: int = 6
@@ -196,7 +200,7 @@ def _side_pose(side: str, a: tuple[float, float], b: tuple[float, float],
     for fx, fy in _feet(a, b, object_xy, config):
         stop = (fx + nx * config.standoff_m, fy + ny * config.standoff_m)
         distance = math.dist(stop, object_xy)
-        if distance > config.reach_m:
+        if distance > config.reach_m + config.plan_slack_m:
             continue
         for out_m in config.approach_m:
             out = (fx + nx * out_m, fy + ny * out_m)
