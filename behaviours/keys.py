@@ -43,6 +43,7 @@ MATCH = "/search/match"               # perception.matcher.Match | None: the acc
 ROTATIONS = "/search/rotations"       # int: rotations done so far
 REJECTED = "/search/rejected"         # list[(x, y)]: map points of matches the approach lost
 SIGHTING = "/search/sighting"         # (x, y) | None: a turn's best box, not seen again
+LEAD = "/search/lead"                 # (x, y) | None: an object seen beyond an obstacle (InReach)
 PLACES = "/search/places"             # list[SearchPlace]: where the search turns next, in order
 PLACE = "/search/place"               # SearchPlace | None: where it turns now
 

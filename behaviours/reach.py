@@ -56,7 +56,9 @@ class CheckReach(_Approaching):
 
     Blackboard variables:
         /localisation/pose [r]; /approach/support [w]: the table and the object's place on
-        it, or None on the floor; /outcome [w] (``declare``); the rest as _Approaching.
+        it, or None on the floor; /outcome [w] (``declare``); /search/lead [w]: where an
+        object beyond what the laser stopped at meets the floor, for the next search to go
+        round to; the rest as _Approaching.
     """
 
     moved_m = 0.25
@@ -67,7 +69,7 @@ class CheckReach(_Approaching):
         self.supports, self.declare = tuple(supports), declare
         self.reach, self.mount = self.config.reach, self.config.mount
         self.bb.register_key(keys.POSE, access=Access.READ)
-        for key in (keys.SUPPORT, keys.OUTCOME):
+        for key in (keys.SUPPORT, keys.OUTCOME, keys.LEAD):
             self.bb.register_key(key, access=Access.WRITE)
         self.bb.set(keys.SUPPORT, None, overwrite=False)
         self.bb.set(keys.OUTCOME, None, overwrite=False)
@@ -84,6 +86,7 @@ class CheckReach(_Approaching):
         if box is not None:
             seen = self._place(box, frame, pose)
             if seen.place is Place.BEYOND:
+                self.bb.set(keys.LEAD, seen.floor_xy)
                 self.feedback_message = "beyond what the laser stopped at: not in reach"
                 return Status.FAILURE
             where = seen.on

@@ -286,7 +286,7 @@ class RotateScan(_DrivingBehaviour):
 
 
 class PlanSearch(py_trees.behaviour.Behaviour):
-    """Fill the search's queue: where the robot stands, then the room's corners in tour order.
+    """Fill the search's queue: a lead, where the robot stands, the room's corners in tour order.
 
     Args:
         layout: The house (the commanded room's corners and stored goal).
@@ -294,6 +294,7 @@ class PlanSearch(py_trees.behaviour.Behaviour):
     Blackboard variables:
         /mission/room [r]
         /search/places [w]: the queue (navigation.search_places.search_places).
+        /search/lead [r, w]: an object seen beyond an obstacle, queued first; cleared.
         /search/match [w], /search/sighting [w], /search/place [w]: cleared.
     """
 
@@ -302,7 +303,7 @@ class PlanSearch(py_trees.behaviour.Behaviour):
         self.layout = layout
         self.bb = self.attach_blackboard_client(name=name)
         self.bb.register_key(keys.ROOM, access=Access.READ)
-        for key in (keys.PLACES, keys.MATCH, keys.SIGHTING, keys.PLACE):
+        for key in (keys.PLACES, keys.MATCH, keys.SIGHTING, keys.PLACE, keys.LEAD):
             self.bb.register_key(key, access=Access.WRITE)
             self.bb.set(key, None, overwrite=False)
 
@@ -312,9 +313,9 @@ class PlanSearch(py_trees.behaviour.Behaviour):
         if room is None:
             self.feedback_message = f"unknown room {self.bb.get(keys.ROOM)!r}"
             return Status.FAILURE
-        places = search_places(room.corners_xy_m, room.goal_xy_m)
+        places = search_places(room.corners_xy_m, room.goal_xy_m, self.bb.get(keys.LEAD))
         self.bb.set(keys.PLACES, places)
-        for key in (keys.MATCH, keys.SIGHTING, keys.PLACE):
+        for key in (keys.MATCH, keys.SIGHTING, keys.PLACE, keys.LEAD):
             self.bb.set(key, None)
         self.feedback_message = f"{len(places)} places in {room.name}"
         return Status.SUCCESS

@@ -2,11 +2,11 @@
 
 For each side of the outline the stop faces the side at ``standoff_m`` from its edge, at the
 foot of the perpendicular from the object, or slid along the side from there (kept
-``end_margin_m`` inside the side's ends); the
-robot gets there by a pose ``approach_m`` out, which the planner can reach, and a straight
-drive in. A side counts when that drive and the stop keep the robot's base clear of anything
-the map holds but the table itself, and the stop is within ``reach_m`` of the object (and
-``plan_slack_m``, for a place seen from afar). None counts: the object is out of reach. Plain geometry: the caller passes the outline and a test
+``end_margin_m`` inside the side's ends); the robot gets there by a pose ``approach_m`` out,
+which the planner can reach, and a straight drive in. A side counts when that drive and the
+stop keep the robot's base clear of anything the map holds but the table itself, and the stop
+is within ``reach_m`` of the object (and ``plan_slack_m``, for a place seen from afar). None
+counts: the object is out of reach. Plain geometry: the caller passes the outline and a test
 of the map's occupied points.
 """
 

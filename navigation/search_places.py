@@ -21,6 +21,7 @@ class PlaceKind(enum.Enum):
 
     HERE = "here"
     SIGHTING = "sighting"
+    LEAD = "lead"
     CORNER = "corner"
 
 
@@ -47,6 +48,9 @@ LOOK_CLOSER_M = 1.0
 """How far short of a sighting its look-out lies, on the line from the robot to it: near
 enough that a fruit too small to be proposed from afar is a dozen pixels across, far enough
 that it is still in view when the robot faces it."""
+LEAD_RADIUS_M = 0.8
+"""A lead's drive ends within this of it: near enough to see the fruit from the side the
+obstacle does not hide, as free space allows."""
 REJECT_RADIUS_M = 0.4
 """A box within this of a place where an approach lost its match is not taken again (the
 localisation's and the laser's errors together stay well under it)."""
@@ -65,11 +69,20 @@ def tour_order(corners: Iterable[XY], start: XY) -> list[XY]:
     return tour
 
 
-def search_places(corners: Iterable[XY], room_goal: XY) -> list[SearchPlace]:
-    """The search's queue: here, then the corners in tour order from the room's goal."""
+def search_places(corners: Iterable[XY], room_goal: XY, lead: XY | None = None
+                  ) -> list[SearchPlace]:
+    """The search's queue: a lead, then here, then the corners in tour order from the goal.
+
+    A lead is where an approach saw its object beyond what stopped it (a fruit on the floor
+    behind a table): the search goes round to it first, to a free pose within
+    ``LEAD_RADIUS_M`` of it.
+    """
     here = SearchPlace(PlaceKind.HERE, None, 0.0, "here")
-    return [here, *(SearchPlace(PlaceKind.CORNER, c, CORNER_RADIUS_M, f"corner {k + 1}")
-                    for k, c in enumerate(tour_order(corners, room_goal)))]
+    first = ([] if lead is None else
+             [SearchPlace(PlaceKind.LEAD, lead, LEAD_RADIUS_M, f"lead ({lead[0]:.2f}, "
+                          f"{lead[1]:.2f})")])
+    return [*first, here, *(SearchPlace(PlaceKind.CORNER, c, CORNER_RADIUS_M, f"corner {k + 1}")
+                            for k, c in enumerate(tour_order(corners, room_goal)))]
 
 
 def near_any(point: XY | None, places: Sequence[XY], radius_m: float = REJECT_RADIUS_M

@@ -139,10 +139,16 @@ class Place(enum.Enum):
 
 @dataclass(frozen=True)
 class Placement:
-    """A :class:`Place`, and for ``SUPPORT`` the table and the object's point on it."""
+    """A :class:`Place` and where.
+
+    For ``SUPPORT`` the table and the object's point on it; for ``BEYOND`` where the ray
+    through the box's lowest row meets the floor (None if it does not), the object's place if
+    it stands on the floor there.
+    """
 
     place: Place
     on: OnSupport | None = None
+    floor_xy: tuple[float, float] | None = None
 
 
 def _laser_point(pose: tuple[float, float, float], range_m: float, bearing_rad: float,
@@ -202,5 +208,5 @@ def place_object(box: Box, k: Intrinsics, mount: CameraMount, pose: tuple[float,
         inside = (min(max(xy[0], x0), x1), min(max(xy[1], y0), y1))
         found.append((math.dist(inside, eye), OnSupport(s, inside)))
     if not found:
-        return Placement(Place.BEYOND)
+        return Placement(Place.BEYOND, floor_xy=floor)
     return Placement(Place.SUPPORT, min(found, key=lambda f: f[0])[1])

@@ -299,3 +299,21 @@ def test_the_simulators_camera_puts_a_fruit_on_its_table():
                             world.robot_pose(), extent.range_m, tables, k.height_px)
     assert seen.place is Place.SUPPORT and seen.on.support.name == "kitchen table"
     assert seen.on.xy == pytest.approx((9.6, 2.45), abs=0.05)
+
+
+def test_check_reach_leaves_a_lead_behind_a_table_for_the_next_search():
+    from navigation.search_places import PlaceKind, search_places
+
+    near = (1.5, 1.0, math.pi / 2)
+    bb = _blackboard(near, fruit_box((1.5, 3.3, 0.04), near))
+    bb.register_key(keys.LEAD, access=Access.READ)
+    ranges = np.full(181, 5.0, np.float32)
+    ranges[60:121] = 1.53 - 1.0 - MOUNT.lidar_forward_m  # the low table's pedestal
+    bb.set(keys.SCAN, LaserScan(ranges, -math.pi / 2, math.pi / 2, math.radians(1), 0.02, 30,
+                                0.0))
+    assert _tick(CheckReach([LOW])) is Status.FAILURE
+    lead = bb.get(keys.LEAD)
+    assert lead == pytest.approx((1.5, 3.3), abs=0.1)
+    places = search_places([(0.0, 0.0), (3.0, 0.0)], (1.0, 1.0), lead)
+    assert places[0].kind is PlaceKind.LEAD and places[0].xy_m == lead
+    assert places[1].kind is PlaceKind.HERE
