@@ -11,7 +11,7 @@ Executive (Parallel: succeeds when FetchAndReport does)
     │   │       ├── Understand: Transcribe, ParseCommand, StartImagine (in the background)
     │   │       ├── GoToRoom: Retry(Timeout(SampleGoal, PlanPath, FollowPath))
     │   │       ├── Imagine: the pictures (or ClosedSetClass, the baseline's class)
-    │   │       ├── FindAndReach: Retry, once more if the approach loses the object
+    │   │       ├── FindAndReach: Retry, up to three attempts (TreeConfig.attempts)
     │   │       │   └── Attempt: StillLooking, Search, Timeout(AlignAndApproach), ReachIt
     │   │       │       Search: PlanSearch, CornerTour (Repeat: NextPlace, GoToPlace,
     │   │       │               Turn: RotateScan, RotateScan x2), Found or NotFound
@@ -96,6 +96,8 @@ class TreeConfig:
         approach_limit_s: Limit of the approach.
         match: Per-frame match settings (threshold and all).
         approach: Algorithm 5's settings.
+        attempts: Searches and approaches, each from where the last one ended (an object
+            lost, or seen beyond what stopped the approach, leaves a place to go round to).
         detector: ``imagination`` (the robot that imagines) or ``closed-set`` (the
             evaluation's baseline: a classifier of the training classes, nothing imagined).
     """
@@ -114,6 +116,7 @@ class TreeConfig:
     approach_limit_s: float = 60.0
     match: MatchConfig = field(default_factory=MatchConfig)
     approach: ApproachConfig = field(default_factory=ApproachConfig)
+    attempts: int = 3
     detector: str = "imagination"
 
     def __post_init__(self) -> None:
@@ -258,7 +261,7 @@ def reach_it(layout: HouseLayout, config: TreeConfig) -> py_trees.behaviour.Beha
 
 
 def find_and_reach(layout: HouseLayout, config: TreeConfig) -> py_trees.behaviour.Behaviour:
-    """Search and approach; if the approach loses the object, search again from where it is.
+    """Search and approach; if the approach fails, search again from where it is.
 
     The lost box's place is rejected, so the second search does not take it twice. A
     declared outcome (not found) ends the retries: StillLooking fails.
@@ -269,7 +272,7 @@ def find_and_reach(layout: HouseLayout, config: TreeConfig) -> py_trees.behaviou
                           name="Timeout AlignAndApproach")
     attempt = py_trees.composites.Sequence("Attempt", memory=True, children=[
         still_looking, search(layout, config), approach, reach_it(layout, config)])
-    return py_trees.decorators.Retry("FindAndReach", attempt, num_failures=2)
+    return py_trees.decorators.Retry("FindAndReach", attempt, num_failures=config.attempts)
 
 
 def create_root(layout: HouseLayout, config: TreeConfig | None = None
