@@ -103,10 +103,6 @@ def resolved(value: Any) -> Any:
     return value.result() if isinstance(value, Future) else value
 
 
-_IMAGINING = ThreadPoolExecutor(max_workers=1, thread_name_prefix="imagine")
-"""Draws pictures while the tree ticks on (torch's work runs outside the GIL)."""
-
-
 class StartImagine(py_trees.behaviour.Behaviour):
     """Starts imagining the described object in the background; SUCCESS at once.
 
@@ -134,6 +130,7 @@ class StartImagine(py_trees.behaviour.Behaviour):
         for key in (keys.DESCRIPTION, keys.IMAGINE, keys.SIMILARITY):
             self.bb.register_key(key, access=Access.READ)
         self.bb.register_key(keys.IMAGINATION_JOB, access=Access.WRITE)
+        self.worker: ThreadPoolExecutor | None = None  # draws while the tree ticks on
 
     def setup(self, **kwargs: Any) -> None:
         """Take a stream of its own from the mission's random generator (``rng=``), if given.
@@ -144,9 +141,17 @@ class StartImagine(py_trees.behaviour.Behaviour):
         if "rng" in kwargs:
             self.rng = kwargs["rng"].spawn(1)[0]
 
+    def shutdown(self) -> None:
+        """Let go of the worker; a drawing no one collected is dropped (the tree ended first)."""
+        if self.worker is not None:
+            self.worker.shutdown(wait=False, cancel_futures=True)
+            self.worker = None
+
     def update(self) -> Status:
         """SUCCESS with the drawing started."""
-        self.bb.set(keys.IMAGINATION_JOB, _IMAGINING.submit(
+        if self.worker is None:
+            self.worker = ThreadPoolExecutor(max_workers=1, thread_name_prefix=self.name)
+        self.bb.set(keys.IMAGINATION_JOB, self.worker.submit(
             self._imagine, self.bb.get(keys.DESCRIPTION), self.bb.get(keys.IMAGINE),
             self.bb.get(keys.SIMILARITY)))
         self.feedback_message = "imagining in the background"

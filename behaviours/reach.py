@@ -71,8 +71,8 @@ class CheckReach(_Approaching):
         self.bb.register_key(keys.POSE, access=Access.READ)
         for key in (keys.SUPPORT, keys.OUTCOME, keys.LEAD):
             self.bb.register_key(key, access=Access.WRITE)
-        self.bb.set(keys.SUPPORT, None, overwrite=False)
-        self.bb.set(keys.OUTCOME, None, overwrite=False)
+        for key in (keys.SUPPORT, keys.OUTCOME, keys.LEAD):
+            self.bb.set(key, None, overwrite=False)
 
     def update(self) -> Status:
         """See the class docstring."""

@@ -44,7 +44,7 @@ COLUMNS = ("suite", "scenario", "seed", "detector", "status", "outcome", "reason
            "target_reached", "chosen_object", "chosen_variant", "expected_target",
            "expected_variant", "match_score", "wall_time_s", "sim_time_s", *PHASE_KEYS,
            "run_dir", "expected_outcome", "expected_reason", "collisions", "path_length_m",
-           "shortest_path_m", "spl", "house", "target_reachable")
+           "shortest_path_m", "spl", "house", "target_reachable", "claimed_object")
 PROBE_HEADINGS = 12
 HOUSE_SEEDS = 1000
 """The first seed of ``--houses``' generated houses (seeds no setting was chosen on)."""
@@ -216,7 +216,7 @@ def run_one(spec: RunSpec) -> tuple[dict[str, Any], dict[str, Any]]:
         "run_dir": str(spec.out_dir),
         "expected_outcome": scenario.expect_outcome, "expected_reason": scenario.expect_reason,
         **{key: summary.get(key) for key in ("collisions", "path_length_m", "shortest_path_m",
-                                             "spl", "target_reachable")},
+                                             "spl", "target_reachable", "claimed_object")},
         "house": scenario.layout.name,
     }
     probe = {"suite": spec.suite, "scenario": spec.path.stem, "seed": spec.seed,

@@ -15,7 +15,8 @@ from rich.console import Console
 from rich.status import Status as Spinner
 
 LABELS = {"Understand": "understand the command", "GoToRoom": "go to the room",
-          "Search": "search", "Timeout AlignAndApproach": "approach", "Report": "report"}
+          "Imagine": "imagine (waiting)", "Search": "search",
+          "Timeout AlignAndApproach": "approach", "ReachIt": "reach it", "Report": "report"}
 MARKS = {"SUCCESS": "[green]✓[/]", "FAILURE": "[red]✕[/]"}
 
 

@@ -62,6 +62,9 @@ def load_rows(folder: Path) -> list[dict[str, Any]]:
                                         else int(row["expected_target"]))
             typed["chosen_object"] = (None if row["chosen_object"] in ("", "None")
                                       else int(row["chosen_object"]))
+            claimed = row.get("claimed_object")
+            typed["claimed_object"] = (None if claimed in (None, "", "None")
+                                       else int(claimed))
             for key in ("wall_time_s", "sim_time_s", "match_score", *PHASE_KEYS,
                         "collisions", "path_length_m", "shortest_path_m", "spl"):
                 typed[key] = float(row[key]) if row.get(key) not in (None, "", "None") else None
@@ -73,8 +76,9 @@ def success(row: dict[str, Any]) -> bool:
     """The run did what its suite asks.
 
     It fetched the right object, or reported it absent, or reported it ``out_of_reach``
-    where ground truth says no free pose reaches it (and the robot did not get there), or
-    ended with the outcome its scenario expects, with a reason that contains the expected
+    where ground truth says no free pose reaches it (and the robot did not get there), about
+    that fruit (``claimed_object``, where the run records it), or ended with the outcome its
+    scenario expects, with a reason that contains the expected
     words (a fault that must end it).
     """
     if row.get("expected_outcome") not in (None, "", "None"):
@@ -83,7 +87,9 @@ def success(row: dict[str, Any]) -> bool:
     if row["expected_target"] is None:
         return bool(row["outcome"] == "not_found")
     if row.get("target_reachable") is False and not row["target_reached"]:
-        return bool(row["outcome"] == "out_of_reach")
+        claimed = row.get("claimed_object")
+        return bool(row["outcome"] == "out_of_reach" and claimed in (None, "", "None",
+                                                                    row["expected_target"]))
     return bool(row["outcome"] == "fetched" and row["target_reached"])
 
 
@@ -267,7 +273,7 @@ def _success_lines(rows: list[dict[str, Any]], detectors: list[str],
               "where a fetch was possible. Collisions: separate contacts of the robot with "
               "walls, furniture or obstacles. Reachable reached: of the runs whose commanded "
               "fruit some free pose has in reach, those that reached it; out of reach, right: "
-              "of the runs where none has, those that said `out_of_reach`.", "",
+              "of the runs where none has, those that said `out_of_reach` about it.", "",
               "| suite | detector | false fetch rate | SPL | collisions, median (max) | "
               "reachable reached | out of reach, right |",
               "| --- | --- | --- | --- | --- | --- | --- |"]
@@ -283,7 +289,7 @@ def _success_lines(rows: list[dict[str, Any]], detectors: list[str],
                          + _share([r for r in sel if r.get("target_reachable") is True],
                                   lambda r: bool(r["target_reached"])) + " | "
                          + _share([r for r in sel if r.get("target_reachable") is False],
-                                  lambda r: r["outcome"] == "out_of_reach") + " |")
+                                  success) + " |")
     lines.append("")
     return lines
 

@@ -27,7 +27,7 @@ from py_trees.common import Status
 from behaviours import keys
 from executive.progress import PhaseLines
 from executive.run_folder import RunRecorder
-from executive.scoring import path_efficiency, score_against_ground_truth
+from executive.scoring import claimed_object, path_efficiency, score_against_ground_truth
 from executive.services import Services, load_services
 from executive.snapshots import ran_snapshot, unicode_tree
 from executive.tree import TreeConfig, create_root
@@ -35,7 +35,8 @@ from perception.matcher import threshold_of
 from sim_world.scenario import Scenario
 from sim_world.world import World
 
-PHASES = ("Understand", "GoToRoom", "Search", "Timeout AlignAndApproach", "Report")
+PHASES = ("Understand", "GoToRoom", "Imagine", "Search", "Timeout AlignAndApproach", "ReachIt",
+          "Report")
 
 
 @dataclass(frozen=True)
@@ -182,12 +183,13 @@ def _tick_until_done(tree: py_trees.trees.BehaviourTree, record: _TickRecord, wo
     root = tree.root
     while root.status not in (Status.SUCCESS, Status.FAILURE):
         started = time.perf_counter()
+        running = set(record.phases.started)  # a tick counts for the phases it began in
         tree.tick()
         record.after_tick(world)
         if root.status in (Status.SUCCESS, Status.FAILURE):
             break
         world.step(steps_per_tick)
-        record.phases.tick_took(time.perf_counter() - started)
+        record.phases.tick_took(time.perf_counter() - started, running)
 
 
 def _runner_client(scenario: Scenario, services: Services, stack: Any
@@ -198,7 +200,7 @@ def _runner_client(scenario: Scenario, services: Services, stack: Any
                 keys.LOCALISER, keys.TRANSCRIBER, keys.CLASSIFIER):
         bb.register_key(key, access=py_trees.common.Access.WRITE)
     for key in (*_WATCHED, keys.POSE, keys.CAMERA, keys.CANDIDATES, keys.REFERENCE,
-                keys.TRACK):
+                keys.TRACK, keys.SUPPORT):
         bb.register_key(key, access=py_trees.common.Access.READ)
     bb.set(keys.UTTERANCE, scenario.command_audio)
     bb.set(keys.TEXT, scenario.command_text)
@@ -298,7 +300,10 @@ def _summary(bb: py_trees.blackboard.Client, world: World, options: FetchOptions
         "detector": options.tree.detector,
         "first_motion_unix_s": record.first_motion_unix_s,
     }
-    return summary | path_efficiency(world, summary)
+    on = _get(bb, keys.SUPPORT)
+    claimed = on.xy if on is not None else match.position_xy if match is not None else None
+    return (summary | path_efficiency(world, summary)
+            | {"claimed_object": claimed_object(world, claimed)})
 
 
 def _open_view(options: FetchOptions, recorder: RunRecorder) -> Any:
@@ -341,9 +346,9 @@ class _PhaseClock:
         self.done: dict[str, dict[str, float | str]] = {}
         self.tick_s: dict[str, list[float]] = {}
 
-    def tick_took(self, wall_s: float) -> None:
-        """A tick's wall time (tree, records and physics), counted in each running phase."""
-        for name in self.started:
+    def tick_took(self, wall_s: float, phases: set[str]) -> None:
+        """A tick's wall time (tree, records and physics), counted in each of ``phases``."""
+        for name in phases:
             self.tick_s.setdefault(name, []).append(wall_s)
 
     def update(self, now_s: float) -> None:

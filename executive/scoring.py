@@ -57,6 +57,25 @@ def score_against_ground_truth(world: World, expected: int | None
     return reached, chosen, rows
 
 
+CLAIMED_M = 0.35
+"""A fruit is the one the robot's claim is about where it lies this near the robot's own
+estimate of the object's place."""
+
+
+def claimed_object(world: World, estimate_xy: tuple[float, float] | None) -> int | None:
+    """The fruit the robot's last estimate of its object's place is about (ground truth).
+
+    The nearest fruit within ``CLAIMED_M`` of the estimate (the table point of
+    ``/approach/support``, else the match's place), or None: an ``out_of_reach`` is right
+    only about the commanded fruit.
+    """
+    if estimate_xy is None:
+        return None
+    gaps = [math.dist(estimate_xy, (o.placed.x_m, o.placed.y_m)) for o in world.objects]
+    best = min(range(len(gaps)), key=gaps.__getitem__, default=None)
+    return best if best is not None and gaps[best] <= CLAIMED_M else None
+
+
 def shortest_reach_m(world: World, target: int) -> float | None:
     """Length of the shortest driveable path from the start into reach of a fruit.
 

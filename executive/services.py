@@ -91,11 +91,10 @@ class Services:
         out: Future[object] = Future()
 
         def done(models: Future[Models]) -> None:
-            error = models.exception()
-            if error is not None:
-                out.set_exception(error)
-            else:
+            try:
                 out.set_result(getattr(models.result(), name))
+            except BaseException as e:  # a failed load, or no such model: the waiter raises
+                out.set_exception(e)
 
         self.models.add_done_callback(done)
         return out
@@ -127,8 +126,10 @@ def _models(background: bool) -> Future[Models]:
 
     if background:
         threading.Thread(target=load, name="load-models", daemon=True).start()
-    else:
-        load()
+        return future
+    load()
+    if future.exception() is not None:
+        _MODELS.clear()  # the next call tries again
         future.result()
     return future
 def shipped_classifier() -> Path:

@@ -246,25 +246,26 @@ def supports_of(layout: HouseLayout) -> list[Support]:
 def reach_it(layout: HouseLayout, config: TreeConfig) -> py_trees.behaviour.Behaviour:
     """In reach where the approach stopped; or round the table to its nearest free side."""
     c, r, supports = config.approach, keys.REACH, supports_of(layout)
-    get_there = py_trees.composites.Selector("Get to the side", memory=True, children=[
+    to_side = py_trees.composites.Selector("Get to the side", memory=True, children=[
         AtApproach(), go_to("GoToSide", lambda bb: bb.get(r).approach_xy, config,
                             c.reach.approach_radius_m, reads=(r,))])
-    round_table = py_trees.composites.Sequence("ReachOnSupport", memory=True, children=[
-        PlanReach(c.reach), get_there,
+    on_support = py_trees.composites.Sequence("ReachOnSupport", memory=True, children=[
+        PlanReach(c.reach), to_side,
         TurnTo("FaceStop", r, _attr("stop_xy"), c.turn_radps, in_map=True),
         DriveOnHeading("DriveIn", r, _attr("stop_xy"), c.speed_mps / 2, c.reach.stop_laser_m,
                        in_map=True, limit_m=c.reach.drive_in_limit_m),
         TurnTo("FaceObjectOnTable", keys.SUPPORT, lambda on: on.xy, c.turn_radps, in_map=True),
         CheckReach(supports, c, declare=True, name="InReachNow")])
     return py_trees.composites.Selector("ReachIt", memory=True, children=[
-        CheckReach(supports, c), round_table])
+        CheckReach(supports, c), on_support])
 
 
 def find_and_reach(layout: HouseLayout, config: TreeConfig) -> py_trees.behaviour.Behaviour:
-    """Search and approach; if the approach fails, search again from where it is.
+    """Search, approach and reach; if any fails, search again from where the robot is.
 
-    The lost box's place is rejected, so the second search does not take it twice. A
-    declared outcome (not found) ends the retries: StillLooking fails.
+    A box the approach lost is rejected, so the next search does not take it again; an
+    object seen beyond what stopped the approach leaves a lead the next search visits first.
+    A declared outcome (``not_found``, ``out_of_reach``) ends the retries: StillLooking fails.
     """
     still_looking = py_trees.behaviours.CheckBlackboardVariableValue(
         "StillLooking", ComparisonExpression(keys.OUTCOME, None, operator.is_))

@@ -272,6 +272,9 @@ def test_out_of_reach_is_right_only_where_no_free_pose_reaches_the_fruit():
             _row("furniture", 0, "fetched", False, None, **unreachable),        # false fetch
             _row("furniture", 0, "fetched", True, 0, **unreachable),  # got nearer than ruled
             _row("furniture", 0, "out_of_reach", False, None, target_reachable=True),
-            _row("furniture", 0, "fetched", True, 0, target_reachable=True)]
-    assert [success(r) for r in rows] == [True, False, True, False, True]
-    assert [false_fetch(r) for r in rows] == [False, True, False, False, False]
+            _row("furniture", 0, "fetched", True, 0, target_reachable=True),
+            _row("furniture", 0, "out_of_reach", False, None, claimed_object=0, **unreachable),
+            _row("furniture", 0, "out_of_reach", False, None, claimed_object=1,  # a decoy
+                 **unreachable)]
+    assert [success(r) for r in rows] == [True, False, True, False, True, True, False]
+    assert [false_fetch(r) for r in rows] == [False, True, False, False, False, False, False]

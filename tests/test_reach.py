@@ -152,6 +152,29 @@ def test_a_map_frame_goal_is_carried_into_the_odometry_frame():
     pose, odometry = (1.0, 2.0, math.pi / 2), (0.0, 0.0, 0.0)
     assert map_to_odometry(math.pi, pose, odometry) == pytest.approx(math.pi / 2)
     assert map_to_odometry((1.0, 3.0), pose, odometry) == pytest.approx((1.0, 0.0))
+    # Odometry drifted 0.5 m and a quarter turn from the map: a point 1 m ahead stays ahead.
+    drifted = (4.0, -1.0, -math.pi / 2)
+    assert map_to_odometry((1.0, 3.0), pose, drifted) == pytest.approx((4.0, -2.0))
+    assert map_to_odometry(pose[2], pose, drifted) == pytest.approx(drifted[2])
+
+
+def test_a_drive_longer_than_its_limit_fails_without_moving():
+    from behaviours.motion import DriveOnHeading
+
+    bb = py_trees.blackboard.Client(name="test-limit")
+    for key in (keys.REACH, keys.ODOMETRY, keys.SCAN, keys.POSE, keys.FAULT):
+        bb.register_key(key, access=Access.WRITE)
+    bb.set(keys.REACH, (5.0, 0.0))  # 5 m ahead in the map: a pose estimate gone wrong
+    bb.set(keys.ODOMETRY, Odometry(0.0, 0.0, 0.0, 0.0, 0.0, 0.0))
+    bb.set(keys.POSE, np.zeros(3))
+    bb.set(keys.FAULT, None)
+    bb.set(keys.SCAN, LaserScan(np.full(181, 5.0, np.float32), -math.pi / 2, math.pi / 2,
+                                math.radians(1), 0.02, 30, 0.0))
+    robot = FakeRobot()
+    drive = DriveOnHeading("DriveIn", keys.REACH, lambda xy: xy, in_map=True, limit_m=0.8)
+    drive.setup(robot=robot)
+    drive.tick_once()
+    assert drive.status is Status.FAILURE and robot.v == 0.0
 
 
 class _Track:
