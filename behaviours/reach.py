@@ -40,11 +40,11 @@ def _pose(bb: py_trees.blackboard.Client) -> tuple[float, float, float]:
 class CheckReach(_Approaching):
     """SUCCESS where the object is in reach by the robot's own estimate, else FAILURE.
 
-    Placed by :func:`perception.support.place_object` on this frame's box: on the floor, the
-    laser's stop is in reach; on a table, the object's point must be in reach; beyond what
-    the laser stopped at (on the floor behind a table), it is not. Where the box is not in
-    this frame (lost close up), the place found before (``/approach/support``) decides, or,
-    with none, the laser's stop.
+    Placed by :func:`perception.support.place_object` on this frame's box: on the floor or on
+    a table, the object's point (by the laser, or where the ray meets the top) must be in
+    reach; beyond what the laser stopped at (on the floor behind a table), it is not. Where
+    the box is not in this frame (lost close up), the place found before
+    (``/approach/support``) decides, or, with none, the laser's stop.
 
     A place found again that lies further than ``moved_m`` from the one found before is of
     another fruit on the same table: the place found before stands.
@@ -89,6 +89,8 @@ class CheckReach(_Approaching):
                 self.bb.set(keys.LEAD, seen.floor_xy)
                 self.feedback_message = "beyond what the laser stopped at: not in reach"
                 return Status.FAILURE
+            if seen.place is Place.FLOOR and seen.floor_xy is not None and before is None:
+                return self._judge(pose, seen.floor_xy, "on the floor")
             where = seen.on
             if before is not None and (where is None or math.dist(where.xy, before.xy)
                                        > self.moved_m):
@@ -99,14 +101,19 @@ class CheckReach(_Approaching):
         if where is None:
             self.feedback_message = "on the floor, at the laser's stop: in reach"
             return Status.SUCCESS
-        d = math.dist(pose[:2], where.xy)
-        if in_reach(pose, where.xy, self.reach):
-            self.feedback_message = f"on the {where.support.name}, {d:.2f} m away: in reach"
+        return self._judge(pose, where.xy, f"on the {where.support.name}")
+
+    def _judge(self, pose: tuple[float, float, float], xy: tuple[float, float], on: str
+               ) -> Status:
+        """SUCCESS where the object at ``xy`` is in reach; else FAILURE (declared, if so)."""
+        d = math.dist(pose[:2], xy)
+        if in_reach(pose, xy, self.reach):
+            self.feedback_message = f"{on}, {d:.2f} m away: in reach"
             return Status.SUCCESS
-        self.feedback_message = f"on the {where.support.name}, {d:.2f} m away: not in reach"
+        self.feedback_message = f"{on}, {d:.2f} m away: not in reach"
         if self.declare:
-            record(self.bb, Outcome("out_of_reach", f"out of reach: on the {where.support.name}"
-                                    f", {d:.2f} m from the robot (reach {self.reach.reach_m} m)"))
+            record(self.bb, Outcome("out_of_reach", f"out of reach: {on}, {d:.2f} m from the "
+                                    f"robot (reach {self.reach.reach_m} m)"))
         return Status.FAILURE
 
     def _place(self, box: Box, frame: Frame, pose: tuple[float, float, float]) -> Placement:

@@ -89,8 +89,9 @@ class SupportTest:
         floor_excess_m: On the floor where the ray through the box's lowest row meets the
             floor no further than this beyond the laser's return.
         cut_px: A box whose lowest row is within this of the frame's lower edge is cut by it.
-        centre_above_m: The box centre's ray meets the plane this far above the top (about
-            a fruit's half height).
+        centre_above_m: A fruit's half size: the box centre's ray meets the plane this far
+            above a table's top, and a fruit on the floor is centred this far beyond the
+            laser's return.
         on_margin_m: The meeting point may lie this far outside the outline (the pose's and
             the ray's error), and is then drawn inside it.
         laser_margin_m: The laser's return in the box's bearing lies within this of the
@@ -143,7 +144,8 @@ class Placement:
 
     For ``SUPPORT`` the table and the object's point on it; for ``BEYOND`` where the ray
     through the box's lowest row meets the floor (None if it does not), the object's place if
-    it stands on the floor there.
+    it stands on the floor there; for ``FLOOR`` the object's centre by the laser (its return
+    in the box's bearing, a fruit's half width further), None without a laser range.
     """
 
     place: Place
@@ -187,15 +189,17 @@ def place_object(box: Box, k: Intrinsics, mount: CameraMount, pose: tuple[float,
     test = test or SupportTest()
     u, bottom = box.x + 0.5 * box.w, float(box.y + box.h)
     bearing = math.atan2(k.cx_px - u, k.fx_px)
-    if (laser_range_m is None or not math.isfinite(laser_range_m)
-            or bottom >= frame_height_px - test.cut_px):
+    if laser_range_m is None or not math.isfinite(laser_range_m):
         return Placement(Place.FLOOR)
+    centre_xy = _laser_point(pose, laser_range_m + test.centre_above_m, bearing, mount)
+    if bottom >= frame_height_px - test.cut_px:
+        return Placement(Place.FLOOR, floor_xy=centre_xy)
     origin, low = pixel_ray(u, bottom, k, mount, pose)
     floor = at_height(origin, low, 0.0)
     hit = _laser_point(pose, laser_range_m, bearing, mount)
     eye = (float(origin[0]), float(origin[1]))
     if floor is not None and math.dist(floor, eye) - math.dist(hit, eye) <= test.floor_excess_m:
-        return Placement(Place.FLOOR)
+        return Placement(Place.FLOOR, floor_xy=centre_xy)
     _, centre = pixel_ray(u, box.y + 0.5 * box.h, k, mount, pose)
     found: list[tuple[float, OnSupport]] = []
     for s in supports:

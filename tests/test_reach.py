@@ -232,6 +232,21 @@ def test_check_reach_takes_a_fruit_on_the_floor_at_the_laser_stop():
     assert bb.get(keys.SUPPORT) is None
 
 
+def test_check_reach_fails_for_a_fruit_on_the_floor_beyond_what_stopped_the_laser_ahead():
+    # The laser stopped at something straight ahead; the tracked fruit, on the floor, lies
+    # 0.75 m away and 20 degrees to the left.
+    pose = (0.0, 0.0, 0.0)
+    fruit = (0.75 * math.cos(math.radians(20)), 0.75 * math.sin(math.radians(20)))
+    bb = _blackboard(pose, fruit_box((*fruit, 0.04), pose))
+    ranges = np.full(181, 5.0, np.float32)
+    ranges[87:94] = 0.22
+    ranges[105:116] = math.dist(fruit, (MOUNT.lidar_forward_m, 0.0)) - 0.04
+    bb.set(keys.SCAN, LaserScan(ranges, -math.pi / 2, math.pi / 2, math.radians(1), 0.02, 30,
+                                0.0))
+    assert _tick(CheckReach([TABLE])) is Status.FAILURE
+    assert bb.get(keys.SUPPORT) is None
+
+
 def test_check_reach_fails_for_a_fruit_deep_on_the_table_and_says_where_it_is():
     pose = (1.6, 0.0, 0.0)
     bb = _blackboard(pose, fruit_box((2.5, 0.0, TABLE.height_m + 0.04), pose))
