@@ -25,11 +25,11 @@ from py_trees.common import Access, Status
 from behaviours import keys
 from behaviours.motion import TURN_TOLERANCE_RAD, turn_rate
 from behaviours.sensors import _DrivingBehaviour
-from behaviours.track import FollowedObject, TrackConfig
+from behaviours.track import FollowedObject, Sighting, TrackConfig
 from navigation.detour import DetourConfig, clearer_side, plan_detour
 from navigation.reach import ReachConfig
 from navigation.stall import StallConfig, StallMonitor
-from perception.geometry import BlockedTest, object_beyond_stop
+from perception.geometry import BlockedTest, box_extent, object_beyond_stop
 from perception.matcher import Match, MatchConfig
 from perception.proposals import Box
 from perception.support import CameraMount
@@ -114,7 +114,7 @@ class _Approaching(_DrivingBehaviour):
 
     Blackboard variables:
         /approach/track [r], /search/match [r], /sensors/camera [r], /sensors/scan [r],
-        /sensors/odometry [r], /imagination/reference [r]
+        /sensors/odometry [r], /imagination/reference [r], /localisation/pose [r]
         /sensors/camera_request [w]: a plain frame every tick.
         /search/rejected [w]: the match's place, appended when the object is lost for good.
     """
@@ -123,7 +123,7 @@ class _Approaching(_DrivingBehaviour):
         super().__init__(name)
         self.config = config or ApproachConfig()
         for key in (keys.TRACK, keys.MATCH, keys.CAMERA, keys.SCAN, keys.ODOMETRY,
-                    keys.REFERENCE):
+                    keys.REFERENCE, keys.POSE):
             self.bb.register_key(key, access=Access.READ)
         for key in (keys.CAMERA_REQUEST, keys.REJECTED):
             self.bb.register_key(key, access=Access.WRITE)
@@ -154,6 +154,14 @@ class _Approaching(_DrivingBehaviour):
             return Status.RUNNING
         self._reject()
         return Status.FAILURE
+
+    def _remember(self, frame: Frame, box: Box) -> None:
+        """Keep where the object was followed this frame (the reach check's, if it is lost)."""
+        k, scan = frame.intrinsics, self.bb.get(keys.SCAN)
+        extent = box_extent(box, k.fx_px, k.fy_px, k.cx_px, scan.angles_rad, scan.ranges_m)
+        x, y, yaw = (float(v) for v in self.bb.get(keys.POSE))
+        self.track.sighting = Sighting(box, k, (x, y, yaw),
+                                       None if extent is None else extent.range_m)
 
     def _reject(self) -> None:
         match: Match | None = self.bb.get(keys.MATCH)
@@ -274,6 +282,7 @@ class DriveToBox(_Approaching):
         box = tracked or self._lost(frame)
         if isinstance(box, Status):
             return box
+        self._remember(frame, box)
         if ahead <= c.safe_distance_m:
             self._drive(0.0, 0.0)
             beyond = (object_beyond_stop(box, self.track.refind(frame, None),

@@ -24,6 +24,7 @@ from py_trees.common import Access, Status
 from behaviours import keys
 from behaviours.approach import ApproachConfig, _Approaching
 from behaviours.outcome import Outcome, record
+from behaviours.track import Sighting
 from navigation.costmap import LETHAL, CostMap
 from navigation.reach import Occupied, ReachConfig, in_reach, nearest_side_m, reach_poses
 from perception.geometry import box_extent
@@ -44,7 +45,8 @@ class CheckReach(_Approaching):
     a table, the object's point (by the laser, or where the ray meets the top) must be in
     reach; beyond what the laser stopped at (on the floor behind a table), it is not. Where
     the box is not in this frame (lost close up), the place found before
-    (``/approach/support``) decides, or, with none, the laser's stop.
+    (``/approach/support``) decides, or, with none, the frame the approach last followed it
+    in (``FollowedObject.sighting``), or, with none, the laser's stop.
 
     A place found again that lies further than ``moved_m`` from the one found before is of
     another fruit on the same table: the place found before stands.
@@ -83,8 +85,10 @@ class CheckReach(_Approaching):
         scan, pose = self.bb.get(keys.SCAN), _pose(self.bb)
         box = self.track.follow(frame, scan) or self.track.refind(frame, scan)
         before: OnSupport | None = self.bb.get(keys.SUPPORT)
-        if box is not None:
-            seen = self._place(box, frame, pose)
+        last = self.track.sighting
+        seen = (self._place(box, frame, pose) if box is not None
+                else self._placed(last) if before is None and last is not None else None)
+        if seen is not None:
             if seen.place is Place.BEYOND:
                 self.bb.set(keys.LEAD, seen.floor_xy)
                 self.feedback_message = "beyond what the laser stopped at: not in reach"
@@ -96,7 +100,7 @@ class CheckReach(_Approaching):
                                        > self.moved_m):
                 where = before
         else:
-            where = before  # not in view: where it was placed before, or the laser's stop
+            where = before  # not in view: where it was placed before
         self.bb.set(keys.SUPPORT, where)
         if where is None:
             self.feedback_message = "on the floor, at the laser's stop: in reach"
@@ -119,8 +123,12 @@ class CheckReach(_Approaching):
     def _place(self, box: Box, frame: Frame, pose: tuple[float, float, float]) -> Placement:
         k, scan = frame.intrinsics, self.bb.get(keys.SCAN)
         extent = box_extent(box, k.fx_px, k.fy_px, k.cx_px, scan.angles_rad, scan.ranges_m)
-        return place_object(box, Intrinsics(k.fx_px, k.fy_px, k.cx_px, k.cy_px), self.mount,
-                            pose, None if extent is None else extent.range_m, self.supports,
+        return self._placed(Sighting(box, k, pose, None if extent is None else extent.range_m))
+
+    def _placed(self, seen: Sighting) -> Placement:
+        k = seen.intrinsics
+        return place_object(seen.box, Intrinsics(k.fx_px, k.fy_px, k.cx_px, k.cy_px),
+                            self.mount, seen.pose, seen.laser_range_m, self.supports,
                             k.height_px)
 
 

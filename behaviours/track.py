@@ -14,7 +14,7 @@ from perception.geometry import extents_in
 from perception.matcher import MatchConfig, Reference, score_frame, threshold_of
 from perception.proposals import Box
 from perception.tracker import Tracker
-from sim_world.interface import Frame, LaserScan
+from sim_world.interface import CameraIntrinsics, Frame, LaserScan
 
 
 @dataclass(frozen=True)
@@ -31,6 +31,20 @@ class TrackConfig:
     blind_m: float = 0.6
     implausible_frames: int = 3
     match: MatchConfig = field(default_factory=MatchConfig)
+
+
+@dataclass(frozen=True)
+class Sighting:
+    """The box an approach last followed the object in.
+
+    With the frame's camera, the pose estimate and the laser's nearest return in the box's
+    bearings (None: none there).
+    """
+
+    box: Box
+    intrinsics: CameraIntrinsics
+    pose: tuple[float, float, float]
+    laser_range_m: float | None
 
 
 class FollowedObject:
@@ -50,6 +64,7 @@ class FollowedObject:
         self.missing = 0  # frames in a row the refinding found nothing
         self._implausible = 0
         self._stamp_s: float | None = None
+        self.sighting: Sighting | None = None  # the last frame it was followed in, for reach
 
     def start(self, frame: Frame, box: Box) -> None:
         """Track ``box`` (clipped to the frame) from this frame on."""

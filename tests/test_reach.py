@@ -180,8 +180,9 @@ def test_a_drive_longer_than_its_limit_fails_without_moving():
 class _Track:
     """A track that sees a scripted box (None: lost)."""
 
-    def __init__(self, box):
+    def __init__(self, box, sighting=None):
         self.box = box
+        self.sighting = sighting
 
     def follow(self, _frame, _scan):
         return self.box
@@ -245,6 +246,28 @@ def test_check_reach_fails_for_a_fruit_on_the_floor_beyond_what_stopped_the_lase
                                 0.0))
     assert _tick(CheckReach([TABLE])) is Status.FAILURE
     assert bb.get(keys.SUPPORT) is None
+
+
+def test_check_reach_judges_a_fruit_lost_close_up_where_it_was_last_followed():
+    from behaviours.track import Sighting
+
+    # Followed last 0.75 m away and 20 degrees to the left; now out of view, the laser
+    # stopped at something else straight ahead: not a fetch.
+    pose = (0.0, 0.0, 0.0)
+    fruit = (0.75 * math.cos(math.radians(20)), 0.75 * math.sin(math.radians(20)))
+    last = Sighting(fruit_box((*fruit, 0.04), pose), CameraIntrinsics(320, 240, 80.0), pose,
+                    math.dist(fruit, (MOUNT.lidar_forward_m, 0.0)) - 0.04)
+    bb = _blackboard(pose, None)
+    bb.set(keys.TRACK, _Track(None, last))
+    bb.set(keys.SCAN, LaserScan(np.full(181, 0.22, np.float32), -math.pi / 2, math.pi / 2,
+                                math.radians(1), 0.02, 30, 0.0))
+    assert _tick(CheckReach([TABLE])) is Status.FAILURE
+    # Followed last straight ahead, 0.6 m off; the robot drove on 0.2 m: in reach.
+    ahead = Sighting(fruit_box((0.6, 0.0, 0.04), pose), CameraIntrinsics(320, 240, 80.0),
+                     pose, 0.6 - MOUNT.lidar_forward_m - 0.04)
+    bb.set(keys.TRACK, _Track(None, ahead))
+    bb.set(keys.POSE, np.array([0.2, 0.0, 0.0]))
+    assert _tick(CheckReach([TABLE])) is Status.SUCCESS
 
 
 def test_check_reach_fails_for_a_fruit_deep_on_the_table_and_says_where_it_is():
