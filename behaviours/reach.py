@@ -70,6 +70,7 @@ class CheckReach(_Approaching):
         super().__init__(config, name)
         self.supports, self.declare = tuple(supports), declare
         self.reach, self.mount = self.config.reach, self.config.mount
+        self.size = self.config.match.size
         self.bb.register_key(keys.POSE, access=Access.READ)
         for key in (keys.SUPPORT, keys.OUTCOME, keys.LEAD):
             self.bb.register_key(key, access=Access.WRITE)
@@ -86,15 +87,16 @@ class CheckReach(_Approaching):
         box = self.track.follow(frame, scan) or self.track.refind(frame, scan)
         before: OnSupport | None = self.bb.get(keys.SUPPORT)
         last = self.track.sighting
-        seen = (self._place(box, frame, pose) if box is not None
-                else self._placed(last) if before is None and last is not None else None)
-        if seen is not None:
+        sight = (self._sighting(box, frame, pose) if box is not None
+                 else last if before is None else None)
+        if sight is not None:
+            seen = self._placed(sight)
             if seen.place is Place.BEYOND:
                 self.bb.set(keys.LEAD, seen.floor_xy)
                 self.feedback_message = "beyond what the laser stopped at: not in reach"
                 return Status.FAILURE
-            if seen.place is Place.FLOOR and seen.floor_xy is not None and before is None:
-                return self._judge(pose, seen.floor_xy, "on the floor")
+            if seen.place is Place.FLOOR and before is None:
+                return self._on_floor(pose, sight, seen)
             where = seen.on
             if before is not None and (where is None or math.dist(where.xy, before.xy)
                                        > self.moved_m):
@@ -120,10 +122,35 @@ class CheckReach(_Approaching):
                                     f"robot (reach {self.reach.reach_m} m)"))
         return Status.FAILURE
 
-    def _place(self, box: Box, frame: Frame, pose: tuple[float, float, float]) -> Placement:
+    def _sighting(self, box: Box, frame: Frame, pose: tuple[float, float, float]) -> Sighting:
         k, scan = frame.intrinsics, self.bb.get(keys.SCAN)
         extent = box_extent(box, k.fx_px, k.fy_px, k.cx_px, scan.angles_rad, scan.ranges_m)
-        return self._placed(Sighting(box, k, pose, None if extent is None else extent.range_m))
+        return Sighting(box, k, pose, None if extent is None else extent.range_m)
+
+    def _on_floor(self, pose: tuple[float, float, float], sight: Sighting, seen: Placement
+                  ) -> Status:
+        """A fruit on the floor: in reach where it lies ahead and near.
+
+        Near: within ``floor_reach_m`` by the laser, or, where the laser's range in its box
+        makes the box no fruit's size (a tracker's box that slid), at the approach's stop.
+        """
+        k, box = sight.intrinsics, sight.box
+        off = math.remainder(sight.pose[2] + math.atan2(k.cx_px - box.centre[0], k.fx_px)
+                             - pose[2], math.tau)
+        if abs(off) > math.radians(self.reach.facing_deg):
+            self.feedback_message = (f"on the floor, {math.degrees(off):+.0f} deg off ahead: "
+                                     "not in reach")
+            return Status.FAILURE
+        if seen.floor_xy is None or sight.laser_range_m is None:
+            self.feedback_message = "on the floor, ahead at the laser's stop: in reach"
+            return Status.SUCCESS
+        d = math.dist(pose[:2], seen.floor_xy)
+        size_m = max(box.w, box.h) * sight.laser_range_m / k.fx_px
+        if d <= self.reach.floor_reach_m or not self.size.min_m <= size_m <= self.size.max_m:
+            self.feedback_message = f"on the floor, {d:.2f} m ahead: in reach"
+            return Status.SUCCESS
+        self.feedback_message = f"on the floor, {d:.2f} m ahead: not in reach"
+        return Status.FAILURE
 
     def _placed(self, seen: Sighting) -> Placement:
         k = seen.intrinsics

@@ -31,6 +31,9 @@ class ReachConfig:
     Attributes:
         reach_m: The executive's own in-reach radius from the robot's centre to the object's
             (ground truth's is 0.5 m; the margin is the estimate's error).
+        floor_reach_m: A fruit on the floor, placed by the laser (its centre taken a fruit's
+            half width beyond the return, which a banana lying end on exceeds by up to 5
+            cm), is in reach within this.
         facing_deg: In reach only within this of straight ahead.
         standoff_m: The robot's centre from the table's edge at the stop: the base, low
             enough to pass under the top, stops 3 cm short of the pedestal, which stands 3 cm
@@ -60,6 +63,7 @@ class ReachConfig:
         return max(self.approach_m) - self.standoff_m + self.approach_radius_m + 0.1
 
     reach_m: float = 0.46
+    floor_reach_m: float = 0.52
     facing_deg: float = 25.0
     standoff_m: float = 0.18
     approach_m: tuple[float, ...] = (0.55, 0.45, 0.35, 0.3)

@@ -43,8 +43,10 @@ def fruit_box(centre, pose, radius=0.04):
     u, v = project(centre, pose)
     top = project((centre[0], centre[1], centre[2] + radius), pose)[1]
     bottom = project((centre[0], centre[1], centre[2] - radius), pose)[1]
-    half = max(2, round((bottom - top) / 2))
-    return Box(round(u - half), round(v - half), 2 * half, 2 * half)
+    depth = math.dist(centre[:2], pose[:2])
+    half_w = max(2, round(K.fx_px * radius / depth))
+    half_h = max(2, round((bottom - top) / 2))
+    return Box(round(u - half_w), round(v - half_h), 2 * half_w, 2 * half_h)
 
 
 def laser_range_to(x, pose, mount=MOUNT):
@@ -266,6 +268,15 @@ def test_check_reach_judges_a_fruit_lost_close_up_where_it_was_last_followed():
     ahead = Sighting(fruit_box((0.6, 0.0, 0.04), pose), CameraIntrinsics(320, 240, 80.0),
                      pose, 0.6 - MOUNT.lidar_forward_m - 0.04)
     bb.set(keys.TRACK, _Track(None, ahead))
+    bb.set(keys.POSE, np.array([0.2, 0.0, 0.0]))
+    assert _tick(CheckReach([TABLE])) is Status.SUCCESS
+    # The same, but the robot has turned 35 degrees away since: not ahead, not in reach.
+    bb.set(keys.POSE, np.array([0.2, 0.0, math.radians(-35)]))
+    assert _tick(CheckReach([TABLE])) is Status.FAILURE
+    # Ahead, but the laser's range in its box makes it a metre wide (a tracker's box that
+    # slid onto the wall behind): the approach's stop decides.
+    slid = Sighting(Box(140, 100, 40, 40), CameraIntrinsics(320, 240, 80.0), pose, 4.1)
+    bb.set(keys.TRACK, _Track(None, slid))
     bb.set(keys.POSE, np.array([0.2, 0.0, 0.0]))
     assert _tick(CheckReach([TABLE])) is Status.SUCCESS
 
