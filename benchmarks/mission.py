@@ -43,9 +43,9 @@ def run_one(imagine: list[str], scenario: Path, detector: str, out: Path) -> dic
                            detector, "--snapshots", "none", "--out", str(out), "--force"],
                           capture_output=True, text=True, check=False)
     wall_s = time.time() - started
-    if done.returncode not in (0, 1):
-        raise SystemExit(f"mission.py: {scenario.name} ({detector}) exited {done.returncode}: "
-                         f"{done.stderr.strip().splitlines()[-1:]}")
+    if not (out / "summary.json").is_file():  # a mission that ends failed still writes one
+        raise SystemExit(f"mission.py: {scenario.name} ({detector}) exited {done.returncode} "
+                         f"with no summary: {done.stderr.strip().splitlines()[-1:]}")
     summary = json.loads((out / "summary.json").read_text())
     search = summary["phases"].get("Search", {})
     first = summary.get("first_motion_unix_s")
