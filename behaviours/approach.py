@@ -155,13 +155,16 @@ class _Approaching(_DrivingBehaviour):
         self._reject()
         return Status.FAILURE
 
-    def _remember(self, frame: Frame, box: Box) -> None:
-        """Keep where the object was followed this frame (the reach check's, if it is lost)."""
+    def _sighting(self, frame: Frame, box: Box) -> Sighting:
+        """The object's box in this frame, with the camera, the pose and the laser in it."""
         k, scan = frame.intrinsics, self.bb.get(keys.SCAN)
         extent = box_extent(box, k.fx_px, k.fy_px, k.cx_px, scan.angles_rad, scan.ranges_m)
         x, y, yaw = (float(v) for v in self.bb.get(keys.POSE))
-        self.track.sighting = Sighting(box, k, (x, y, yaw),
-                                       None if extent is None else extent.range_m)
+        return Sighting(box, k, (x, y, yaw), None if extent is None else extent.range_m)
+
+    def _remember(self, frame: Frame, box: Box) -> None:
+        """Keep where the object was followed this frame (the reach check's, if it is lost)."""
+        self.track.sighting = self._sighting(frame, box)
 
     def _reject(self) -> None:
         match: Match | None = self.bb.get(keys.MATCH)

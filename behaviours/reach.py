@@ -1,14 +1,13 @@
 """After the approach's stop: is the object in reach? If it stands on a table, go round to it.
 
 CheckReach judges by the robot's own sensors (perception.support): an object whose box
-reaches down to the floor at the laser's stop is on the floor and in reach (the laser stopped
-the safe distance from it); one on a table is where the ray through its box meets the top,
-and in reach only within ``reach_m`` and ahead (navigation.reach.in_reach); one beyond what the
-laser stopped at is not in reach. PlanReach picks
-the table's side nearest the object that the map leaves free (navigation.reach.reach_poses)
-or, with none, ends the mission as ``out_of_reach`` with the distance in the reason. The
-subtree (``executive.tree.reach_it``) then drives there, in, faces the object and checks
-again.
+reaches down to the floor at the laser's return is on the floor, in reach where it lies ahead
+and the laser puts it near; one on a table is where the ray through its box meets the top,
+in reach only within ``reach_m`` and ahead (navigation.reach.in_reach); one beyond what the
+laser stopped at is not in reach, and leaves a lead for the next search. PlanReach picks the
+table's side nearest the object that the map leaves free (navigation.reach.reach_poses) or,
+with none, ends the mission as ``out_of_reach`` with the distance in the reason. The subtree
+(``executive.tree.reach_it``) then drives there, in, faces the object and checks again.
 """
 
 from __future__ import annotations
@@ -27,10 +26,7 @@ from behaviours.outcome import Outcome, record
 from behaviours.track import Sighting
 from navigation.costmap import LETHAL, CostMap
 from navigation.reach import Occupied, ReachConfig, in_reach, nearest_side_m, reach_poses
-from perception.geometry import box_extent
-from perception.proposals import Box
-from perception.support import Intrinsics, OnSupport, Place, Placement, Support, place_object
-from sim_world.interface import Frame
+from perception.support import OnSupport, Place, Placement, Support, place_object
 
 
 def _pose(bb: py_trees.blackboard.Client) -> tuple[float, float, float]:
@@ -74,7 +70,6 @@ class CheckReach(_Approaching):
         self.bb.register_key(keys.POSE, access=Access.READ)
         for key in (keys.SUPPORT, keys.OUTCOME, keys.LEAD):
             self.bb.register_key(key, access=Access.WRITE)
-        for key in (keys.SUPPORT, keys.OUTCOME, keys.LEAD):
             self.bb.set(key, None, overwrite=False)
 
     def update(self) -> Status:
@@ -87,7 +82,7 @@ class CheckReach(_Approaching):
         box = self.track.follow(frame, scan) or self.track.refind(frame, scan)
         before: OnSupport | None = self.bb.get(keys.SUPPORT)
         last = self.track.sighting
-        sight = (self._sighting(box, frame, pose) if box is not None
+        sight = (self._sighting(frame, box) if box is not None
                  else last if before is None else None)
         if sight is not None:
             seen = self._placed(sight)
@@ -122,11 +117,6 @@ class CheckReach(_Approaching):
                                     f"robot (reach {self.reach.reach_m} m)"))
         return Status.FAILURE
 
-    def _sighting(self, box: Box, frame: Frame, pose: tuple[float, float, float]) -> Sighting:
-        k, scan = frame.intrinsics, self.bb.get(keys.SCAN)
-        extent = box_extent(box, k.fx_px, k.fy_px, k.cx_px, scan.angles_rad, scan.ranges_m)
-        return Sighting(box, k, pose, None if extent is None else extent.range_m)
-
     def _on_floor(self, pose: tuple[float, float, float], sight: Sighting, seen: Placement
                   ) -> Status:
         """A fruit on the floor: in reach where it lies ahead and near.
@@ -153,10 +143,8 @@ class CheckReach(_Approaching):
         return Status.FAILURE
 
     def _placed(self, seen: Sighting) -> Placement:
-        k = seen.intrinsics
-        return place_object(seen.box, Intrinsics(k.fx_px, k.fy_px, k.cx_px, k.cy_px),
-                            self.mount, seen.pose, seen.laser_range_m, self.supports,
-                            k.height_px)
+        return place_object(seen.box, seen.intrinsics, self.mount, seen.pose,
+                            seen.laser_range_m, self.supports, seen.intrinsics.height_px)
 
 
 def occupied_in(costmap: CostMap) -> Occupied:

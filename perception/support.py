@@ -19,10 +19,12 @@ import enum
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
 from numpy.typing import NDArray
 
+from perception.geometry import PinholeIntrinsics
 from perception.proposals import Box
 
 
@@ -43,9 +45,16 @@ class CameraMount:
     lidar_forward_m: float = 0.17
 
 
+class Pinhole(PinholeIntrinsics, Protocol):
+    """A pinhole camera with its principal point's row too (a frame's intrinsics)."""
+
+    @property
+    def cy_px(self) -> float: ...  # noqa: D102
+
+
 @dataclass(frozen=True)
 class Intrinsics:
-    """A frame's pinhole camera, in pixels."""
+    """A pinhole camera, in pixels, as plain numbers."""
 
     fx_px: float
     fy_px: float
@@ -108,7 +117,7 @@ class SupportTest:
     edge_margin_m: float = 0.05
 
 
-def pixel_ray(u_px: float, v_px: float, k: Intrinsics, mount: CameraMount,
+def pixel_ray(u_px: float, v_px: float, k: Pinhole, mount: CameraMount,
               pose: tuple[float, float, float]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """The map-frame ray (origin, unit direction) through a pixel of a frame taken at ``pose``."""
     x, y, yaw = pose
@@ -162,7 +171,7 @@ def _laser_point(pose: tuple[float, float, float], range_m: float, bearing_rad: 
             y + ahead * math.sin(yaw) + range_m * math.sin(yaw + bearing_rad))
 
 
-def place_object(box: Box, k: Intrinsics, mount: CameraMount, pose: tuple[float, float, float],
+def place_object(box: Box, k: Pinhole, mount: CameraMount, pose: tuple[float, float, float],
                  laser_range_m: float | None, supports: Sequence[Support],
                  frame_height_px: int, test: SupportTest | None = None) -> Placement:
     """Where a box's object stands: on the floor where the laser stopped, on a table, beyond.

@@ -367,7 +367,7 @@ def test_the_simulators_camera_puts_a_fruit_on_its_table():
         k = frame.intrinsics
         box = Box(*boxes[0])
         extent = box_extent(box, k.fx_px, k.fy_px, k.cx_px, scan.angles_rad, scan.ranges_m)
-        seen = place_object(box, Intrinsics(k.fx_px, k.fy_px, k.cx_px, k.cy_px), MOUNT,
+        seen = place_object(box, k, MOUNT,
                             world.robot_pose(), extent.range_m, tables, k.height_px)
     assert seen.place is Place.SUPPORT and seen.on.support.name == "kitchen table"
     assert seen.on.xy == pytest.approx((9.6, 2.45), abs=0.05)
