@@ -293,6 +293,8 @@ def scenario_from_dict(
     layout = _house(r, data, base_dir) if "house" in data else layout
     name = r.typed(data, "name", str, default=Path(source).stem)
     seed = r.typed(data, "seed", int, default=0)
+    if seed < 0:
+        r.fail("seed", f"is {seed}; allowed: 0 or more")
     start = _robot_start(r, data, layout)
     objects = tuple(
         _object_spec(r, obj, f"objects[{i}]", layout)

@@ -41,8 +41,9 @@ class TomlReader:
         self.error = error
 
     def fail(self, key: str, problem: str) -> Any:
-        """Raise the one-line error for a key."""
-        raise self.error(f"{self.source}: {key}: {problem}")
+        """Raise the one-line error for a key (a key with control characters escaped)."""
+        shown = key if key.isprintable() else repr(key)[1:-1]
+        raise self.error(f"{self.source}: {shown}: {problem}")
 
     def keys(self, table: Mapping[str, Any], prefix: str, allowed: tuple[str, ...]) -> None:
         """Refuse a key the table may not have."""

@@ -7,6 +7,7 @@ import io
 import wave
 
 import numpy as np
+import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -115,3 +116,16 @@ def test_any_bytes_are_audio_or_one_audio_error(tmp_path_factory, head, blob, cu
         _one_line(e)
     else:
         assert audio.dtype == np.int16 and audio.ndim == 1
+
+
+def test_a_key_with_a_newline_is_named_on_one_line():
+    with pytest.raises(ScenarioError) as caught:
+        scenario_from_dict({"robot": {"\n": None}}, "fuzz.toml")
+    _one_line(caught.value)
+    assert "robot.\\n" in str(caught.value)
+
+
+def test_a_negative_seed_in_the_file_is_refused_in_one_line():
+    with pytest.raises(ScenarioError, match="seed: is -1; allowed: 0 or more") as caught:
+        scenario_from_dict({"seed": -1}, "fuzz.toml")
+    _one_line(caught.value)
