@@ -292,9 +292,7 @@ def scenario_from_dict(
     r.keys(data, "", _TOP_KEYS)
     layout = _house(r, data, base_dir) if "house" in data else layout
     name = r.typed(data, "name", str, default=Path(source).stem)
-    seed = r.typed(data, "seed", int, default=0)
-    if seed < 0:
-        r.fail("seed", f"is {seed}; allowed: 0 or more")
+    seed = _seed(r, data)
     start = _robot_start(r, data, layout)
     objects = tuple(
         _object_spec(r, obj, f"objects[{i}]", layout)
@@ -444,6 +442,14 @@ def _expected_target(r: _Reader, data: Mapping[str, Any], objects: int) -> int |
             r.fail("expect.target", f"is {raw!r}; allowed: an index 0..{objects - 1} "
                    "into objects, or \"none\"")
     return target
+
+
+def _seed(r: _Reader, data: Mapping[str, Any]) -> int:
+    """The file's seed: an integer, 0 or more (default 0)."""
+    seed: int = r.typed(data, "seed", int, default=0)
+    if seed < 0:
+        r.fail("seed", f"is {seed}; allowed: 0 or more")
+    return seed
 
 
 def _build(scenario: Scenario) -> Scenario:
