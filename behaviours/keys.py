@@ -25,6 +25,7 @@ TEXT = "/mission/text"                # str: what was said
 ROOM = "/mission/room"                # str: canonical room name
 DESCRIPTION = "/mission/description"  # str: the object as described
 KIND = "/mission/kind"                # str: apple | orange | banana
+PERSON = "/mission/person"            # (x, y) | None: where to bring it (map frame)
 
 # Imagination.
 IMAGINATION_JOB = "/imagination/job"  # Future of (images, reference): StartImagine's drawing
@@ -53,6 +54,10 @@ DETOUR = "/approach/detour"           # navigation.detour.DetourPlan | None: the
 STOP = "/approach/stop"               # behaviours.approach.Stop | None: where and why it stopped
 SUPPORT = "/approach/support"         # perception.support.OnSupport | None: the table it stands on
 REACH = "/approach/reach"             # navigation.reach.ReachPose | None: the side to reach it from
+
+# The arm.
+GRASP = "/arm/grasp"                  # perception.locate.GraspPoint | None: where to pick it
+HOLD = "/arm/hold"                    # behaviours.arm.Hold | None: where the cup sealed on it
 
 # Outcome.
 OUTCOME = "/outcome"                  # Outcome | None

@@ -1,4 +1,4 @@
-"""The mission's outcome (``fetched``, ``not_found``, ``out_of_reach``, ``failed``) and why."""
+"""How a mission ended: ``fetched``, ``delivered``, ``not_found``, ``out_of_reach``, ``failed``."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ from typing import Any
 
 from behaviours import keys
 
-OUTCOMES = ("fetched", "not_found", "out_of_reach", "failed")
+OUTCOMES = ("fetched", "delivered", "not_found", "out_of_reach", "failed")
 
 
 @dataclass(frozen=True)
@@ -15,8 +15,8 @@ class Outcome:
     """How the mission ended.
 
     Attributes:
-        kind: ``fetched``, ``not_found``, ``out_of_reach`` (seen, and no side it can be
-            reached from) or ``failed``.
+        kind: ``fetched``, ``delivered`` (picked up and handed over), ``not_found``,
+            ``out_of_reach`` (seen, and no side it can be reached from) or ``failed``.
         reason: Why, in one line.
     """
 

@@ -46,20 +46,24 @@ class Conclude(py_trees.behaviour.Behaviour):
 
     Args:
         steps: The mission's steps, to name the one that failed.
+        prefix: Put before the failing step in the reason (a subtree's own ``Conclude``).
+        status: What it returns once it has recorded (a subtree's: FAILURE, so the steps
+            above it fail too).
 
     Blackboard variables:
         /outcome [w]
     """
 
-    def __init__(self, steps: py_trees.behaviour.Behaviour, name: str = "Conclude") -> None:
+    def __init__(self, steps: py_trees.behaviour.Behaviour, name: str = "Conclude",
+                 prefix: str = "", status: Status = Status.SUCCESS) -> None:
         super().__init__(name)
-        self.steps = steps
+        self.steps, self.prefix, self.end = steps, prefix, status
         self.bb = self.attach_blackboard_client(name=name)
         self.bb.register_key(keys.OUTCOME, access=Access.WRITE)
         self.bb.set(keys.OUTCOME, None, overwrite=False)
 
     def update(self) -> Status:
-        """SUCCESS (the mission is over either way)."""
+        """SUCCESS (the mission is over either way), or ``status``."""
         # The deepest failures on a chain of failures from the steps down: a failed node none
         # of whose children failed (a leaf, or a timeout that cancelled its running child),
         # not one under a node that turned its failure into success (a loop's normal end).
@@ -70,9 +74,9 @@ class Conclude(py_trees.behaviour.Behaviour):
         if not failed and limit is not None and limit.status == Status.FAILURE:
             failed = [limit]
         where = f"{failed[0].name}: {failed[0].feedback_message}" if failed else "unknown step"
-        record(self.bb, Outcome.failed(where))
+        record(self.bb, Outcome.failed(self.prefix + where))
         self.feedback_message = str(self.bb.get(keys.OUTCOME).kind)
-        return Status.SUCCESS
+        return self.end
 
     def _failed_up_to_steps(self, node: py_trees.behaviour.Behaviour) -> bool:
         while node is not self.steps and node.parent is not None:

@@ -21,6 +21,8 @@ EXIT_OK, EXIT_NOT_FOUND, EXIT_BAD_INPUT, EXIT_FAILED = 0, 1, 2, 3
 EXIT_INTERRUPTED = 130  # the shell's code for a Ctrl-C
 FIRST_MATCH_HELP = ("each search turn stops at its first match (the paper's Algorithm 2) "
                     "instead of turning the whole way and going back to the best one")
+DELIVER_HELP = ("after reaching it, pick it up with the arm, carry it to the person (the "
+                "scenario's [person] position, else the robot's start) and put it down there")
 
 
 class UsageError(Exception):
@@ -307,13 +309,14 @@ def _cmd_fetch(args: argparse.Namespace) -> int:
                            gui=args.gui, progress=True, view_port=args.view,
                            on_view=lambda url: console.print(f"web view: {url} (live)"),
                            tree=TreeConfig(detector=args.detector,
-                                           whole_turn=not args.first_match))
+                                           whole_turn=not args.first_match,
+                                           deliver=args.deliver))
     summary = run_fetch(options, services)
     if args.view is not None:
         console.print(f"the live view closed; see it again: imagine replay {out}")
     print(f"run folder: {out}")
     print(json.dumps(summary))
-    return {"fetched": EXIT_OK, "not_found": EXIT_NOT_FOUND,
+    return {"fetched": EXIT_OK, "delivered": EXIT_OK, "not_found": EXIT_NOT_FOUND,
             "out_of_reach": EXIT_NOT_FOUND}.get(summary["outcome"], EXIT_FAILED)
 
 
@@ -542,6 +545,7 @@ def _add_fetch_parser(sub: argparse._SubParsersAction[_Parser]) -> None:
                    help="closed-set: the evaluation's baseline (a classifier of the training "
                         "classes, nothing imagined)")
     p.add_argument("--first-match", action="store_true", help=FIRST_MATCH_HELP)
+    p.add_argument("--deliver", action="store_true", help=DELIVER_HELP)
     p.set_defaults(run=_cmd_fetch)
 
 
@@ -715,6 +719,7 @@ def _add_evaluate_parser(sub: argparse._SubParsersAction[_Parser]) -> None:
     p.add_argument("--threshold", type=float, help="the imagination robot's match threshold "
                    "(default: its own, 0.30)")
     p.add_argument("--first-match", action="store_true", help=FIRST_MATCH_HELP)
+    p.add_argument("--deliver", action="store_true", help=DELIVER_HELP)
     p.add_argument("--imagine-pool", type=int, metavar="N", help="the imagination robot "
                    "draws N pictures and keeps the 4 its description's colour words fit best "
                    "(4: keeps every draw; default: the tree's)")

@@ -27,7 +27,12 @@ from py_trees.common import Status
 from behaviours import keys
 from executive.progress import PhaseLines
 from executive.run_folder import RunRecorder
-from executive.scoring import claimed_object, path_efficiency, score_against_ground_truth
+from executive.scoring import (
+    claimed_object,
+    delivery_scores,
+    path_efficiency,
+    score_against_ground_truth,
+)
 from executive.services import Services, load_services
 from executive.snapshots import ran_snapshot, unicode_tree
 from executive.tree import TreeConfig, create_root
@@ -36,7 +41,7 @@ from sim_world.scenario import Scenario
 from sim_world.world import World
 
 PHASES = ("Understand", "GoToRoom", "Imagine", "Search", "Timeout AlignAndApproach", "ReachIt",
-          "Report")
+          "Pick", "CarryTo", "HandOver", "Report")
 
 
 @dataclass(frozen=True)
@@ -196,14 +201,15 @@ def _runner_client(scenario: Scenario, services: Services, stack: Any
                    ) -> py_trees.blackboard.Client:
     """The runner's blackboard client: the command and the services written, the rest read."""
     bb = py_trees.blackboard.Client(name="runner")
-    for key in (keys.UTTERANCE, keys.TEXT, keys.IMAGINE, keys.SIMILARITY, keys.PLANNER,
-                keys.LOCALISER, keys.TRANSCRIBER, keys.CLASSIFIER):
+    for key in (keys.UTTERANCE, keys.TEXT, keys.PERSON, keys.IMAGINE, keys.SIMILARITY,
+                keys.PLANNER, keys.LOCALISER, keys.TRANSCRIBER, keys.CLASSIFIER):
         bb.register_key(key, access=py_trees.common.Access.WRITE)
     for key in (*_WATCHED, keys.POSE, keys.CAMERA, keys.CANDIDATES, keys.REFERENCE,
                 keys.TRACK, keys.SUPPORT):
         bb.register_key(key, access=py_trees.common.Access.READ)
     bb.set(keys.UTTERANCE, scenario.command_audio)
     bb.set(keys.TEXT, scenario.command_text)
+    bb.set(keys.PERSON, scenario.person_xy)
     bb.set(keys.IMAGINE, services.later("imaginer"))
     bb.set(keys.SIMILARITY, services.later("similarity"))
     bb.set(keys.PLANNER, stack)
@@ -232,6 +238,9 @@ class _TickRecord:
         self.ticks = 0
         self.faults_logged = 0
         self.first_motion_unix_s: float | None = None
+        self.at_reach: tuple[Any, ...] | None = None  # the ground truth's score as the pick began
+        self.driven_at_reach_m: float | None = None
+        self.picked: list[int | None] = []  # the fruit held as the pick ended (ground truth)
         _written_keys()
 
     def after_tick(self, world: World) -> None:
@@ -257,6 +266,7 @@ class _TickRecord:
         if path is not None:
             recorder.event(now, "path", xy=np.round(np.asarray(path), 3).tolist())
         self.phases.update(now)
+        self._score_pick(world)
         frame = bb.get(keys.CAMERA)
         if frame is not None:
             reference = _get(bb, keys.REFERENCE)
@@ -273,12 +283,25 @@ class _TickRecord:
             self.echo(_snapshot(self.root, self.options.unicode, self.snapshot))
 
 
+    def _score_pick(self, world: World) -> None:
+        """Score the reach as the pick begins (the robot then goes on), and what it picked."""
+        pick = self.phases.nodes.get("Pick")
+        if pick is None:
+            return
+        if pick.status == Status.RUNNING and self.at_reach is None:
+            self.at_reach = score_against_ground_truth(world, self.options.scenario.expect_target)
+            self.driven_at_reach_m = world.path_length_m
+        if pick.status in (Status.SUCCESS, Status.FAILURE) and not self.picked:
+            self.picked.append(world.held_index())
+
+
 def _summary(bb: py_trees.blackboard.Client, world: World, options: FetchOptions,
              record: _TickRecord) -> dict[str, Any]:
     """The run's summary, scored against the world's ground truth."""
     scenario = options.scenario
     outcome = bb.get(keys.OUTCOME)
-    reached, chosen, distances = score_against_ground_truth(world, scenario.expect_target)
+    reached, chosen, distances = (record.at_reach or
+                                  score_against_ground_truth(world, scenario.expect_target))
     match = _get(bb, keys.MATCH)
     summary = {
         "outcome": outcome.kind if outcome else "failed",
@@ -302,8 +325,11 @@ def _summary(bb: py_trees.blackboard.Client, world: World, options: FetchOptions
     }
     on = _get(bb, keys.SUPPORT)
     claimed = on.xy if on is not None else match.position_xy if match is not None else None
-    return (summary | path_efficiency(world, summary)
-            | {"claimed_object": claimed_object(world, claimed)})
+    summary |= path_efficiency(world, summary, record.driven_at_reach_m) | {
+        "claimed_object": claimed_object(world, claimed)}
+    if options.tree.deliver:
+        summary |= delivery_scores(world, summary, record.picked[0] if record.picked else None)
+    return summary
 
 
 def _open_view(options: FetchOptions, recorder: RunRecorder) -> Any:

@@ -92,8 +92,12 @@ def shortest_reach_m(world: World, target: int) -> float | None:
     return shortest_to_region_m(free, res, start, region)
 
 
-def path_efficiency(world: World, summary: dict[str, Any]) -> dict[str, Any]:
+def path_efficiency(world: World, summary: dict[str, Any], driven_to_reach_m: float | None = None
+                    ) -> dict[str, Any]:
     """``path_length_m``, ``collisions``, ``spl`` and ``target_reachable`` for a summary.
+
+    ``driven_to_reach_m``: what was driven until the reach, where the run went on (a
+    delivery); SPL counts that, and ``path_length_m`` the whole run.
 
     ``target_reachable``: whether any free pose has the commanded fruit in reach (None where
     no fruit is commanded or the scenario must end otherwise); ``out_of_reach`` is right only
@@ -110,10 +114,56 @@ def path_efficiency(world: World, summary: dict[str, Any]) -> dict[str, Any]:
                 and world.scenario.expect_outcome is None else None)
     spl = None
     if shortest is not None:
-        won = summary["outcome"] == "fetched" and bool(summary["target_reached"])
-        spl = round(won * shortest / max(driven, shortest, 1e-9), 4)
+        won = summary["outcome"] in ("fetched", "delivered") and bool(summary["target_reached"])
+        to_reach = driven if driven_to_reach_m is None else driven_to_reach_m
+        spl = round(won * shortest / max(to_reach, shortest, 1e-9), 4)
     reachable = (shortest is not None if expected is not None and expected >= 0
                  and world.scenario.expect_outcome is None else None)
     return {"path_length_m": round(driven, 3), "collisions": world.collisions,
             "shortest_path_m": None if shortest is None else round(shortest, 3), "spl": spl,
             "target_reachable": reachable}
+
+
+DELIVERED_M = 0.4
+"""A fruit this near the person's position (in the plane) at the end was delivered."""
+
+
+def delivery_scores(world: World, summary: dict[str, Any], picked: int | None
+                    ) -> dict[str, Any]:
+    """``picked``, ``delivered_object`` and ``delivery_spl`` of a run with ``--deliver``.
+
+    ``picked``: the fruit the cup held as the pick ended. ``delivered_object``: the fruit
+    within ``DELIVERED_M`` of the person at the end, held or put down (the nearest), or
+    None. ``delivery_spl``: SPL of the whole trip, success being the commanded fruit
+    delivered, the shortest trip the shortest way into reach of it plus the shortest way
+    from there to within ``REACHED_M`` of the person; None where ``spl`` is.
+    """
+    px, py = world.scenario.person_xy
+    gaps = {o.placed.index: math.dist((px, py), world.object_xyz(o.placed.index)[:2])
+            for o in world.objects}
+    near = [i for i, gap in gaps.items() if gap <= DELIVERED_M]
+    delivered = min(near, key=gaps.__getitem__) if near else None
+    expected, spl = world.scenario.expect_target, None
+    if summary.get("shortest_path_m") is not None and expected is not None and expected >= 0:
+        obj = world.objects[expected].placed
+        back = _shortest_between_m(world, (obj.x_m, obj.y_m), (px, py))
+        if back is not None:
+            shortest = float(summary["shortest_path_m"]) + back
+            won = summary["outcome"] == "delivered" and delivered == expected
+            spl = round(won * shortest / max(world.path_length_m, shortest, 1e-9), 4)
+    return {"picked": picked, "delivered_object": delivered, "delivery_spl": spl}
+
+
+def _shortest_between_m(world: World, start_xy: tuple[float, float],
+                        goal_xy: tuple[float, float]) -> float | None:
+    """Shortest driveable way from the free cell nearest ``start_xy`` into reach of a goal."""
+    res = SCORING_RESOLUTION_M
+    free, gx, gy = world.free_cells(res)
+    if not free.any():
+        return None
+    nearest = np.unravel_index(np.argmin(np.where(free, np.hypot(gx - start_xy[0],
+                                                               gy - start_xy[1]), np.inf)),
+                               free.shape)
+    region = np.hypot(gx - goal_xy[0], gy - goal_xy[1]) <= REACHED_M
+    start = (int(nearest[0]), int(nearest[1]))
+    return shortest_to_region_m(free, res, start, region)

@@ -45,6 +45,15 @@ from behaviours.approach import (
     LookForObject,
     StartTrack,
 )
+from behaviours.arm import (
+    ArmMove,
+    CheckHeld,
+    Descend,
+    Hold,
+    LocateFruit,
+    Release,
+    StowArm,
+)
 from behaviours.command import ClosedSetClass, Imagine, ParseCommand, StartImagine, Transcribe
 from behaviours.motion import BackUp, DriveOnHeading, TurnTo
 from behaviours.navigate import (
@@ -61,6 +70,7 @@ from behaviours.report import Conclude, Declare, Report, SensorGuard, SimTimeout
 from behaviours.search import NextPlace, PlanSearch, RotateScan, StayHere
 from behaviours.sensors import Camera2BB, Localise, Odometry2BB, Scan2BB, SensorHealth
 from executive.detectors import DETECTORS
+from navigation.grasp import GraspConfig, Point, hand_over_point, hover_point
 from perception.magnify import MAGNIFY_ZOOM
 from perception.matcher import MatchConfig
 from perception.support import Support
@@ -100,6 +110,9 @@ class TreeConfig:
             lost, or seen beyond what stopped the approach, leaves a place to go round to).
         detector: ``imagination`` (the robot that imagines) or ``closed-set`` (the
             evaluation's baseline: a classifier of the training classes, nothing imagined).
+        deliver: After reaching it, pick it up and bring it to the person (``delivered``).
+        grasp: The arm's moves.
+        person_radius_m: The robot stops this near the person's position, or nearer.
     """
 
     control_hz: float = 10.0
@@ -118,6 +131,9 @@ class TreeConfig:
     approach: ApproachConfig = field(default_factory=ApproachConfig)
     attempts: int = 3
     detector: str = "imagination"
+    deliver: bool = False
+    grasp: GraspConfig = field(default_factory=GraspConfig)
+    person_radius_m: float = 0.3
 
     def __post_init__(self) -> None:
         if self.detector not in DETECTORS:
@@ -276,6 +292,86 @@ def find_and_reach(layout: HouseLayout, config: TreeConfig) -> py_trees.behaviou
     return py_trees.decorators.Retry("FindAndReach", attempt, num_failures=config.attempts)
 
 
+def _up_from_here(height_m: float) -> Any:
+    return lambda bb, state: (state.tip_m[0], state.tip_m[1], max(state.tip_m[2], height_m))
+
+
+def _person_in_base(bb: Any) -> tuple[float, float]:
+    """The person's position in the robot's frame, by the pose estimate."""
+    (px, py), (x, y, yaw) = bb.get(keys.PERSON), (float(v) for v in bb.get(keys.POSE))
+    dx, dy = px - x, py - y
+    return (dx * math.cos(yaw) + dy * math.sin(yaw), -dx * math.sin(yaw) + dy * math.cos(yaw))
+
+
+def pick(config: TreeConfig) -> py_trees.behaviour.Behaviour:
+    """Pick the reached fruit up: two tries, each from a fresh look; then stow it."""
+    g = config.grasp
+
+    def ready(bb: Any, state: Any) -> Point:
+        return g.ready_m
+
+    def over(bb: Any, state: Any) -> Point:
+        grasp = bb.get(keys.GRASP)
+        return hover_point(grasp.x_m, grasp.y_m, grasp.top_m, grasp.below_m, g)
+
+    def lifted(bb: Any, state: Any) -> Point:
+        x, y, z = bb.get(keys.HOLD).touch_m
+        return x, y, z + g.lift_m
+
+    attempt = py_trees.composites.Sequence("PickAttempt", memory=True, children=[
+        ArmMove("ArmUp", _up_from_here(g.ready_m[2]), config=g),
+        ArmMove("ArmReady", ready, straight_line=False, config=g),
+        LocateFruit(config.approach),
+        ArmMove("ArmOver", over, reads=(keys.GRASP,), config=g),
+        Descend(g),
+        ArmMove("Lift", lifted, reads=(keys.HOLD,), config=g),
+        CheckHeld(why="nothing held after the touch")])
+    tries = py_trees.decorators.Retry("Grasp", attempt, num_failures=2)
+    picked = py_trees.composites.Selector("PickUp", memory=True, children=[
+        tries, Conclude(tries, "PickFailed", "could not pick it up, twice: ", Status.FAILURE)])
+    return py_trees.composites.Sequence("Pick", memory=True, children=[
+        picked, ArmMove("ArmReady", ready, config=g), StowArm()])
+
+
+def hand_over(config: TreeConfig) -> py_trees.behaviour.Behaviour:
+    """At the person: put the fruit down on the line to them, let go, stow."""
+    g = config.grasp
+
+    def place(bb: Any, state: Any) -> Point:
+        hold: Hold = bb.get(keys.HOLD)
+        return hand_over_point(_person_in_base(bb), hold.height_m, g)
+
+    def above(bb: Any, state: Any) -> Point:
+        x, y, z = place(bb, state)
+        return x, y, z + g.hover_m
+
+    reads = (keys.HOLD, keys.PERSON, keys.POSE)
+    return py_trees.composites.Sequence("HandOver", memory=True, children=[
+        CheckHeld(why="dropped it on the way", name="StillHeld"),
+        ArmMove("ArmUp", _up_from_here(g.ready_m[2]), config=g),
+        ArmMove("ArmReady", lambda bb, state: g.ready_m, straight_line=False, config=g),
+        ArmMove("OverPlace", above, reads=reads, config=g),
+        ArmMove("Lower", place, reads=reads, config=g),
+        Release(),
+        ArmMove("ArmClear", _up_from_here(g.ready_m[2]), config=g),
+        ArmMove("ArmReady", lambda bb, state: g.ready_m, config=g),
+        StowArm()])
+
+
+def deliver(config: TreeConfig) -> py_trees.behaviour.Behaviour:
+    """Pick it up, carry it to the person (the same A*), face them and hand it over."""
+    c = config.approach
+    carry = go_to("CarryTo", lambda bb: tuple(bb.get(keys.PERSON)), config,
+                  config.person_radius_m, reads=(keys.PERSON,))
+    return py_trees.composites.Sequence("Deliver", memory=True, children=[
+        pick(config), carry,
+        TurnTo("FacePerson", keys.PERSON, lambda xy: (float(xy[0]), float(xy[1])),
+               c.turn_radps, in_map=True),
+        hand_over(config),
+        Declare(Outcome("delivered", "picked it up and put it down at the person"),
+                Status.SUCCESS, name="Delivered")])
+
+
 def create_root(layout: HouseLayout, config: TreeConfig | None = None
                 ) -> py_trees.behaviour.Behaviour:
     """The whole fetch tree for a house."""
@@ -292,6 +388,7 @@ def create_root(layout: HouseLayout, config: TreeConfig | None = None
         go_to("GoToRoom", room_goal, config, config.goal_radius_m),
         reference(config),
         find_and_reach(layout, config),
+        deliver(config) if config.deliver else
         Declare(Outcome("fetched", "stopped at the matched object"), Status.SUCCESS,
                 name="Fetched"),
     ])

@@ -70,11 +70,14 @@ class Frame:
         rgb: (H, W, 3) uint8 RGB image.
         intrinsics: The intrinsics it was rendered with (zoom narrows the FOV).
         stamp_s: Simulated time of the render in seconds.
+        depth_m: The RGB-D camera's depth image, or None.
     """
 
     rgb: NDArray[np.uint8]
     intrinsics: CameraIntrinsics
     stamp_s: float
+    depth_m: NDArray[np.float32] | None = None
+    """(H, W) float32 depth along the optical axis in metres, where the camera gives one."""
 
 
 @dataclass(frozen=True)
@@ -172,4 +175,48 @@ class Robot(Protocol):
 
     def time_s(self) -> float:
         """Simulated time in seconds."""
+        ...
+
+
+@dataclass(frozen=True)
+class ArmState:
+    """What the arm's own sensors say.
+
+    Attributes:
+        tip_m: The suction cup's face in the base frame (x forward, y left, z up from the
+            floor), by forward kinematics of the joint encoders.
+        moving: Some joint still moves.
+        touching: The cup's contact switch is pressed.
+        holding: The cup's vacuum sensor reads a seal: something is held.
+        stamp_s: Simulated time in seconds.
+    """
+
+    tip_m: tuple[float, float, float]
+    moving: bool
+    touching: bool
+    holding: bool
+    stamp_s: float
+
+
+@runtime_checkable
+class ArmedRobot(Robot, Protocol):
+    """A robot with an arm whose suction cup holds what it touches while the suction is on."""
+
+    def arm_to(self, x_m: float, y_m: float, z_m: float) -> bool:
+        """Move the cup's face to a base-frame point, the cup pointing down.
+
+        False, and nothing moves, where the point is outside the arm's reach.
+        """
+        ...
+
+    def arm_stow(self) -> None:
+        """Fold the arm back over the tray (where it carries what it holds)."""
+        ...
+
+    def suction(self, on: bool) -> None:
+        """Switch the suction on (it seals on what the cup touches) or off (it lets go)."""
+        ...
+
+    def arm_state(self) -> ArmState:
+        """Read the arm's sensors."""
         ...

@@ -15,8 +15,9 @@ from typing import Any
 import numpy as np
 
 from sim_world._pybullet import pybullet
+from sim_world.arm import PybulletArm
 from sim_world.config import RobotConfig
-from sim_world.interface import CameraIntrinsics, Frame, LaserScan, Odometry
+from sim_world.interface import ArmState, CameraIntrinsics, Frame, LaserScan, Odometry
 
 LEFT_WHEEL_JOINT = "left_wheel_joint"
 RIGHT_WHEEL_JOINT = "right_wheel_joint"
@@ -74,6 +75,7 @@ class PybulletRobot:
         except KeyError as e:
             raise ValueError(f"robot URDF lacks {e.args[0]!r}; needs joints {LEFT_WHEEL_JOINT}, "
                              f"{RIGHT_WHEEL_JOINT} and links {CAMERA_LINK}, {LIDAR_LINK}") from e
+        self.arm = PybulletArm(client, body, joints, links, clock)
         odo = config.odometry
         # True wheel radii differ from the nominal one by a per-run systematic error.
         self._radius_scale = 1.0 + rng.normal(0.0, odo.radius_error_std, size=2)
@@ -107,8 +109,8 @@ class PybulletRobot:
         """
         if self.frame_loss > 0 and self._rng.random() < self.frame_loss:
             return None
-        rgb, intrinsics = self.render(zoom, segmentation=False)[:2]
-        return Frame(rgb=rgb, intrinsics=intrinsics, stamp_s=self._clock())
+        rgb, intrinsics, depth = self.render(zoom, segmentation=False, depth=True)
+        return Frame(rgb=rgb, intrinsics=intrinsics, stamp_s=self._clock(), depth_m=depth)
 
     def scan(self) -> LaserScan:
         """Cast the lidar's rays and return ranges with Gaussian noise."""
@@ -167,6 +169,24 @@ class PybulletRobot:
         """Simulated time in seconds."""
         return float(self._clock())
 
+    # ------------------------------------------------------------------ ArmedRobot protocol
+
+    def arm_to(self, x_m: float, y_m: float, z_m: float) -> bool:
+        """Move the cup's face to a base-frame point, pointing down; False if out of reach."""
+        return self.arm.reach(x_m, y_m, z_m)
+
+    def arm_stow(self) -> None:
+        """Fold the arm back over the tray."""
+        self.arm.stow()
+
+    def suction(self, on: bool) -> None:
+        """Suction on (it seals on a fruit the cup touches) or off (it lets go)."""
+        self.arm.set_suction(on)
+
+    def arm_state(self) -> ArmState:
+        """The arm's encoders, contact switch and vacuum sensor."""
+        return self.arm.state()
+
     # ------------------------------------------------------------------ world-side
 
     @property
@@ -174,8 +194,12 @@ class PybulletRobot:
         """The last (linear, angular) command after clipping."""
         return self._cmd
 
-    def render(self, zoom: float = 1.0, segmentation: bool = False) -> tuple[Any, ...]:
-        """Render RGB (and the segmentation buffer when asked; ground truth, world-side)."""
+    def render(self, zoom: float = 1.0, segmentation: bool = False, depth: bool = False
+               ) -> tuple[Any, ...]:
+        """Render RGB, then depth in metres (``depth``), then segmentation (ground truth).
+
+        The segmentation buffer is world-side only: it names the bodies.
+        """
         if not 1.0 <= zoom <= 20.0:
             raise ValueError(f"camera zoom {zoom}: allowed 1..20")
         cam = self.config.camera
@@ -189,16 +213,19 @@ class PybulletRobot:
             intrinsics.vfov_deg, cam.width_px / cam.height_px, cam.near_m, cam.far_m
         )
         flags = 0 if segmentation else pybullet.ER_NO_SEGMENTATION_MASK
-        _, _, rgba, _, seg = self._p.getCameraImage(
+        _, _, rgba, zbuffer, seg = self._p.getCameraImage(
             cam.width_px, cam.height_px, view, proj, renderer=pybullet.ER_TINY_RENDERER,
             flags=flags, **self._render_kwargs(),
         )
         rgba = np.asarray(rgba, dtype=np.uint8).reshape(cam.height_px, cam.width_px, 4)
-        rgb = np.ascontiguousarray(rgba[..., :3])
+        out: list[Any] = [np.ascontiguousarray(rgba[..., :3]), intrinsics]
+        if depth:
+            # OpenGL's depth buffer to metres along the optical axis.
+            z = np.asarray(zbuffer, dtype=np.float32).reshape(cam.height_px, cam.width_px)
+            out.append(cam.far_m * cam.near_m / (cam.far_m - (cam.far_m - cam.near_m) * z))
         if segmentation:
-            seg = np.asarray(seg, dtype=np.int32).reshape(cam.height_px, cam.width_px)
-            return rgb, intrinsics, seg
-        return rgb, intrinsics
+            out.append(np.asarray(seg, dtype=np.int32).reshape(cam.height_px, cam.width_px))
+        return tuple(out)
 
     def integrate_odometry(self) -> None:
         """Advance the encoder odometry from the wheel joint angles (called by the world)."""

@@ -53,7 +53,7 @@ from sim_world.house import DEFAULT_HOUSE, Furniture, HouseLayout, Room
 from sim_world.toml_reader import TomlReader, read_toml
 
 ROBOT_RADIUS_M = 0.2
-OUTCOMES = ("fetched", "not_found", "out_of_reach", "failed")
+OUTCOMES = ("fetched", "delivered", "not_found", "out_of_reach", "failed")
 SUPPORTS = ("floor", "table")
 _WALL_MARGIN_M = 0.12  # fruit centre to wall centre line, at least
 _STOP_CLEARANCE_M = (1.0, 0.6, 1.2)
@@ -62,8 +62,8 @@ points and the doorways' centres (m). The robot stops at those points and drives
 doorways; a fruit there would be driven round once the laser marks it, but the suites keep
 their fruit where the search looks, not where it drives. A position given in the file is taken
 as given."""
-_TOP_KEYS = ("name", "seed", "house", "robot", "objects", "command", "expect", "lighting",
-             "obstacles", "faults")
+_TOP_KEYS = ("name", "seed", "house", "robot", "person", "objects", "command", "expect",
+             "lighting", "obstacles", "faults")
 _OBJECT_KEYS = ("kind", "variant", "room", "position", "support", "yaw")
 _OBSTACLE_KEYS = ("size", "position", "yaw")
 _MAX_OBSTACLE_M = 5.0
@@ -183,6 +183,7 @@ class Scenario:
         name: Scenario name.
         seed: The one seed behind every random choice of a run.
         robot_start: (x m, y m, yaw deg).
+        person_xy: Where the person stands, to bring the fruit to (default: the start).
         objects: The fruit as written.
         placed: The fruit with resolved poses (same order).
         command_text: What the person says, if given as text.
@@ -204,6 +205,7 @@ class Scenario:
     robot_start: tuple[float, float, float]
     objects: tuple[ObjectSpec, ...]
     placed: tuple[PlacedObject, ...]
+    person_xy: tuple[float, float] = (0.0, 0.0)
     command_text: str | None = None
     command_audio: Path | None = None
     expect_target: int | None = -1
@@ -258,7 +260,7 @@ def load_scenario(path: str | Path | None = None, layout: HouseLayout = DEFAULT_
 
 def rehoused(data: Mapping[str, Any]) -> dict[str, Any]:
     """A scenario's tables less what ties them to one house (see :func:`load_scenario`)."""
-    out = {k: v for k, v in data.items() if k not in ("house", "robot", "obstacles")}
+    out = {k: v for k, v in data.items() if k not in ("house", "robot", "person", "obstacles")}
     if isinstance(data.get("objects"), list):
         out["objects"] = [{k: v for k, v in o.items() if k != "position"}
                           if isinstance(o, dict) else o for o in data["objects"]]
@@ -299,11 +301,7 @@ def scenario_from_dict(
         for i, obj in enumerate(r.array(data, "objects"))
     )
     text, audio = _command(r, data, base_dir)
-    target = _expected_target(r, data, len(objects))
-    expect = r.table(data, "expect", ("target", "outcome", "reason"))
-    expect_outcome = (r.choice(expect, "outcome", OUTCOMES, "expect") if "outcome" in expect
-                      else None)
-    expect_reason = r.typed(expect, "reason", str, default=None, prefix="expect.")
+    target, expect_outcome, expect_reason = _expectations(r, data, len(objects))
     lighting = r.table(data, "lighting", ("randomise",))
     randomise = r.typed(lighting, "randomise", bool, default=False, prefix="lighting.")
     obstacles = tuple(_obstacle(r, obs, f"obstacles[{i}]", layout)
@@ -314,6 +312,7 @@ def scenario_from_dict(
         name=name,
         seed=seed,
         robot_start=(float(start[0]), float(start[1]), float(start[2])),
+        person_xy=_person(r, data, layout, start),
         objects=objects,
         placed=(),
         command_text=text,
@@ -410,6 +409,27 @@ def _robot_start(r: _Reader, data: Mapping[str, Any], layout: HouseLayout
     if "start" in robot:
         start = tuple(r.numbers(robot["start"], "robot.start", 3))  # type: ignore[assignment]
     return start
+
+
+def _person(r: _Reader, data: Mapping[str, Any], layout: HouseLayout,
+            start: tuple[float, ...]) -> tuple[float, float]:
+    """The ``[person]`` table's position (inside the outer walls), or the robot's start."""
+    person = r.table(data, "person", ("position",))
+    if "position" not in person:
+        return float(start[0]), float(start[1])
+    x, y = r.numbers(person["position"], "person.position", 2)
+    if not layout.extent.contains(x, y, margin_m=0.0):
+        r.fail("person.position", f"[{x:g}, {y:g}] is outside the house's outer walls")
+    return float(x), float(y)
+
+
+def _expectations(r: _Reader, data: Mapping[str, Any], objects: int
+                  ) -> tuple[int | None, str | None, str | None]:
+    """The ``[expect]`` table: the target, the right outcome where not the target's, why."""
+    target = _expected_target(r, data, objects)
+    expect = r.table(data, "expect", ("target", "outcome", "reason"))
+    outcome = r.choice(expect, "outcome", OUTCOMES, "expect") if "outcome" in expect else None
+    return target, outcome, r.typed(expect, "reason", str, default=None, prefix="expect.")
 
 
 def _command(r: _Reader, data: Mapping[str, Any], base_dir: Path | None

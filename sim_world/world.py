@@ -34,6 +34,7 @@ from sim_world.scenario import ROBOT_RADIUS_M, FaultSpec, ObstacleSpec, PlacedOb
 
 WALL_RGB = (0.93, 0.91, 0.86)
 OBSTACLE_RGB = (0.55, 0.42, 0.32)
+FRUIT_MASS_KG = {"apple": 0.17, "orange": 0.18, "banana": 0.12}
 CONTACT_GAP_STEPS = 5
 """Calls of step() (a control tick each in a mission) a contact may lapse and still count as
 the same collision."""
@@ -47,13 +48,15 @@ class WorldObject:
         placed: Its pose and identity from the scenario.
         asset: Its generated mesh and texture.
         body: pybullet body id.
-        centre_z_m: Height of its centre.
+        centre_z_m: Height of its centre where it was placed.
+        dynamic: It was lifted, so it moves (its pose is pybullet's, not ``placed``).
     """
 
     placed: PlacedObject
     asset: FruitAsset
     body: int
     centre_z_m: float
+    dynamic: bool = False
 
 
 @dataclass(frozen=True)
@@ -164,6 +167,7 @@ class World:
             self._p.stepSimulation()
             self._steps += 1
         self.robot.integrate_odometry()
+        self._suction()
         self._measure()
         if self.scenario.faults:
             self._apply_faults()
@@ -174,13 +178,70 @@ class World:
         if self._last_xy is not None:
             self.path_length_m += math.dist(self._last_xy, (x, y))
         self._last_xy = (x, y)
+        arm = self.robot.arm.links  # the base's contacts count, not the arm's on a table
         now = {int(c[2]) for c in self._p.getContactPoints(bodyA=self.robot.body)
-               if int(c[2]) in self._solid}
+               if int(c[2]) in self._solid and int(c[3]) not in arm}
         # A contact that flickers off for under CONTACT_GAP_STEPS steps is still the same one.
         self.collisions += sum(1 for b in now if b not in self._touching)
         lapsed = {b: n + 1 for b, n in self._touching.items() if b not in now}
         self._touching = {b: 0 for b in now} | {
             b: n for b, n in lapsed.items() if n < CONTACT_GAP_STEPS}
+
+    def _suction(self) -> None:
+        """The cup seals on a fruit it touches while the suction is on; a strained seal breaks."""
+        arm = self.robot.arm
+        if arm.held is not None:
+            if arm.seal_force_n() > arm.config.seal_n:
+                index = self.held_index()
+                arm.release()
+                self.fault_log.append({"event": "seal broke", "object": index,
+                                       "at_s": round(self.time_s, 3)})
+            return
+        if not arm.suction_on:
+            return
+        body = arm.touched({o.body for o in self.objects})
+        if body is not None:
+            arm.attach(self._loose(body))
+
+    def _loose(self, body: int) -> int:
+        """Make a resting fruit a dynamic body where it is, so that it can be lifted.
+
+        A fruit stands as a static body with its exact mesh (the lidar sees the banana's
+        curve); lifted, it is a dynamic one with the mesh's convex hull, of the same pose.
+        """
+        index = next(i for i, o in enumerate(self.objects) if o.body == body)
+        obj = self.objects[index]
+        if obj.dynamic:
+            return body
+        p = self._p
+        pos, orn = p.getBasePositionAndOrientation(body)
+        mesh = str(obj.asset.mesh_path)
+        col = p.createCollisionShape(pybullet.GEOM_MESH, fileName=mesh)
+        vis = p.createVisualShape(pybullet.GEOM_MESH, fileName=mesh)
+        loose = int(p.createMultiBody(FRUIT_MASS_KG[obj.placed.kind], col, vis, pos, orn))
+        p.changeVisualShape(loose, -1, textureUniqueId=p.loadTexture(str(obj.asset.texture_path)),
+                            rgbaColor=[1, 1, 1, 1])
+        p.changeDynamics(loose, -1, lateralFriction=0.8, rollingFriction=0.001,
+                         spinningFriction=0.001)
+        p.removeBody(body)
+        moved = dataclasses.replace(obj, body=loose, dynamic=True)
+        self.objects = (*self.objects[:index], moved, *self.objects[index + 1:])
+        return loose
+
+    def held_index(self) -> int | None:
+        """Index of the fruit the cup holds, or None (ground truth)."""
+        held = self.robot.arm.held
+        if held is None:
+            return None
+        return next((o.placed.index for o in self.objects if o.body == held[0]), None)
+
+    def object_xyz(self, index: int) -> tuple[float, float, float]:
+        """Where a fruit's centre is now (ground truth; a lifted fruit moves)."""
+        obj = next(o for o in self.objects if o.placed.index == index)
+        if not obj.dynamic:
+            return obj.placed.x_m, obj.placed.y_m, obj.centre_z_m
+        pos = self._p.getBasePositionAndOrientation(obj.body)[0]
+        return float(pos[0]), float(pos[1]), float(pos[2])
 
     # ------------------------------------------------------------------ faults
 

@@ -101,4 +101,67 @@
   <joint name="lidar_joint" type="fixed">
     <parent link="base_link"/><child link="lidar_link"/><origin xyz="0.17 0 0.025"/>
   </joint>
+  <!-- The arm: a yaw joint on the mast, shoulder, elbow and wrist pitch joints, and a suction
+       cup whose face is the link suction_tip. Every link points along its x at zero angle;
+       positive pitch turns x down. Stowed, it folds back over the tray, behind and below the
+       camera's view and inside the base's footprint. -->
+  <link name="arm_yaw_link">
+    <inertial><mass value="0.15"/><inertia ixx="0.0001" iyy="0.0001" izz="0.0001" ixy="0" ixz="0" iyz="0"/></inertial>
+    <visual><geometry><cylinder radius="0.03" length="0.05"/></geometry><material name="dark"/></visual>
+  </link>
+  <joint name="arm_yaw_joint" type="revolute">
+    <parent link="base_link"/><child link="arm_yaw_link"/>
+    <origin xyz="0.14 0 0.5"/><axis xyz="0 0 1"/>
+    <limit lower="-1.3" upper="1.3" effort="20" velocity="1.5"/>
+  </joint>
+
+  <link name="upper_arm">
+    <inertial><origin xyz="0.16 0 0"/><mass value="0.25"/><inertia ixx="0.0001" iyy="0.002" izz="0.002" ixy="0" ixz="0" iyz="0"/></inertial>
+    <visual><origin xyz="0.16 0 0"/><geometry><box size="0.32 0.035 0.035"/></geometry><material name="accent"/></visual>
+    <collision><origin xyz="0.16 0 0"/><geometry><box size="0.3 0.03 0.03"/></geometry></collision>
+  </link>
+  <joint name="shoulder_joint" type="revolute">
+    <parent link="arm_yaw_link"/><child link="upper_arm"/>
+    <origin xyz="0 0 0"/><axis xyz="0 1 0"/>
+    <limit lower="-2.6" upper="1.75" effort="30" velocity="1.5"/>
+  </joint>
+
+  <link name="forearm">
+    <inertial><origin xyz="0.16 0 0"/><mass value="0.2"/><inertia ixx="0.0001" iyy="0.0017" izz="0.0017" ixy="0" ixz="0" iyz="0"/></inertial>
+    <visual><origin xyz="0.16 0 0"/><geometry><box size="0.32 0.03 0.03"/></geometry><material name="body"/></visual>
+    <collision><origin xyz="0.16 0 0"/><geometry><box size="0.28 0.025 0.025"/></geometry></collision>
+  </link>
+  <joint name="elbow_joint" type="revolute">
+    <parent link="upper_arm"/><child link="forearm"/>
+    <origin xyz="0.32 0 0"/><axis xyz="0 1 0"/>
+    <limit lower="-2.9" upper="2.9" effort="20" velocity="1.5"/>
+  </joint>
+
+  <link name="wrist_link">
+    <inertial><origin xyz="0.03 0 0"/><mass value="0.08"/><inertia ixx="0.00002" iyy="0.00003" izz="0.00003" ixy="0" ixz="0" iyz="0"/></inertial>
+    <visual><origin xyz="0.03 0 0"/><geometry><box size="0.06 0.03 0.03"/></geometry><material name="dark"/></visual>
+    <collision><origin xyz="0.03 0 0"/><geometry><box size="0.05 0.025 0.025"/></geometry></collision>
+  </link>
+  <joint name="wrist_joint" type="revolute">
+    <parent link="forearm"/><child link="wrist_link"/>
+    <origin xyz="0.32 0 0"/><axis xyz="0 1 0"/>
+    <limit lower="-2.9" upper="2.9" effort="10" velocity="2.0"/>
+  </joint>
+
+  <!-- The cup: 2 cm long, 1.8 cm radius, its axis along x; what it touches it may hold. -->
+  <link name="suction_cup">
+    <inertial><mass value="0.02"/><inertia ixx="0.000005" iyy="0.000005" izz="0.000005" ixy="0" ixz="0" iyz="0"/></inertial>
+    <visual><origin xyz="0.01 0 0" rpy="0 1.5708 0"/><geometry><cylinder radius="0.018" length="0.02"/></geometry><material name="accent"/></visual>
+    <collision><origin xyz="0.01 0 0" rpy="0 1.5708 0"/><geometry><cylinder radius="0.018" length="0.02"/></geometry></collision>
+  </link>
+  <joint name="suction_cup_joint" type="fixed">
+    <parent link="wrist_link"/><child link="suction_cup"/><origin xyz="0.06 0 0"/>
+  </joint>
+
+  <link name="suction_tip">
+    <inertial><mass value="0.001"/><inertia ixx="0.0000001" iyy="0.0000001" izz="0.0000001" ixy="0" ixz="0" iyz="0"/></inertial>
+  </link>
+  <joint name="suction_tip_joint" type="fixed">
+    <parent link="suction_cup"/><child link="suction_tip"/><origin xyz="0.02 0 0"/>
+  </joint>
 </robot>
