@@ -19,12 +19,21 @@ from behaviours import keys
 from behaviours.approach import ApproachConfig, _Approaching
 from behaviours.sensors import _RobotBehaviour
 from navigation.grasp import GraspConfig, Point, lowest_m, straight
-from perception.locate import GraspPoint, LocateConfig, locate_by_laser, locate_in_depth
+from perception.locate import (
+    GraspPoint,
+    LocateConfig,
+    locate_by_laser,
+    locate_in_depth,
+    surface_in_depth,
+)
 from perception.support import OnSupport
 from sim_world.interface import ArmedRobot, ArmState
 
 LASER_RADIUS_M = {"apple": 0.037, "orange": 0.04, "banana": 0.016}
 """From where the laser cuts a fruit of the kind to its middle (its radius at the lidar)."""
+
+RAISED_M = 0.1
+"""A surface the depth camera shows this high under a fruit is a table's top, not the floor."""
 
 Target = Callable[[Any, ArmState], Point]
 """Gives a move's end from the blackboard client and where the arm is."""
@@ -147,18 +156,24 @@ class LocateFruit(_Approaching):
     """Where to put the cup on the followed fruit: by the depth camera, else by the laser.
 
     The tracked box in this frame (``FollowedObject``) gives the depth pixels; the map's
-    table it stands on (``/approach/support``) or the floor is the surface beneath. A floor
-    fruit too near for the camera's view is found by the laser, where it cuts the fruit.
+    table it stands on (``/approach/support``) is the surface beneath, or, where the reach
+    found it on the floor, the surface the depth shows round it (a table the reach missed). A floor
+    fruit too near for the camera's view is found by the laser, where it cuts the fruit; a
+    table fruit too near (below the view) by backing off slowly until it is in view.
 
     Blackboard variables:
         /approach/support [r], /mission/kind [r]
         /arm/grasp [w]: the GraspPoint; the rest as _Approaching.
     """
 
+    back_off_m = 0.2
+    back_off_mps = 0.08
+
     def __init__(self, config: ApproachConfig | None = None,
                  locate: LocateConfig | None = None, name: str = "LocateFruit") -> None:
         super().__init__(config, name)
         self.locate = locate or LocateConfig()
+        self.start_xy: tuple[float, float] = (0.0, 0.0)
         for key in (keys.SUPPORT, keys.KIND):
             self.bb.register_key(key, access=Access.READ)
         self.bb.register_key(keys.GRASP, access=Access.WRITE)
@@ -168,7 +183,19 @@ class LocateFruit(_Approaching):
     def initialise(self) -> None:
         """Wait for a fresh frame."""
         self.waited = 0
+        self.start_xy = self._odometry()[:2]
         self.bb.set(keys.GRASP, None)
+
+    def _back_off(self) -> Status:
+        """Back away slowly until the fruit comes into view, up to ``back_off_m``."""
+        x, y, _ = self._odometry()
+        if math.dist((x, y), self.start_xy) >= self.back_off_m:
+            self._drive(0.0, 0.0)
+            self.feedback_message = "cannot tell where the fruit is (not in view, no laser cut)"
+            return Status.FAILURE
+        self._drive(-self.back_off_mps, 0.0)
+        self.feedback_message = "backing off to see it"
+        return Status.RUNNING
 
     def update(self) -> Status:
         """SUCCESS with a grasp point; FAILURE where neither sensor finds the fruit."""
@@ -182,15 +209,19 @@ class LocateFruit(_Approaching):
         box = self.track.follow(frame, scan) or self.track.refind(frame, scan)
         grasp: GraspPoint | None = None
         if box is not None and frame.depth_m is not None:
+            if on is None:  # the floor, the reach said; the depth may show a table round it
+                surface = surface_in_depth(frame.depth_m, box, frame.intrinsics,
+                                           self.config.mount, self.locate)
+                below = surface if surface is not None and surface > RAISED_M else 0.0
             grasp = locate_in_depth(frame.depth_m, box, frame.intrinsics, self.config.mount,
                                     below, self.locate)
-        if grasp is None and on is None:
+        if grasp is None and below == 0.0:
             kind = str(self.bb.get(keys.KIND)) if self.bb.exists(keys.KIND) else ""
             grasp = locate_by_laser(scan.ranges_m, scan.angles_rad, self.config.mount,
                                     self.locate, LASER_RADIUS_M.get(kind))
         if grasp is None:
-            self.feedback_message = "cannot tell where the fruit is (no depth, no laser)"
-            return Status.FAILURE
+            return self._back_off()
+        self._drive(0.0, 0.0)
         self.bb.set(keys.GRASP, grasp)
         how = "laser" if grasp.top_m is None else f"depth, top at {grasp.top_m:.2f} m"
         self.feedback_message = f"at {grasp.x_m:.2f}, {grasp.y_m:+.2f} m ({how})"
@@ -243,6 +274,8 @@ class Descend(_ArmBehaviour):
 class CheckHeld(_ArmBehaviour):
     """SUCCESS while the vacuum sensor reads a seal; else suction off, FAILURE (``why``)."""
 
+    held = Status.SUCCESS
+
     def __init__(self, why: str = "nothing held after the touch", name: str = "CheckHeld"
                  ) -> None:
         super().__init__(name)
@@ -252,10 +285,22 @@ class CheckHeld(_ArmBehaviour):
         """See the class docstring."""
         if self.arm.arm_state().holding:
             self.feedback_message = "holding it"
-            return Status.SUCCESS
+            return self.held
         self.arm.suction(False)
         self.feedback_message = self.why
         return Status.FAILURE
+
+
+class KeepHolding(CheckHeld):
+    """RUNNING while the vacuum sensor reads a seal; FAILURE (suction off, ``why``) once lost.
+
+    Beside a move that carries the fruit, in a parallel: a drop stops the move at once.
+    """
+
+    held = Status.RUNNING
+
+    def __init__(self, why: str = "dropped it", name: str = "KeepHolding") -> None:
+        super().__init__(why, name)
 
 
 class Release(_ArmBehaviour):

@@ -447,7 +447,7 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
                               imagine_pool=args.imagine_pool,
                               gancls=Path(args.gan_scores) if args.gan_scores else None,
                               data_dir=Path(args.data), resume=args.resume,
-                              houses=args.houses)
+                              houses=args.houses, deliver=args.deliver)
     if options.gancls is not None and not options.gancls.is_file():
         raise UsageError(f"imagine evaluate: --gan-scores {options.gancls}: no such generator; "
                          "train one with `imagine train --model gancls`")

@@ -44,7 +44,8 @@ COLUMNS = ("suite", "scenario", "seed", "detector", "status", "outcome", "reason
            "target_reached", "chosen_object", "chosen_variant", "expected_target",
            "expected_variant", "match_score", "wall_time_s", "sim_time_s", *PHASE_KEYS,
            "run_dir", "expected_outcome", "expected_reason", "collisions", "path_length_m",
-           "shortest_path_m", "spl", "house", "target_reachable", "claimed_object")
+           "shortest_path_m", "spl", "house", "target_reachable", "claimed_object",
+           "deliver", "picked", "held_at_end", "delivered_object", "delivery_spl")
 PROBE_HEADINGS = 12
 HOUSE_SEEDS = 1000
 """The first seed of ``--houses``' generated houses (seeds no setting was chosen on)."""
@@ -72,6 +73,7 @@ class RunSpec:
             executive.tree.TreeConfig; None: the tree's default).
         house_seed: Play the scenario in the house ``imagine house --seed`` generates from
             this seed, its fruit placed at random in their rooms (None: its own house).
+        deliver: Pick the fruit up and bring it to the person (``fetch --deliver``).
     """
 
     suite: str
@@ -83,6 +85,7 @@ class RunSpec:
     first_match: bool = False
     imagine_pool: int | None = None
     house_seed: int | None = None
+    deliver: bool = False
 
 
 def shipped_suites() -> list[str]:
@@ -117,7 +120,7 @@ def resolve(items: Sequence[str]) -> list[tuple[str, Path]]:
 def plan(items: Sequence[str], seeds: int, detectors: Sequence[str], out_dir: Path,
          threshold: float | None = None, first_match: bool = False,
          seed_offset: int = 0, imagine_pool: int | None = None,
-         houses: int = 0) -> list[RunSpec]:
+         houses: int = 0, deliver: bool = False) -> list[RunSpec]:
     """Every run of the evaluation, scenario files checked first (a bad one fails early).
 
     Each scenario runs under its file's seed plus ``seed_offset`` and the ``seeds - 1``
@@ -155,7 +158,7 @@ def plan(items: Sequence[str], seeds: int, detectors: Sequence[str], out_dir: Pa
                 name = f"{suite}/{path.stem}-s{seed}{where}-{detector}"
                 runs.append(RunSpec(suite, path, seed, detector, out_dir / "runs" / name,
                                     threshold if detector == "imagination" else None,
-                                    first_match, imagine_pool, house))
+                                    first_match, imagine_pool, house, deliver))
     if houses:
         _check_in_houses(runs)
     return runs
@@ -190,7 +193,7 @@ def run_one(spec: RunSpec) -> tuple[dict[str, Any], dict[str, Any]]:
     house = None if spec.house_seed is None else generated(spec.house_seed)
     scenario = load_scenario(spec.path, house=house).with_seed(spec.seed)
     tree = TreeConfig(detector=spec.detector, match=MatchConfig(threshold=spec.threshold),
-                      whole_turn=not spec.first_match)
+                      whole_turn=not spec.first_match, deliver=spec.deliver)
     if spec.imagine_pool is not None:
         tree = dataclasses.replace(tree, imagine_pool=spec.imagine_pool)
     summary = run_fetch(FetchOptions(scenario, spec.out_dir, snapshots="none", tree=tree),
@@ -216,8 +219,10 @@ def run_one(spec: RunSpec) -> tuple[dict[str, Any], dict[str, Any]]:
         "run_dir": str(spec.out_dir),
         "expected_outcome": scenario.expect_outcome, "expected_reason": scenario.expect_reason,
         **{key: summary.get(key) for key in ("collisions", "path_length_m", "shortest_path_m",
-                                             "spl", "target_reachable", "claimed_object")},
-        "house": scenario.layout.name,
+                                             "spl", "target_reachable", "claimed_object",
+                                             "picked", "held_at_end", "delivered_object",
+                                             "delivery_spl")},
+        "house": scenario.layout.name, "deliver": spec.deliver,
     }
     probe = {"suite": spec.suite, "scenario": spec.path.stem, "seed": spec.seed,
              "detector": spec.detector, "house": scenario.layout.name,
@@ -488,6 +493,7 @@ class EvaluateOptions:
         data_dir: The captioned renders the GAN scores' real images come from.
         resume: Go on with the evaluation in ``out_dir``: keep its rows, run the rest.
         houses: Every run also in this many generated houses (see :func:`plan`).
+        deliver: Every run picks the fruit up and brings it to the person.
     """
 
     items: tuple[str, ...]
@@ -506,6 +512,7 @@ class EvaluateOptions:
     data_dir: Path = Path("runs/dataset")
     resume: bool = False
     houses: int = 0
+    deliver: bool = False
 
 
 def plan_of(options: EvaluateOptions) -> list[RunSpec]:
@@ -517,7 +524,7 @@ def plan_of(options: EvaluateOptions) -> list[RunSpec]:
     """
     runs = plan(options.items, options.seeds, options.detectors, options.out_dir,
                 options.threshold, options.first_match, options.seed_offset,
-                options.imagine_pool, options.houses)
+                options.imagine_pool, options.houses, options.deliver)
     out = options.out_dir
     done = _rows_in(out)
     if done and not options.resume:

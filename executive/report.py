@@ -62,11 +62,13 @@ def load_rows(folder: Path) -> list[dict[str, Any]]:
                                         else int(row["expected_target"]))
             typed["chosen_object"] = (None if row["chosen_object"] in ("", "None")
                                       else int(row["chosen_object"]))
-            claimed = row.get("claimed_object")
-            typed["claimed_object"] = (None if claimed in (None, "", "None")
-                                       else int(claimed))
+            for key in ("claimed_object", "picked", "held_at_end", "delivered_object"):
+                value = row.get(key)
+                typed[key] = None if value in (None, "", "None") else int(value)
+            typed["deliver"] = _truthy(row.get("deliver")) is True
             for key in ("wall_time_s", "sim_time_s", "match_score", *PHASE_KEYS,
-                        "collisions", "path_length_m", "shortest_path_m", "spl"):
+                        "collisions", "path_length_m", "shortest_path_m", "spl",
+                        "delivery_spl"):
                 typed[key] = float(row[key]) if row.get(key) not in (None, "", "None") else None
             rows.append(typed)
     return rows
@@ -75,7 +77,8 @@ def load_rows(folder: Path) -> list[dict[str, Any]]:
 def success(row: dict[str, Any]) -> bool:
     """The run did what its suite asks.
 
-    It fetched the right object, or reported it absent, or reported it ``out_of_reach``
+    It fetched the right object (delivered it, in a ``--deliver`` run: ground truth has it
+    within ``DELIVERED_M`` of the person), or reported it absent, or reported it ``out_of_reach``
     where ground truth says no free pose reaches it (and the robot did not get there), about
     that fruit (``claimed_object``, where the run records it), or ended with the outcome its
     scenario expects, with a reason that contains the expected
@@ -90,12 +93,28 @@ def success(row: dict[str, Any]) -> bool:
         claimed = row.get("claimed_object")
         return bool(row["outcome"] == "out_of_reach" and claimed in (None, "", "None",
                                                                     row["expected_target"]))
+    if row.get("deliver"):
+        return bool(row["outcome"] == "delivered"
+                    and row.get("delivered_object") == row["expected_target"])
     return bool(row["outcome"] == "fetched" and row["target_reached"])
 
 
 def false_fetch(row: dict[str, Any]) -> bool:
-    """The run claimed ``fetched`` where ground truth says the commanded fruit is not in reach."""
+    """A success claimed that ground truth denies.
+
+    ``fetched`` with the commanded fruit not in reach, or ``delivered`` with it not at the
+    person.
+    """
+    if row["outcome"] == "delivered":
+        return bool(row.get("delivered_object") != row["expected_target"]
+                    or row["expected_target"] is None)
     return row["outcome"] == "fetched" and not row["target_reached"]
+
+
+def dropped(row: dict[str, Any]) -> bool:
+    """A ``--deliver`` run that picked a fruit and lost it before the hand-over (ground truth)."""
+    return bool(row.get("picked") is not None and row.get("held_at_end") is None
+                and row["outcome"] != "delivered" and row.get("delivered_object") is None)
 
 
 def honesty(rows: list[dict[str, Any]]) -> dict[str, float | None]:
@@ -228,6 +247,7 @@ def write_report(folder: Path) -> Path:
     suites = sorted({r["suite"] for r in rows})
     lines = [*_success_lines(rows, detectors, suites),
              *_detection_lines(rows, probes, detectors),
+             *_delivery_lines(rows, detectors, suites),
              *_disambiguation_lines(rows, detectors),
              *_phase_lines(rows, detectors),
              *_gan_lines(folder),
@@ -344,6 +364,36 @@ def _disambiguation_lines(rows: list[dict[str, Any]], detectors: list[str]) -> l
             cells.append(", ".join(f"{v} x{n}" for v, n in went.most_common()) or "-")
         lines.append(f"| {sel[0]['expected_variant']} ({scenario}) | " + " | ".join(cells)
                      + " |")
+    lines.append("")
+    return lines
+
+
+def _delivery_lines(rows: list[dict[str, Any]], detectors: list[str],
+                    suites: list[str]) -> list[str]:
+    """The delivery section, for the runs made with ``--deliver`` (none: no section)."""
+    rows = [r for r in rows if r.get("deliver")]
+    if not rows:
+        return []
+    lines = ["## Delivery", "",
+             "Of the runs whose commanded fruit is there (ground truth): reached, in reach of "
+             "it as the pick began; picked, the cup held that fruit as the pick ended; "
+             "delivered, it ended within 0.4 m of the person with the outcome `delivered`; "
+             "dropped, of all runs, a fruit picked up and lost before the hand-over. "
+             "Delivery SPL: SPL of the whole trip, the shortest being the way into reach of "
+             "the fruit and from there to the person.", "",
+             "| suite | detector | reached | picked | delivered | dropped | delivery SPL |",
+             "| --- | --- | --- | --- | --- | --- | --- |"]
+    for s in suites:
+        for d in detectors:
+            sel = [r for r in rows if r["detector"] == d and r["suite"] == s]
+            present = [r for r in sel if r["expected_target"] is not None]
+            if not sel:
+                continue
+            lines.append(f"| {s} | {d} | "
+                         + _share(present, lambda r: bool(r["target_reached"])) + " | "
+                         + _share(present, lambda r: r.get("picked") == r["expected_target"])
+                         + " | " + _share(present, success) + " | " + _share(sel, dropped)
+                         + f" | {_fmt(_mean(sel, 'delivery_spl'))} |")
     lines.append("")
     return lines
 

@@ -13,7 +13,9 @@ so that the web view (executive.view) can show the run live and replay it. At th
   (blue) and true (green) trajectories, the final particles and the fruit, a legend and a
   scale bar;
 - ``camera.gif``: the camera frames the search and the approach used, with the scored boxes
-  (green: above the threshold) and the tracker's box (magenta, or "track lost").
+  (green: above the threshold) and the tracker's box (magenta, or "track lost"); then, in
+  a delivery, the pick, the trip and the hand-over seen from above and behind the robot,
+  its camera's frame inset.
 """
 
 from __future__ import annotations
@@ -29,6 +31,7 @@ from PIL import Image, ImageDraw
 from sim_world.scenario import Scenario
 
 GIF_MAX_FRAMES = 240
+DELIVERY_MAX_FRAMES = 160  # the delivery's own share of the GIF, after the search's
 MAP_SCALE = 3  # picture pixels per map cell
 POSE_EVERY = 5  # ticks between logged poses
 PARTICLES_EVERY = 10  # ticks between logged particle samples
@@ -66,6 +69,7 @@ class RunRecorder:
         self.gif_every = max(1, gif_every)
         self.frames: list[Image.Image] = []
         self._seen_frames = 0
+        self._delivery_frames = 0
         self._poses = 0
         self.estimated: list[tuple[float, float]] = []
         self.true: list[tuple[float, float]] = []
@@ -141,6 +145,23 @@ class RunRecorder:
         self.frames.append(image)
         self.event(t_s, "frame", index=len(self.frames) - 1)
 
+    def delivery_frame(self, t_s: float, watch_rgb: np.ndarray, camera_rgb: np.ndarray,
+                       phase: str) -> None:
+        """A frame of the delivery: the robot seen from outside, its camera's frame inset."""
+        if self._delivery_frames >= DELIVERY_MAX_FRAMES:
+            return
+        self._delivery_frames += 1
+        image = Image.fromarray(watch_rgb)
+        inset = Image.fromarray(camera_rgb).resize((image.width // 3, image.height // 3))
+        image.paste(inset, (image.width - inset.width - 2, 2))
+        draw = ImageDraw.Draw(image)
+        draw.rectangle((image.width - inset.width - 3, 1, image.width - 2, inset.height + 2),
+                       outline=(255, 255, 255))
+        draw.rectangle((2, 2, 8 + 6 * len(phase), 16), fill=(0, 0, 0))
+        draw.text((5, 4), phase, fill=(255, 255, 255))
+        self.frames.append(image)
+        self.event(t_s, "frame", index=len(self.frames) - 1)
+
     def finish(self, summary: dict[str, Any], snapshot: str, images: list[np.ndarray],
                world: Any, stack: Any, path: np.ndarray | None) -> None:
         """Write the summary, snapshot and pictures, and close the log."""
@@ -154,7 +175,7 @@ class RunRecorder:
             Image.fromarray(image_grid(list(images), columns=len(images))).resize(
                 (96 * len(images), 96), Image.Resampling.NEAREST).save(
                 self.out_dir / "imagined.png")
-        self._map_picture(world, stack, path).save(self.out_dir / "map.png")
+        self._map_picture(world, stack, path, "picked" in summary).save(self.out_dir / "map.png")
         if self.frames:
             self.frames[0].save(self.out_dir / "camera.gif", save_all=True,
                                 append_images=self.frames[1:], duration=100, loop=0)
@@ -171,7 +192,8 @@ class RunRecorder:
         return picture.resize((picture.width * MAP_SCALE, picture.height * MAP_SCALE),
                               Image.Resampling.NEAREST)
 
-    def _map_picture(self, world: Any, stack: Any, path: np.ndarray | None) -> Image.Image:
+    def _map_picture(self, world: Any, stack: Any, path: np.ndarray | None,
+                     delivery: bool = False) -> Image.Image:
         grid = stack.grid
         layer = getattr(stack, "layer", None)
         picture = self._map_base(grid, None if layer is None else layer.marked)
@@ -201,10 +223,30 @@ class RunRecorder:
                          fill=tuple(int(255 * c) for c in obj.asset.mean_rgb))
             draw.text((u + 7, v - 6), f"[{obj.placed.index}] {obj.placed.variant} "
                       f"{obj.placed.kind}", fill=(0, 0, 0))
+        if delivery:
+            _delivery_marks(draw, px, world, self.scenario)
         _legend_and_scale(draw, picture.height, grid.resolution_m)
         return picture
 
 
+def _delivery_marks(draw: ImageDraw.ImageDraw, px: Any, world: Any, scenario: Scenario) -> None:
+    """The person, and where each fruit the arm moved ended (a ring, a line from its start)."""
+    u, v = px(*scenario.person_xy)
+    draw.polygon([(u, v - 7), (u + 7, v), (u, v + 7), (u - 7, v)], fill=PERSON_RGB,
+                 outline=(0, 0, 0))
+    draw.text((u + 9, v - 16), "person", fill=PERSON_RGB)
+    for obj in world.objects:
+        x, y, _ = world.object_xyz(obj.placed.index)
+        if np.hypot(x - obj.placed.x_m, y - obj.placed.y_m) < 0.05:
+            continue
+        start, end = px(obj.placed.x_m, obj.placed.y_m), px(x, y)
+        draw.line([start, end], fill=(0, 0, 0), width=1)
+        draw.ellipse((end[0] - 5, end[1] - 5, end[0] + 5, end[1] + 5), outline=(0, 0, 0),
+                     width=2)
+        draw.text((end[0] + 7, end[1] + 2), f"[{obj.placed.index}] at the end", fill=(0, 0, 0))
+
+
+PERSON_RGB = (120, 40, 200)
 MARKED_RGB = (200, 0, 200)
 LEGEND = (("planned path", (255, 140, 0)), ("true trajectory", (0, 170, 0)),
           ("estimated trajectory", (30, 80, 220)), ("particles (end)", (255, 0, 0)),

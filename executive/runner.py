@@ -40,6 +40,9 @@ from perception.matcher import threshold_of
 from sim_world.scenario import Scenario
 from sim_world.world import World
 
+DELIVERY_PHASES = ("Pick", "CarryTo", "HandOver")
+DELIVERY_FRAME_EVERY = 5
+"""Ticks between the delivery's pictures from outside (pictures only: the robot sees none)."""
 PHASES = ("Understand", "GoToRoom", "Imagine", "Search", "Timeout AlignAndApproach", "ReachIt",
           "Pick", "CarryTo", "HandOver", "Report")
 
@@ -267,6 +270,7 @@ class _TickRecord:
             recorder.event(now, "path", xy=np.round(np.asarray(path), 3).tolist())
         self.phases.update(now)
         self._score_pick(world)
+        self._delivery_picture(world)
         frame = bb.get(keys.CAMERA)
         if frame is not None:
             reference = _get(bb, keys.REFERENCE)
@@ -282,6 +286,18 @@ class _TickRecord:
                 f", changed: {', '.join(written)}" if written else ""))
             self.echo(_snapshot(self.root, self.options.unicode, self.snapshot))
 
+
+    def _delivery_picture(self, world: World) -> None:
+        """Every ``DELIVERY_FRAME_EVERY`` ticks of a delivery, a picture from outside."""
+        if self.ticks % DELIVERY_FRAME_EVERY:
+            return
+        phase = next((name for name in DELIVERY_PHASES if (node := self.phases.nodes.get(name))
+                      is not None and node.status == Status.RUNNING), None)
+        if phase is None:
+            return
+        frame = self.bb.get(keys.CAMERA)
+        camera = frame.rgb if frame is not None else world.robot.render()[0]
+        self.recorder.delivery_frame(world.time_s, world.watch(), camera, phase)
 
     def _score_pick(self, world: World) -> None:
         """Score the reach as the pick begins (the robot then goes on), and what it picked."""

@@ -130,9 +130,11 @@ DELIVERED_M = 0.4
 
 def delivery_scores(world: World, summary: dict[str, Any], picked: int | None
                     ) -> dict[str, Any]:
-    """``picked``, ``delivered_object`` and ``delivery_spl`` of a run with ``--deliver``.
+    """``picked``, ``held_at_end``, ``delivered_object``, ``delivery_spl`` of a ``--deliver`` run.
 
-    ``picked``: the fruit the cup held as the pick ended. ``delivered_object``: the fruit
+    ``picked``: the fruit the cup held as the pick ended; ``held_at_end``: the one it holds at
+    the end (a fruit picked, not delivered and not held at the end was dropped on the
+    way). ``delivered_object``: the fruit
     within ``DELIVERED_M`` of the person at the end, held or put down (the nearest), or
     None. ``delivery_spl``: SPL of the whole trip, success being the commanded fruit
     delivered, the shortest trip the shortest way into reach of it plus the shortest way
@@ -151,7 +153,8 @@ def delivery_scores(world: World, summary: dict[str, Any], picked: int | None
             shortest = float(summary["shortest_path_m"]) + back
             won = summary["outcome"] == "delivered" and delivered == expected
             spl = round(won * shortest / max(world.path_length_m, shortest, 1e-9), 4)
-    return {"picked": picked, "delivered_object": delivered, "delivery_spl": spl}
+    return {"picked": picked, "held_at_end": world.held_index(), "delivered_object": delivered,
+            "delivery_spl": spl}
 
 
 def _shortest_between_m(world: World, start_xy: tuple[float, float],

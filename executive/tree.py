@@ -46,10 +46,12 @@ from behaviours.approach import (
     StartTrack,
 )
 from behaviours.arm import (
+    RAISED_M,
     ArmMove,
     CheckHeld,
     Descend,
     Hold,
+    KeepHolding,
     LocateFruit,
     Release,
     StowArm,
@@ -71,6 +73,7 @@ from behaviours.search import NextPlace, PlanSearch, RotateScan, StayHere
 from behaviours.sensors import Camera2BB, Localise, Odometry2BB, Scan2BB, SensorHealth
 from executive.detectors import DETECTORS
 from navigation.grasp import GraspConfig, Point, hand_over_point, hover_point
+from perception.locate import GraspPoint
 from perception.magnify import MAGNIFY_ZOOM
 from perception.matcher import MatchConfig
 from perception.support import Support
@@ -304,7 +307,7 @@ def _person_in_base(bb: Any) -> tuple[float, float]:
 
 
 def pick(config: TreeConfig) -> py_trees.behaviour.Behaviour:
-    """Pick the reached fruit up: two tries, each from a fresh look; then stow it."""
+    """Pick the reached fruit up: two tries, each from a fresh look; then draw it back."""
     g = config.grasp
 
     def ready(bb: Any, state: Any) -> Point:
@@ -314,14 +317,20 @@ def pick(config: TreeConfig) -> py_trees.behaviour.Behaviour:
         grasp = bb.get(keys.GRASP)
         return hover_point(grasp.x_m, grasp.y_m, grasp.top_m, grasp.below_m, g)
 
+    def rise(bb: Any, state: Any) -> Point:
+        return g.ready_m[0], g.ready_m[1], max(g.ready_m[2], over(bb, state)[2])
+
     def lifted(bb: Any, state: Any) -> Point:
         x, y, z = bb.get(keys.HOLD).touch_m
         return x, y, z + g.lift_m
 
+    # Up over the ready point first, and back to it at the lift's height: a table's edge
+    # stands just ahead of the ready point, below it, and the cup or the fruit would catch it.
     attempt = py_trees.composites.Sequence("PickAttempt", memory=True, children=[
         ArmMove("ArmUp", _up_from_here(g.ready_m[2]), config=g),
         ArmMove("ArmReady", ready, straight_line=False, config=g),
         LocateFruit(config.approach),
+        ArmMove("ArmRise", rise, reads=(keys.GRASP,), config=g),
         ArmMove("ArmOver", over, reads=(keys.GRASP,), config=g),
         Descend(g),
         ArmMove("Lift", lifted, reads=(keys.HOLD,), config=g),
@@ -329,40 +338,56 @@ def pick(config: TreeConfig) -> py_trees.behaviour.Behaviour:
     tries = py_trees.decorators.Retry("Grasp", attempt, num_failures=2)
     picked = py_trees.composites.Selector("PickUp", memory=True, children=[
         tries, Conclude(tries, "PickFailed", "could not pick it up, twice: ", Status.FAILURE)])
+    def back(bb: Any, state: Any) -> Point:
+        return g.back_x_m, g.ready_m[1], max(state.tip_m[2], g.ready_m[2])
+
+    def off_table(grasp: GraspPoint) -> float:
+        return g.off_table_m if grasp.below_m > RAISED_M else 0.0
+
+    # It carries the fruit at the ready pose, over the base's front: folding back over the
+    # tray swings the forearm round through the fruit's way (the elbow turns the other way
+    # there) and knocks it off.
     return py_trees.composites.Sequence("Pick", memory=True, children=[
-        picked, ArmMove("ArmReady", ready, config=g), StowArm()])
+        picked, ArmMove("ArmBack", back, config=g),
+        BackUp("OffTable", keys.GRASP, off_table, speed_mps=0.1),
+        ArmMove("ArmCarry", ready, config=g),
+        CheckHeld(why="dropped it drawing the arm back", name="HeldBack")])
 
 
 def hand_over(config: TreeConfig) -> py_trees.behaviour.Behaviour:
-    """At the person: put the fruit down on the line to them, let go, stow."""
+    """At the person: put the fruit down on the line to them, let go, stow the arm."""
     g = config.grasp
 
     def place(bb: Any, state: Any) -> Point:
         hold: Hold = bb.get(keys.HOLD)
         return hand_over_point(_person_in_base(bb), hold.height_m, g)
 
-    def above(bb: Any, state: Any) -> Point:
-        x, y, z = place(bb, state)
-        return x, y, z + g.hover_m
+    def out(bb: Any, state: Any) -> Point:
+        x, y, _ = place(bb, state)
+        return x, y, g.ready_m[2]
 
     reads = (keys.HOLD, keys.PERSON, keys.POSE)
     return py_trees.composites.Sequence("HandOver", memory=True, children=[
         CheckHeld(why="dropped it on the way", name="StillHeld"),
-        ArmMove("ArmUp", _up_from_here(g.ready_m[2]), config=g),
-        ArmMove("ArmReady", lambda bb, state: g.ready_m, straight_line=False, config=g),
-        ArmMove("OverPlace", above, reads=reads, config=g),
+        ArmMove("HandReady", lambda bb, state: g.ready_m, config=g),
+        # Out at the ready height, then down: the straight line from the ready point to a
+        # low place passes too near the base for the arm to fold.
+        ArmMove("OverPlace", out, reads=reads, config=g),
         ArmMove("Lower", place, reads=reads, config=g),
         Release(),
         ArmMove("ArmClear", _up_from_here(g.ready_m[2]), config=g),
-        ArmMove("ArmReady", lambda bb, state: g.ready_m, config=g),
-        StowArm()])
+        ArmMove("EmptyReady", lambda bb, state: g.ready_m, config=g),
+        StowArm("StowEmpty")])
 
 
 def deliver(config: TreeConfig) -> py_trees.behaviour.Behaviour:
-    """Pick it up, carry it to the person (the same A*), face them and hand it over."""
+    """Pick it up, carry it to the person (the same A*, stopping if it drops), hand it over."""
     c = config.approach
-    carry = go_to("CarryTo", lambda bb: tuple(bb.get(keys.PERSON)), config,
-                  config.person_radius_m, reads=(keys.PERSON,))
+    go = go_to("CarryTo", lambda bb: tuple(bb.get(keys.PERSON)), config,
+               config.person_radius_m, reads=(keys.PERSON,))
+    carry = py_trees.composites.Parallel(
+        "Carry", policy=ParallelPolicy.SuccessOnSelected([go], synchronise=False),
+        children=[KeepHolding(why="dropped it on the way"), go])
     return py_trees.composites.Sequence("Deliver", memory=True, children=[
         pick(config), carry,
         TurnTo("FacePerson", keys.PERSON, lambda xy: (float(xy[0]), float(xy[1])),

@@ -31,17 +31,23 @@ class GraspConfig:
         floor_clear_m: ... and, not knowing the top, this far above what the fruit lies on.
         step_m: A straight move's step per tick.
         lift_m: Above the touch point after the seal.
+        back_x_m: Lifted, the cup draws back at that height to this far ahead (clear of
+            the camera above the base's front); it then carries the fruit at the ready pose.
+        off_table_m: Before lowering a fruit lifted from a table, the robot backs this far
+            away from it (the fruit would catch the table's edge).
         hand_over_m: The nearest and the furthest ahead the arm puts a fruit down.
         drop_m: The fruit's lowest point is let go this far above the floor.
     """
 
-    ready_m: Point = (0.2, 0.0, 0.65)
+    ready_m: Point = (0.16, 0.0, 0.72)
     hover_m: float = 0.1
     tallest_m: float = 0.12
     below_top_m: float = 0.05
     floor_clear_m: float = 0.012
     step_m: float = 0.02
     lift_m: float = 0.15
+    back_x_m: float = 0.26
+    off_table_m: float = 0.15
     hand_over_m: tuple[float, float] = (0.3, 0.5)
     drop_m: float = 0.015
 

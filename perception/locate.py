@@ -10,7 +10,8 @@ lies on and belong to the nearest thing in the box; the grasp point is over thei
 (the visible side's centroid moved half a radius away from the camera, where the centre of a
 round fruit is) at the top of what was seen. From the laser (:func:`locate_by_laser`): the
 nearest cluster of returns ahead, which cuts a floor fruit low; the grasp point is a fruit's
-radius behind its centroid. Units: metres, radians.
+radius behind its centroid, where that cluster stands out from the beams beside it (a wall or
+a table's side does not). Units: metres, radians.
 """
 
 from __future__ import annotations
@@ -57,6 +58,9 @@ class LocateConfig:
         laser_max_m: ... and nearer than this to the lidar.
         cluster_m: Returns within this of the nearest one are the same fruit.
         radius_m: A fruit's radius, from the laser's cut to its centre (by default).
+        isolated_m: A fruit's returns stand out: the beams beside them reach this much
+            further (a wall or a table's side goes on at about the same range).
+        surface_bin_m: The height bins in which the surface round a fruit is looked for.
     """
 
     above_surface_m: float = 0.008
@@ -67,6 +71,8 @@ class LocateConfig:
     laser_max_m: float = 0.6
     cluster_m: float = 0.1
     radius_m: float = 0.035
+    isolated_m: float = 0.05
+    surface_bin_m: float = 0.01
 
 
 def depth_points(depth_m: NDArray[np.float32], box: Box, k: Pinhole, mount: CameraMount
@@ -87,6 +93,24 @@ def depth_points(depth_m: NDArray[np.float32], box: Box, k: Pinhole, mount: Came
     y = -t * a
     z = mount.height_m + t * (forward_z + b * down_z)
     return np.stack([x, y, z], axis=1)
+
+
+def surface_in_depth(depth_m: NDArray[np.float32], box: Box, k: Pinhole, mount: CameraMount,
+                     config: LocateConfig | None = None) -> float | None:
+    """The height of the flat surface round the fruit in ``box``: its commonest height.
+
+    A fruit fills part of its box; the rest shows what it lies on, a floor or a table top,
+    as many points at one height (a table's side, seen below its edge, spreads over all
+    heights). None where the box has too few points.
+    """
+    c = config or LocateConfig()
+    heights = depth_points(depth_m, box, k, mount)[:, 2]
+    if len(heights) < c.min_points:
+        return None
+    bins = np.round(heights / c.surface_bin_m).astype(np.int64)
+    values, counts = np.unique(bins, return_counts=True)
+    mode = values[np.argmax(counts)]
+    return float(np.median(heights[np.abs(bins - mode) <= 1]))
 
 
 def locate_in_depth(depth_m: NDArray[np.float32], box: Box, k: Pinhole, mount: CameraMount,
@@ -133,7 +157,19 @@ def locate_by_laser(ranges_m: NDArray[np.float32], angles_rad: NDArray[np.float6
     xs, ys = mount.lidar_forward_m + r * np.cos(a), r * np.sin(a)
     near = int(np.argmin(r))
     same = np.hypot(xs - xs[near], ys - ys[near]) <= c.cluster_m
+    if not _isolated(ranges_m, np.flatnonzero(ok)[same], c.isolated_m):
+        return None
     x, y = float(np.mean(xs[same])), float(np.mean(ys[same]))
     bearing = math.atan2(y, x - mount.lidar_forward_m)
     return GraspPoint(x + radius * math.cos(bearing), y + radius * math.sin(bearing), None, 0.0,
                       int(same.sum()))
+
+
+def _isolated(ranges_m: NDArray[np.float32], beams: NDArray[np.int64], gap_m: float) -> bool:
+    """The beams ``beams`` (indices, in order) have neighbours reaching ``gap_m`` further."""
+    first, last = int(beams.min()), int(beams.max())
+    for edge, beside in ((first, first - 1), (last, last + 1)):
+        if 0 <= beside < len(ranges_m) and not (
+                ranges_m[beside] >= ranges_m[edge] + gap_m or not np.isfinite(ranges_m[beside])):
+            return False
+    return True

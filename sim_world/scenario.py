@@ -62,6 +62,8 @@ points and the doorways' centres (m). The robot stops at those points and drives
 doorways; a fruit there would be driven round once the laser marks it, but the suites keep
 their fruit where the search looks, not where it drives. A position given in the file is taken
 as given."""
+PERSON_CLEARANCE_M = 0.15
+"""A person stands at least this far from walls and furniture (half a person's width)."""
 _TOP_KEYS = ("name", "seed", "house", "robot", "person", "objects", "command", "expect",
              "lighting", "obstacles", "faults")
 _OBJECT_KEYS = ("kind", "variant", "room", "position", "support", "yaw")
@@ -420,6 +422,9 @@ def _person(r: _Reader, data: Mapping[str, Any], layout: HouseLayout,
     x, y = r.numbers(person["position"], "person.position", 2)
     if not layout.extent.contains(x, y, margin_m=0.0):
         r.fail("person.position", f"[{x:g}, {y:g}] is outside the house's outer walls")
+    if layout.obstacle_clearance_m(x, y) < PERSON_CLEARANCE_M:
+        r.fail("person.position", f"[{x:g}, {y:g}] is in or against a wall or furniture; a "
+               f"person stands on free floor, {PERSON_CLEARANCE_M:g} m or more from them")
     return float(x), float(y)
 
 

@@ -194,7 +194,7 @@ class World:
             if arm.seal_force_n() > arm.config.seal_n:
                 index = self.held_index()
                 arm.release()
-                self.fault_log.append({"event": "seal broke", "object": index,
+                self.fault_log.append({"fault": "seal broke", "object": index,
                                        "at_s": round(self.time_s, 3)})
             return
         if not arm.suction_on:
@@ -383,6 +383,25 @@ class World:
                                            int(cols.max() - cols.min() + 1),
                                            int(rows.max() - rows.min() + 1))
         return rgb, boxes
+
+    def watch(self, width_px: int = 320, height_px: int = 240) -> NDArray[np.uint8]:
+        """A picture of the robot from above and behind it, for the run's pictures only.
+
+        Not a sensor: a camera behind the robot and to its left, 2.4 m up (above the
+        walls), looks at the floor 0.35 m ahead of it, where the arm works.
+        """
+        x, y, yaw = self.robot_pose()
+        c, s = math.cos(yaw), math.sin(yaw)
+        eye = [x - 0.7 * c - 0.9 * s, y - 0.7 * s + 0.9 * c, 2.4]
+        target = [x + 0.35 * c, y + 0.35 * s, 0.35]
+        view = self._p.computeViewMatrix(eye, target, [0.0, 0.0, 1.0])
+        proj = self._p.computeProjectionMatrixFOV(50.0, width_px / height_px, 0.1, 10.0)
+        rgba = self._p.getCameraImage(width_px, height_px, view, proj,
+                                      renderer=pybullet.ER_TINY_RENDERER,
+                                      flags=pybullet.ER_NO_SEGMENTATION_MASK,
+                                      **self.render_kwargs())[2]
+        return np.ascontiguousarray(np.asarray(rgba, np.uint8).reshape(height_px, width_px,
+                                                                       4)[..., :3])
 
     def render_kwargs(self) -> dict[str, Any]:
         """Lighting arguments for getCameraImage."""

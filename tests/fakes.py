@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from sim_world.interface import CameraIntrinsics, Frame, LaserScan, Odometry
+from sim_world.interface import ArmState, CameraIntrinsics, Frame, LaserScan, Odometry
 
 
 class FakeRobot:
@@ -81,3 +81,70 @@ class FakeRobot:
 
     def time_s(self) -> float:
         return self.t
+
+
+class FakeArmedRobot(FakeRobot):
+    """A FakeRobot with an arm: the cup moves towards its target a step a period.
+
+    A fruit, fixed in the base frame as a ball, presses the cup's contact switch when the
+    cup's face reaches its top within its radius; with the suction on the cup seals on it
+    (unless ``seals`` is False, a fruit that slips) and the fruit then goes with the cup.
+
+    Args:
+        fruit: (x_m, y_m, top_m, radius_m) of the fruit in the base frame, or None.
+        seals: Whether the cup seals on the fruit it touches.
+        reach_m: The arm reaches points this near its shoulder at (0.14, 0, 0.5).
+        speed_m: How far the cup moves in a control period.
+    """
+
+    SHOULDER_M = (0.14, 0.0, 0.5)
+    STOW_M = (-0.04, 0.0, 0.30)
+
+    def __init__(self, fruit: tuple[float, float, float, float] | None = (0.45, 0.0, 0.08, 0.04),
+                 seals: bool = True, reach_m: float = 0.7, speed_m: float = 0.05,
+                 **kwargs) -> None:
+        super().__init__(**kwargs)
+        self.fruit, self.seals, self.reach_m, self.speed_m = fruit, seals, reach_m, speed_m
+        self.tip = self.target = self.STOW_M
+        self.suction_on = self.holding = False
+        self.moves: list[tuple[float, float, float]] = []
+
+    def arm_to(self, x_m: float, y_m: float, z_m: float) -> bool:
+        if math.dist((x_m, y_m, z_m), self.SHOULDER_M) > self.reach_m or z_m < 0:
+            return False
+        self.target = (x_m, y_m, z_m)
+        self.moves.append(self.target)
+        return True
+
+    def arm_stow(self) -> None:
+        self.target = self.STOW_M
+
+    def suction(self, on: bool) -> None:
+        self.suction_on = on
+        self.holding = self.holding and on
+
+    def touching(self) -> bool:
+        if self.holding:
+            return True
+        if self.fruit is None:
+            return False
+        x, y, top, radius = self.fruit
+        return math.hypot(self.tip[0] - x, self.tip[1] - y) <= radius and self.tip[2] <= top + 1e-3
+
+    def arm_state(self) -> ArmState:
+        return ArmState(self.tip, math.dist(self.tip, self.target) > 1e-4, self.touching(),
+                        self.holding, self.t)
+
+    def step(self) -> None:
+        super().step()
+        gap = math.dist(self.tip, self.target)
+        if gap > 0:
+            f = min(1.0, self.speed_m / gap)
+            tip = tuple(a + (b - a) * f for a, b in zip(self.tip, self.target, strict=False))
+            if self.fruit is not None and not self.holding:
+                x, y, top, radius = self.fruit
+                if math.hypot(tip[0] - x, tip[1] - y) <= radius:  # the fruit stops the cup
+                    tip = (tip[0], tip[1], max(tip[2], top))
+            self.tip = tip  # type: ignore[assignment]
+        if self.suction_on and self.seals and self.touching():
+            self.holding = True

@@ -21,8 +21,10 @@ from executive.evaluate import (
 )
 from executive.report import (
     confusion,
+    dropped,
     false_fetch,
     honesty,
+    load_rows,
     metrics,
     roc,
     success,
@@ -33,7 +35,8 @@ from tests.evaluation_jobs import behave
 
 
 def test_the_shipped_suites_resolve_and_plan():
-    assert shipped_suites() == ["absent", "disambiguation", "faults", "furniture", "standard"]
+    assert shipped_suites() == ["absent", "deliver", "disambiguation", "faults", "furniture",
+                                "standard"]
     files = resolve(["standard", "absent"])
     assert {s for s, _ in files} == {"standard", "absent"} and len(files) == 8
     runs = plan(["disambiguation"], seeds=2, detectors=("imagination", "closed-set"),
@@ -49,6 +52,10 @@ def test_the_shipped_suites_resolve_and_plan():
     assert sorted({r.seed for r in shifted if r.path.stem == "greenish-orange"}) == [
         s + 20 for s in seeds]
     assert all(f"-s{r.seed}-" in r.out_dir.name for r in shifted)
+    delivering = plan(["deliver"], seeds=1, detectors=("imagination",), out_dir=Path("out"),
+                      deliver=True)
+    assert len(delivering) >= 8 and all(r.deliver for r in delivering)
+    assert not any(r.deliver for r in shifted)
 
 
 def test_bad_evaluation_input_is_refused(tmp_path):
@@ -225,6 +232,31 @@ def test_the_report_is_written_from_the_results(tmp_path):
     assert "greenish orange (disambiguation-x) | fresh orange x1 | greenish orange x1 |" in text
     for name in ("success.png", "roc.png", "phases.png"):
         assert (tmp_path / name).stat().st_size > 1000
+
+
+def _delivery(outcome, picked, held, delivered, expected=0, reached=True, spl=""):
+    return _row("deliver", expected, outcome, reached, 0, deliver=True, picked=picked,
+                held_at_end=held, delivered_object=delivered, delivery_spl=spl)
+
+
+def test_a_delivery_counts_only_with_the_right_fruit_at_the_person(tmp_path):
+    rows = [_delivery("delivered", 0, None, 0, spl=0.9),      # right
+            _delivery("delivered", 1, None, 1, spl=0.0),      # the wrong fruit brought
+            _delivery("delivered", 0, None, None, spl=0.0),   # put down away from the person
+            _delivery("failed", 0, None, None, spl=0.0),      # dropped on the way
+            _delivery("failed", None, None, None, spl=0.0),   # never picked
+            _delivery("failed", 0, 0, None, spl=0.0)]         # still held, the carry failed
+    with (tmp_path / "results.csv").open("w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=COLUMNS)
+        writer.writeheader()
+        writer.writerows(rows)
+    typed = load_rows(tmp_path)
+    assert [success(r) for r in typed] == [True, False, False, False, False, False]
+    assert [false_fetch(r) for r in typed] == [False, True, True, False, False, False]
+    assert [dropped(r) for r in typed] == [False, False, False, True, False, False]
+    text = write_report(tmp_path).read_text()
+    assert ("| deliver | imagination | 6/6 (100 %) | 4/6 (67 %) | 1/6 (17 %) | 1/6 (17 %) "
+            "| 0.150 |") in text
 
 
 def test_the_ray_backend_records_results_and_errors_on_a_local_cluster(tmp_path):

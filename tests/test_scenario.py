@@ -73,6 +73,11 @@ BAD = {
                     "objects[0].support: unknown value 'shelf'; allowed: floor, table"),
     "bad start": ("[robot]\nstart = [0.0, 0.0, 0.0]",
                   "robot.start: (0.0, 0.0) is not in free space"),
+    "person outside": ("[person]\nposition = [12.0, 2.0]",
+                       "person.position: [12, 2] is outside the house's outer walls"),
+    "person in furniture": ("[person]\nposition = [1.0, 6.0]",
+                            "person.position: [1, 6] is in or against a wall or furniture"),
+    "person unknown key": ("[person]\nplace = [1.0, 1.0]", "person.place: unknown key"),
     "bad start shape": ("[robot]\nstart = [1.0, 1.0]", "robot.start: is [1.0, 1.0]; it must be 3"),
     "bad target": ('[expect]\ntarget = 3', "expect.target: is 3; allowed: an index"),
     "bad seed type": ('seed = "seven"', "seed: is 'seven'; it must be a int"),
@@ -99,6 +104,13 @@ BAD = {
     "unknown expected outcome": ('[expect]\noutcome = "lost"',
                                  "expect.outcome: unknown value 'lost'; allowed: fetched"),
 }
+
+
+def test_the_person_stands_where_the_file_says_or_at_the_robot_s_start(tmp_path):
+    s = load_scenario(_write(tmp_path, GOOD + "[person]\nposition = [3.0, 2.5]\n"))
+    assert s.person_xy == (3.0, 2.5)
+    s = load_scenario(_write(tmp_path, GOOD + "[robot]\nstart = [1.0, 1.5, 90.0]\n"))
+    assert s.person_xy == (1.0, 1.5)
 
 
 def test_faults_and_obstacles_are_read_in_the_design_s_format(tmp_path):
