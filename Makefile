@@ -1,5 +1,5 @@
 # Two commands on a fresh machine with Python 3.11, pip and make:
-#   make demo   runs the main job on the default scenario
+#   make demo   runs the main job on the default scenario: fetch an orange and bring it back
 #   make test   runs lint, types and the whole test suite
 # Both first run `make venv`, which is idempotent.
 
@@ -34,7 +34,7 @@ system-packages:
 		$$SUDO apt-get update -q && $$SUDO apt-get install -y -q $$missing; fi
 
 demo: venv
-	$(BIN)/imagine fetch "get me a fresh ripe orange from the kitchen" --snapshots final --out $(DEMO_OUT) --force
+	$(BIN)/imagine fetch "get me a fresh ripe orange from the kitchen" --deliver --snapshots final --out $(DEMO_OUT) --force
 	@echo "run folder: $(DEMO_OUT)/"
 
 lint: venv

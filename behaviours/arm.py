@@ -83,6 +83,9 @@ class ArmMove(_ArmBehaviour):
         config: The step length.
         tolerance_m: SUCCESS with the cup this near and the joints still.
         limit_ticks: FAILURE after this many ticks.
+        at_least_m: A straight move whose line leaves the arm's reach ends where it leaves
+            it, if that is this far along or more (a lift as high as the arm goes); None:
+            FAILURE where the line leaves it.
 
     Blackboard variables:
         ``reads`` [r]
@@ -90,11 +93,15 @@ class ArmMove(_ArmBehaviour):
 
     def __init__(self, name: str, target: Target, straight_line: bool = True,
                  reads: tuple[str, ...] = (), config: GraspConfig | None = None,
-                 tolerance_m: float = 0.015, limit_ticks: int = 120) -> None:
+                 tolerance_m: float = 0.015, limit_ticks: int = 120,
+                 at_least_m: float | None = None) -> None:
         super().__init__(name)
         self.target, self.straight_line = target, straight_line
         self.config = config or GraspConfig()
         self.tolerance_m, self.limit_ticks = tolerance_m, limit_ticks
+        self.at_least_m = at_least_m
+        self.start: Point | None = None
+        self.last: Point | None = None
         for key in reads:
             self.bb.register_key(key, access=Access.READ)
         self.goal: Point | None = None
@@ -105,17 +112,23 @@ class ArmMove(_ArmBehaviour):
         """Take the target and cut the way there."""
         state = self.arm.arm_state()
         self.goal = self.target(self.bb, state)
+        self.start, self.last = state.tip_m, None
         self.waypoints = (straight(state.tip_m, self.goal, self.config.step_m)
                           if self.straight_line else [self.goal])
         self.ticks = 0
 
     def update(self) -> Status:
         """RUNNING on the way; SUCCESS there; FAILURE out of reach or too slow."""
-        assert self.goal is not None
+        assert self.goal is not None and self.start is not None
         self.ticks += 1
         if self.waypoints:
             point = self.waypoints.pop(0)
-            if not self.arm.arm_to(*point):
+            if self.arm.arm_to(*point):
+                self.last = point
+            elif (self.at_least_m is not None and self.last is not None
+                  and math.dist(self.start, self.last) >= self.at_least_m):
+                self.goal, self.waypoints = self.last, []  # as far as the arm reaches
+            else:
                 self.feedback_message = f"out of the arm's reach: {_fmt(point)}"
                 return Status.FAILURE
         state = self.arm.arm_state()

@@ -413,10 +413,10 @@ def _cmd_replay(args: argparse.Namespace) -> int:
 def _cmd_tree(args: argparse.Namespace) -> int:
     import py_trees
 
-    from executive.tree import create_root
+    from executive.tree import TreeConfig, create_root
     from sim_world.house import DEFAULT_HOUSE
 
-    root = create_root(DEFAULT_HOUSE)
+    root = create_root(DEFAULT_HOUSE, TreeConfig(deliver=args.deliver))
     if args.format == "dot":
         print(py_trees.display.dot_tree(root).to_string())
     elif args.format == "unicode":
@@ -694,14 +694,15 @@ def _add_classifier_parser(sub: argparse._SubParsersAction[_Parser]) -> None:
 def _add_tree_parser(sub: argparse._SubParsersAction[_Parser]) -> None:
     p = sub.add_parser("tree", help="print the fetch tree (no simulator)")
     p.add_argument("--format", choices=("ascii", "unicode", "dot"), default="ascii")
+    p.add_argument("--deliver", action="store_true", help="the tree of fetch --deliver")
     p.set_defaults(run=_cmd_tree)
 
 
 def _add_evaluate_parser(sub: argparse._SubParsersAction[_Parser]) -> None:
     p = sub.add_parser("evaluate", help="run scenario suites and write a report")
     p.add_argument("suites", nargs="+", metavar="SUITE_OR_FILES",
-                   help="shipped suites (standard, disambiguation, absent, faults), folders of "
-                        "scenario files, or files")
+                   help="shipped suites (standard, disambiguation, absent, faults, furniture, "
+                        "deliver), folders of scenario files, or files")
     p.add_argument("--seeds", type=int, default=1, help="seeds per scenario (the file's "
                    "and the ones after it)")
     p.add_argument("--seed-offset", type=int, default=0, metavar="N",

@@ -28,7 +28,7 @@ from sim_world.config import WorldConfig
 from sim_world.fruit import VARIANTS
 from sim_world.house import DEFAULT_HOUSE
 from sim_world.interface import Frame, LaserScan
-from sim_world.scenario import scenario_from_dict
+from sim_world.scenario import Scenario, ScenarioError, scenario_from_dict
 from sim_world.world import World
 
 STAND_OFF_M = 0.19
@@ -69,8 +69,8 @@ class _FirstBox:
     refind = follow
 
 
-def _scene(kind: str, support: str, seed: int) -> Any:
-    """A fruit on the kitchen floor at random, or on a table near an edge the robot can use."""
+def _scene(kind: str, support: str, seed: int) -> Scenario | None:
+    """A fruit on the kitchen floor at random, or on a table near one of its edges."""
     rng = np.random.default_rng([seed, 11])
     variant = str(rng.choice(VARIANTS[kind]))
     obj: dict[str, Any] = {"kind": kind, "variant": variant, "room": "kitchen",
@@ -85,10 +85,13 @@ def _scene(kind: str, support: str, seed: int) -> Any:
                 if rng.random() < 0.5 else
                 (b.x_min_m + along * (b.x_max_m - b.x_min_m), b.y_min_m + inset))
         obj |= {"room": table.room, "position": [float(x), float(y)]}
-    return scenario_from_dict({
-        "name": f"pick-{kind}-{support}", "seed": seed, "objects": [obj],
-        "command": {"text": f"get me the {kind} from the {obj['room']}"},
-        "expect": {"target": 0}})
+    try:
+        return scenario_from_dict({
+            "name": f"pick-{kind}-{support}", "seed": seed, "objects": [obj],
+            "command": {"text": f"get me the {kind} from the {obj['room']}"},
+            "expect": {"target": 0}})
+    except ScenarioError:
+        return None  # the point drawn lies too near a wall: no trial on this seed
 
 
 def _stand(world: World, rng: np.random.Generator) -> bool:
@@ -136,6 +139,8 @@ def pick_trial(kind: str, support: str, seed: int, limit_s: float = 90.0) -> Pic
         raise ValueError(f"pick_trial({kind!r}, {support!r}): kinds {', '.join(VARIANTS)}; "
                          "supports floor, table")
     scenario = _scene(kind, support, seed)
+    if scenario is None:
+        return None
     with World(scenario, WorldConfig()) as world:
         if not _stand(world, np.random.default_rng([seed, 12])):
             return None

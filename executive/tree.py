@@ -326,18 +326,22 @@ def pick(config: TreeConfig) -> py_trees.behaviour.Behaviour:
 
     # Up over the ready point first, and back to it at the lift's height: a table's edge
     # stands just ahead of the ready point, below it, and the cup or the fruit would catch it.
+    # Each attempt starts with the cup empty: a failed one may have sealed on the fruit.
     attempt = py_trees.composites.Sequence("PickAttempt", memory=True, children=[
+        Release("EmptyCup"),
         ArmMove("ArmUp", _up_from_here(g.ready_m[2]), config=g),
         ArmMove("ArmReady", ready, straight_line=False, config=g),
         LocateFruit(config.approach),
         ArmMove("ArmRise", rise, reads=(keys.GRASP,), config=g),
         ArmMove("ArmOver", over, reads=(keys.GRASP,), config=g),
         Descend(g),
-        ArmMove("Lift", lifted, reads=(keys.HOLD,), config=g),
+        ArmMove("Lift", lifted, reads=(keys.HOLD,), config=g, at_least_m=g.lift_m / 3),
         CheckHeld(why="nothing held after the touch")])
     tries = py_trees.decorators.Retry("Grasp", attempt, num_failures=2)
-    picked = py_trees.composites.Selector("PickUp", memory=True, children=[
-        tries, Conclude(tries, "PickFailed", "could not pick it up, twice: ", Status.FAILURE)])
+    give_up = py_trees.composites.Sequence("GiveUp", memory=True, children=[
+        Release("LetGo"),
+        Conclude(tries, "PickFailed", "could not pick it up, twice: ", Status.FAILURE)])
+    picked = py_trees.composites.Selector("PickUp", memory=True, children=[tries, give_up])
     def back(bb: Any, state: Any) -> Point:
         return g.back_x_m, g.ready_m[1], max(state.tip_m[2], g.ready_m[2])
 
@@ -367,13 +371,18 @@ def hand_over(config: TreeConfig) -> py_trees.behaviour.Behaviour:
         return x, y, g.ready_m[2]
 
     reads = (keys.HOLD, keys.PERSON, keys.POSE)
+    # Out at the ready height, then down: the straight line from the ready point to a low
+    # place passes too near the base for the arm to fold. A drop on the way is a failure.
+    moves = py_trees.composites.Sequence("PutDownMoves", memory=True, children=[
+        ArmMove("OverPlace", out, reads=reads, config=g),
+        ArmMove("Lower", place, reads=reads, config=g)])
+    put_down = py_trees.composites.Parallel(
+        "PutDown", policy=ParallelPolicy.SuccessOnSelected([moves], synchronise=False),
+        children=[KeepHolding(why="dropped it putting it down", name="HoldingDown"), moves])
     return py_trees.composites.Sequence("HandOver", memory=True, children=[
         CheckHeld(why="dropped it on the way", name="StillHeld"),
         ArmMove("HandReady", lambda bb, state: g.ready_m, config=g),
-        # Out at the ready height, then down: the straight line from the ready point to a
-        # low place passes too near the base for the arm to fold.
-        ArmMove("OverPlace", out, reads=reads, config=g),
-        ArmMove("Lower", place, reads=reads, config=g),
+        put_down,
         Release(),
         ArmMove("ArmClear", _up_from_here(g.ready_m[2]), config=g),
         ArmMove("EmptyReady", lambda bb, state: g.ready_m, config=g),

@@ -148,7 +148,8 @@ class PybulletArm:
             parentFramePosition=rel_pos, childFramePosition=(0, 0, 0),
             parentFrameOrientation=rel_orn)
         self._p.changeConstraint(constraint, maxForce=4 * self.config.seal_n)
-        for link in (self._cup, self._wrist):
+        # The arm's links are boxes thicker than an arm's tubes: a held fruit passes them.
+        for link in self.links:
             self._p.setCollisionFilterPair(self.body, fruit, link, -1, 0)
         self.held = (fruit, constraint)
 
@@ -158,7 +159,7 @@ class PybulletArm:
             return None
         fruit, constraint = self.held
         self._p.removeConstraint(constraint)
-        for link in (self._cup, self._wrist):
+        for link in self.links:
             self._p.setCollisionFilterPair(self.body, fruit, link, -1, 1)
         self.held = None
         return fruit

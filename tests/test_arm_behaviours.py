@@ -148,6 +148,19 @@ def test_a_move_out_of_reach_fails_where_it_leaves_the_reach_and_goes_no_further
     assert all(math.dist(m, robot.SHOULDER_M) <= robot.reach_m for m in robot.moves)
 
 
+@pytest.mark.parametrize("at_least_m", [None, 0.05])
+def test_a_lift_goes_as_high_as_the_arm_reaches_if_that_is_far_enough(bb, at_least_m):
+    robot = FakeArmedRobot(reach_m=0.41)  # from (0.5, 0, 0.6), up to about 0.7 m
+    robot.tip = robot.target = (0.5, 0.0, 0.6)
+    lift = ArmMove("Lift", lambda bb, state: (0.5, 0.0, 0.75), at_least_m=at_least_m)
+    lift.setup(robot=robot)
+    status = _run(lift, robot, bb)
+    if at_least_m is None:
+        assert status == Status.FAILURE
+    else:
+        assert status == Status.SUCCESS and 0.65 <= robot.tip[2] <= 0.7
+
+
 def test_a_straight_move_steps_along_the_line(bb):
     robot = FakeArmedRobot()
     robot.tip = robot.target = (0.2, 0.0, 0.6)
@@ -215,12 +228,25 @@ def test_pick_tries_twice_then_fails_with_the_reason(bb):
     assert not robot.suction_on
 
 
+def test_a_failed_attempt_that_sealed_lets_go_before_the_next_and_after_the_last(bb):
+    """Holding, the arm cannot rise: each attempt fails with the fruit sealed on the cup."""
+    robot = FakeArmedRobot(fruit=(0.5, 0.05, 0.08, 0.04), objects=((0.5, 0.05, 0.04),))
+    suction, arm_to, set_suction = [], robot.arm_to, robot.suction
+    robot.arm_to = lambda x, y, z: (not robot.holding or z <= 0.09) and arm_to(x, y, z)
+    robot.suction = lambda on: (suction.append(on), set_suction(on))[1]
+    assert _pick(robot, bb) == Status.FAILURE
+    assert suction.count(True) == 2 and suction[-1] is False  # on for each descent, off after
+    assert not robot.holding
+    assert bb.get(keys.OUTCOME).reason.startswith("could not pick it up, twice: Lift")
+
+
 def test_the_delivery_tree_names_each_node_once():
     root = create_root(DEFAULT_HOUSE, TreeConfig(deliver=True))
     names = [b.name for b in root.iterate()]
     for name in ("Pick", "Grasp", "LocateFruit", "Descend", "CheckHeld", "PickFailed",
                  "HeldBack", "Carry", "KeepHolding", "CarryTo", "FacePerson", "HandOver",
-                 "StillHeld", "Release", "StowEmpty", "Delivered"):
+                 "StillHeld", "PutDown", "HoldingDown", "Release", "StowEmpty", "EmptyCup",
+                 "LetGo", "Delivered"):
         assert names.count(name) == 1, name
     assert len(names) == len(set(names))
     assert "Fetched" not in names

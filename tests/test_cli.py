@@ -31,7 +31,7 @@ def test_evaluate_refuses_bad_input_in_one_line(capsys, tmp_path):
     assert main(["evaluate", "no-such-suite", "--out", str(tmp_path / "e")]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1
-    assert "shipped suites: absent, disambiguation, faults, furniture, standard" in err
+    assert "shipped suites: absent, deliver, disambiguation, faults, furniture, standard" in err
     assert main(["evaluate", "absent", "--workers", "0", "--out", str(tmp_path / "e")]) == 2
     assert "--workers 0" in capsys.readouterr().err
     assert main(["evaluate", "absent", "--seeds", "0", "--out", str(tmp_path / "e")]) == 2

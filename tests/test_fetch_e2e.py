@@ -30,6 +30,21 @@ def test_the_default_mission_fetches_the_orange(tmp_path, capsys):
     assert "AlignAndApproach" in (out / "snapshot.txt").read_text()
 
 
+def test_the_demo_brings_the_orange_back_to_the_robot_s_start(tmp_path, capsys):
+    out = tmp_path / "run"
+    code = main(["fetch", "get me a fresh ripe orange from the kitchen", "--deliver",
+                 "--snapshots", "none", "--out", str(out)])
+    summary = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert code == 0 and summary["outcome"] == "delivered", summary["reason"]
+    # Ground truth: the cup held the orange after the pick, and it ended by the person.
+    assert summary["picked"] == 0 and summary["delivered_object"] == 0
+    assert summary["held_at_end"] is None and 0 < summary["delivery_spl"] <= 1
+    events = [json.loads(line) for line in (out / "events.jsonl").read_text().splitlines()]
+    done = {e["behaviour"] for e in events if e.get("status") == "SUCCESS"}
+    assert {"Descend", "CheckHeld", "CarryTo", "Release"} <= done
+    assert not any(e.get("fault") == "seal broke" for e in events)
+
+
 def test_an_absent_object_ends_not_found_after_the_corner_tour(tmp_path):
     scenario = scenario_from_dict({
         "name": "no-orange", "seed": 3,
