@@ -35,7 +35,8 @@ class GraspConfig:
             the camera above the base's front); it then carries the fruit at the ready pose.
         off_table_m: Before lowering a fruit lifted from a table, the robot backs this far
             away from it (the fruit would catch the table's edge).
-        hand_over_m: The nearest and the furthest ahead the arm puts a fruit down.
+        hand_over_m: The nearest and the furthest ahead the arm puts a fruit down (the
+            nearest clear of the base's front with a banana held by its end).
         drop_m: The fruit's lowest point is let go this far above the floor.
     """
 
@@ -48,7 +49,7 @@ class GraspConfig:
     lift_m: float = 0.15
     back_x_m: float = 0.26
     off_table_m: float = 0.15
-    hand_over_m: tuple[float, float] = (0.3, 0.5)
+    hand_over_m: tuple[float, float] = (0.38, 0.5)
     drop_m: float = 0.015
 
 
