@@ -1,9 +1,9 @@
 """What a mission says on the terminal while it runs: one line per phase, a spinner meanwhile.
 
 With rich: while a phase (understanding the command, going to the room, the search, the
-approach) runs, a spinner names it on a terminal; when it ends, one line says how it ended
-and how long it took, simulated and wall. Loading the models is announced the same way.
-On a pipe or a file only the lines are written.
+approach; in a delivery, the pick, the carry and the hand-over) runs, a spinner names it on a
+terminal; when it ends, one line says how it ended and how long it took, simulated and wall.
+Loading the models is announced the same way. On a pipe or a file only the lines are written.
 """
 
 from __future__ import annotations
@@ -16,7 +16,9 @@ from rich.status import Status as Spinner
 
 LABELS = {"Understand": "understand the command", "GoToRoom": "go to the room",
           "Imagine": "imagine (waiting)", "Search": "search",
-          "Timeout AlignAndApproach": "approach", "ReachIt": "reach it", "Report": "report"}
+          "Timeout AlignAndApproach": "approach", "ReachIt": "reach it",
+          "Pick": "pick it up", "CarryTo": "carry it to the person", "HandOver": "hand it over",
+          "Report": "report"}
 MARKS = {"SUCCESS": "[green]✓[/]", "FAILURE": "[red]✕[/]"}
 
 
