@@ -37,7 +37,8 @@ if TYPE_CHECKING:
     from executive.tree import TreeConfig
 
 SUITES_DIR = Path(__file__).resolve().parents[1] / "sim_world" / "scenarios" / "suites"
-PHASE_COLUMNS = ("GoToRoom", "Search", "Timeout AlignAndApproach")
+FETCH_PHASES = ("GoToRoom", "Search", "Timeout AlignAndApproach")
+PHASE_COLUMNS = (*FETCH_PHASES, "Pick", "CarryTo", "HandOver")
 """The run summary's phases that get a column, as ``PHASE_KEYS`` names it."""
 PHASE_KEYS = tuple(f"{p.split()[-1]}_sim_s" for p in PHASE_COLUMNS)
 COLUMNS = ("suite", "scenario", "seed", "detector", "status", "outcome", "reason",

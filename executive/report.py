@@ -25,7 +25,7 @@ from collections import Counter
 from pathlib import Path
 from typing import Any
 
-from executive.evaluate import PHASE_KEYS
+from executive.evaluate import FETCH_PHASES, PHASE_KEYS
 
 
 def suite_label(suite: str, house: str | None) -> str:
@@ -222,12 +222,13 @@ def _plots(folder: Path, rows: list[dict[str, Any]], probes: list[dict[str, Any]
     written.append("roc.png")
 
     fig, ax = plt.subplots(figsize=(6, 3.2))
+    phases = _phases_run(rows)
     for k, d in enumerate(detectors):
         sel = [r for r in rows if r["detector"] == d]
-        means = [_mean(sel, p) or 0 for p in PHASE_KEYS]
-        ax.bar([i + k * width for i in range(len(PHASE_KEYS))], means, width, label=d)
-    ax.set_xticks([i + width * (len(detectors) - 1) / 2 for i in range(len(PHASE_KEYS))],
-                  [p.removesuffix("_sim_s") for p in PHASE_KEYS])
+        means = [_mean(sel, p) or 0 for p in phases]
+        ax.bar([i + k * width for i in range(len(phases))], means, width, label=d)
+    ax.set_xticks([i + width * (len(detectors) - 1) / 2 for i in range(len(phases))],
+                  [p.removesuffix("_sim_s") for p in phases])
     ax.set_title("Time per phase, mean over runs", fontsize=10)
     ax.set_xlabel("phase")
     ax.set_ylabel("simulated time (s)")
@@ -398,14 +399,21 @@ def _delivery_lines(rows: list[dict[str, Any]], detectors: list[str],
     return lines
 
 
+def _phases_run(rows: list[dict[str, Any]]) -> list[str]:
+    """The phase columns some run has a time in (a delivery's only with ``--deliver``)."""
+    return [key for i, key in enumerate(PHASE_KEYS)
+            if i < len(FETCH_PHASES) or any(r.get(key) is not None for r in rows)]
+
+
 def _phase_lines(rows: list[dict[str, Any]], detectors: list[str]) -> list[str]:
     """The report's time per phase section and its plot."""
+    phases = _phases_run(rows)
     lines = ["## Time per phase", "", "Mean simulated seconds (wall seconds for the whole run).",
-             "", "| detector | GoToRoom | Search | AlignAndApproach | run, simulated | "
-             "run, wall |", "| --- |" + " --- |" * 5]
+             "", "| detector | " + " | ".join(p.removesuffix("_sim_s") for p in phases)
+             + " | run, simulated | run, wall |", "| --- |" + " --- |" * (len(phases) + 2)]
     for d in detectors:
         sel = [r for r in rows if r["detector"] == d]
-        means = [_mean(sel, key) for key in (*PHASE_KEYS, "sim_time_s", "wall_time_s")]
+        means = [_mean(sel, key) for key in (*phases, "sim_time_s", "wall_time_s")]
         lines.append(f"| {d} | " + " | ".join("-" if m is None else f"{m:.1f}" for m in means)
                      + " |")
     lines += ["", "![phases](phases.png)", ""]

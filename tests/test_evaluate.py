@@ -229,6 +229,7 @@ def test_the_report_is_written_from_the_results(tmp_path):
     assert "| standard | 1/1 (100 %) | - |" in text
     assert "| disambiguation | 0/1 (0 %) | 1/1 (100 %) |" in text
     assert "| disambiguation | imagination | 1.000 | 0.000 | 1 (1) |" in text
+    assert "| detector | GoToRoom | Search | AlignAndApproach | run, simulated |" in text
     assert "greenish orange (disambiguation-x) | fresh orange x1 | greenish orange x1 |" in text
     for name in ("success.png", "roc.png", "phases.png"):
         assert (tmp_path / name).stat().st_size > 1000
@@ -236,7 +237,8 @@ def test_the_report_is_written_from_the_results(tmp_path):
 
 def _delivery(outcome, picked, held, delivered, expected=0, reached=True, spl=""):
     return _row("deliver", expected, outcome, reached, 0, deliver=True, picked=picked,
-                held_at_end=held, delivered_object=delivered, delivery_spl=spl)
+                held_at_end=held, delivered_object=delivered, delivery_spl=spl,
+                Pick_sim_s=15.0, CarryTo_sim_s=20.0, HandOver_sim_s=13.0)
 
 
 def test_a_delivery_counts_only_with_the_right_fruit_at_the_person(tmp_path):
@@ -257,6 +259,9 @@ def test_a_delivery_counts_only_with_the_right_fruit_at_the_person(tmp_path):
     text = write_report(tmp_path).read_text()
     assert ("| deliver | imagination | 6/6 (100 %) | 4/6 (67 %) | 1/6 (17 %) | 1/6 (17 %) "
             "| 0.150 |") in text
+    assert ("| detector | GoToRoom | Search | AlignAndApproach | Pick | CarryTo | HandOver | "
+            "run, simulated | run, wall |") in text
+    assert "| imagination | 14.0 | 60.0 | 8.0 | 15.0 | 20.0 | 13.0 | 100.0 | 10.0 |" in text
 
 
 def test_the_ray_backend_records_results_and_errors_on_a_local_cluster(tmp_path):
