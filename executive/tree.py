@@ -342,6 +342,7 @@ def pick(config: TreeConfig) -> py_trees.behaviour.Behaviour:
         Release("LetGo"),
         Conclude(tries, "PickFailed", "could not pick it up, twice: ", Status.FAILURE)])
     picked = py_trees.composites.Selector("PickUp", memory=True, children=[tries, give_up])
+
     def back(bb: Any, state: Any) -> Point:
         return g.back_x_m, g.ready_m[1], max(state.tip_m[2], g.ready_m[2])
 
