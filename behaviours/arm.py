@@ -170,9 +170,9 @@ class LocateFruit(_Approaching):
 
     The tracked box in this frame (``FollowedObject``) gives the depth pixels; the map's
     table it stands on (``/approach/support``) is the surface beneath, or, where the reach
-    found it on the floor, the surface the depth shows round it (a table the reach missed). A floor
-    fruit too near for the camera's view is found by the laser, where it cuts the fruit; a
-    table fruit too near (below the view) by backing off slowly until it is in view.
+    found it on the floor, the surface the depth shows round it (a table the reach missed).
+    A floor fruit too near for the camera's view is found by the laser, where it cuts the
+    fruit; a table fruit too near (below the view) by backing off slowly until it is in view.
 
     Blackboard variables:
         /approach/support [r], /mission/kind [r]

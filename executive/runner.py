@@ -44,7 +44,7 @@ DELIVERY_PHASES = ("Pick", "CarryTo", "HandOver")
 DELIVERY_FRAME_EVERY = 5
 """Ticks between the delivery's pictures from outside (pictures only: the robot sees none)."""
 PHASES = ("Understand", "GoToRoom", "Imagine", "Search", "Timeout AlignAndApproach", "ReachIt",
-          "Pick", "CarryTo", "HandOver", "Report")
+          *DELIVERY_PHASES, "Report")
 
 
 @dataclass(frozen=True)
@@ -285,7 +285,6 @@ class _TickRecord:
             self.echo(f"--- tick {self.ticks}, t={now:.1f} s" + (
                 f", changed: {', '.join(written)}" if written else ""))
             self.echo(_snapshot(self.root, self.options.unicode, self.snapshot))
-
 
     def _delivery_picture(self, world: World) -> None:
         """Every ``DELIVERY_FRAME_EVERY`` ticks of a delivery, a picture from outside."""

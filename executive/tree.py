@@ -324,7 +324,7 @@ def pick(config: TreeConfig) -> py_trees.behaviour.Behaviour:
         x, y, z = bb.get(keys.HOLD).touch_m
         return x, y, z + g.lift_m
 
-    # Up over the ready point first, and back to it at the lift's height: a table's edge
+    # Up over the ready point before going out, and back at the lift's height: a table's edge
     # stands just ahead of the ready point, below it, and the cup or the fruit would catch it.
     # Each attempt starts with the cup empty: a failed one may have sealed on the fruit.
     attempt = py_trees.composites.Sequence("PickAttempt", memory=True, children=[

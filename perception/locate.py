@@ -169,7 +169,7 @@ def _isolated(ranges_m: NDArray[np.float32], beams: NDArray[np.int64], gap_m: fl
     """The beams ``beams`` (indices, in order) have neighbours reaching ``gap_m`` further."""
     first, last = int(beams.min()), int(beams.max())
     for edge, beside in ((first, first - 1), (last, last + 1)):
-        if 0 <= beside < len(ranges_m) and not (
-                ranges_m[beside] >= ranges_m[edge] + gap_m or not np.isfinite(ranges_m[beside])):
+        if (0 <= beside < len(ranges_m) and np.isfinite(ranges_m[beside])
+                and ranges_m[beside] < ranges_m[edge] + gap_m):
             return False
     return True
