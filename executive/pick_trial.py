@@ -24,6 +24,7 @@ from behaviours.sensors import Camera2BB, Odometry2BB, Scan2BB
 from executive.tree import TreeConfig, pick, supports_of
 from perception.proposals import Box
 from perception.support import OnSupport
+from perception.tracker import Tracker
 from sim_world.config import WorldConfig
 from sim_world.fruit import VARIANTS
 from sim_world.house import DEFAULT_HOUSE
@@ -56,17 +57,27 @@ class PickResult:
     wall_s: float
 
 
-class _FirstBox:
-    """The tracked fruit's box: the ground truth's in each frame (see the module docstring)."""
+class _HandedOver:
+    """The followed fruit: the robot's own tracker, started on the first frame's true box.
+
+    That box is the hand-off the approach would make (see the module docstring).
+    """
 
     def __init__(self, world: World) -> None:
-        self.world, self.sighting = world, None
+        self.world, self.tracker, self.started, self.sighting = world, Tracker(), False, None
 
     def follow(self, frame: Frame, scan: LaserScan) -> Box | None:
+        if self.started:
+            return self.tracker.update(frame.rgb)
         boxes = self.world.fruit_boxes()[1]
-        return Box(*boxes[0]) if 0 in boxes else None
+        if 0 not in boxes:
+            return None
+        self.tracker.start(frame.rgb, Box(*boxes[0]))
+        self.started = True
+        return Box(*boxes[0])
 
-    refind = follow
+    def refind(self, frame: Frame, scan: LaserScan) -> Box | None:
+        return None  # no detector in a bare scene: a fruit the tracker lost stays lost
 
 
 def _scene(kind: str, support: str, seed: int) -> Scenario | None:
@@ -160,7 +171,7 @@ def pick_trial(kind: str, support: str, seed: int, limit_s: float = 90.0) -> Pic
         placed = world.objects[0].placed
         table = next((s for s in supports_of(world.layout) if s.name == placed.support_name),
                      None)
-        bb.set(keys.TRACK, _FirstBox(world))
+        bb.set(keys.TRACK, _HandedOver(world))
         bb.set(keys.SUPPORT, None if table is None else OnSupport(table, (placed.x_m,
                                                                           placed.y_m)))
         bb.set(keys.KIND, kind)
