@@ -67,14 +67,15 @@ class ObstacleLayer:
         self.last_fit: float | None = None
         """The last scan's share of returns on the map's obstacles (None before any)."""
 
-    def _cells(self, xy: NDArray[np.float64]) -> NDArray[np.int64]:
-        """Flat indexes of the in-bounds cells of (N, 2) points (duplicates removed)."""
+    def _cells(self, xy: NDArray[np.float64], unique: bool = True) -> NDArray[np.int64]:
+        """Flat indexes of the in-bounds cells of (N, 2) points, no duplicates if ``unique``."""
         res, (ox, oy) = self.grid.resolution_m, self.grid.origin_xy_m
         rows, cols = self.grid.shape
         r = np.floor((xy[:, 1] - oy) / res).astype(np.int64)
         c = np.floor((xy[:, 0] - ox) / res).astype(np.int64)
         inside = (r >= 0) & (r < rows) & (c >= 0) & (c < cols)
-        return np.unique(r[inside] * cols + c[inside])
+        flat = r[inside] * cols + c[inside]
+        return np.unique(flat) if unique else flat
 
     def update(self, lidar_pose: tuple[float, float, float], ranges_m: NDArray[np.floating],
                angles_rad: NDArray[np.floating]) -> bool:
@@ -108,7 +109,7 @@ class ObstacleLayer:
         samples = np.arange(step, cfg.clear_range_m, step)
         along = samples[None, :] < reach[:, None]
         points = (np.asarray(lidar_xy) + direction[:, None, :] * samples[None, :, None])[along]
-        passed = self._cells(points)
+        passed = self._cells(points, unique=False)
         hits[passed] = 0
         marked[passed] = False
         close = ends[r <= cfg.mark_range_m]

@@ -3,9 +3,10 @@
 One stack serves one robot in one run (the particle filter and the obstacle layer hold the
 run's state); the static cost map and planner are shared with the next run's stack. Obstacles
 the laser finds and the map lacks go into the obstacle layer, and the cost map and planner
-are rebuilt from the map and the layer whenever the layer changes (``revision`` counts the
-rebuilds, so a path can tell it was planned on an older map). Pure navigation: no py_trees,
-pybullet or torch.
+are rebuilt from the map and the layer when next asked for after the layer changed
+(``revision`` counts the changes, so a path can tell it was planned on an older map; a turn
+in place that changes the layer on every scan rebuilds nothing). Pure navigation: no
+py_trees, pybullet or torch.
 """
 
 from __future__ import annotations
@@ -27,6 +28,23 @@ from navigation.smoothing import convex_corner_cells, smooth
 SMOOTHING_MAX_COST = 128  # segments of a smoothed path keep to cells at or under this cost
 
 
+@dataclass(frozen=True)
+class _Planned:
+    """What the plans use, built from one occupancy grid."""
+
+    costmap: CostMap
+    planner: CostMapPlanner
+    smooth_free: np.ndarray
+    corners: np.ndarray
+
+
+def _plan_on(grid: OccupancyGrid) -> _Planned:
+    costmap = inflate(grid)
+    smooth_free = costmap.costs <= SMOOTHING_MAX_COST
+    return _Planned(costmap, CostMapPlanner(costmap), smooth_free,
+                    convex_corner_cells(smooth_free))
+
+
 @dataclass
 class NavigationStack:
     """Map, cost map, planner and localiser for one robot.
@@ -43,16 +61,36 @@ class NavigationStack:
 
     def __post_init__(self) -> None:
         self.localiser = Localiser(self.grid, self.rng)
-        self._plan_on(self.grid)
-        self._static = (self.costmap, self.planner, self.smooth_free, self.corners)
+        self._static = _plan_on(self.grid)
+        self._planned: _Planned | None = self._static
         self.layer = ObstacleLayer(self.grid, self.obstacles)
         self.revision = 0
 
-    def _plan_on(self, grid: OccupancyGrid) -> None:
-        self.costmap: CostMap = inflate(grid)
-        self.planner = CostMapPlanner(self.costmap)
-        self.smooth_free = self.costmap.costs <= SMOOTHING_MAX_COST
-        self.corners = convex_corner_cells(self.smooth_free)
+    @property
+    def _current(self) -> _Planned:
+        if self._planned is None:  # the layer changed since the last rebuild
+            self._planned = _plan_on(self.layer.combined())
+        return self._planned
+
+    @property
+    def costmap(self) -> CostMap:
+        """The cost map of the map and the obstacles the layer holds now."""
+        return self._current.costmap
+
+    @property
+    def planner(self) -> CostMapPlanner:
+        """A* on :attr:`costmap`."""
+        return self._current.planner
+
+    @property
+    def smooth_free(self) -> np.ndarray:
+        """Cells a smoothed path's segments may cross."""
+        return self._current.smooth_free
+
+    @property
+    def corners(self) -> np.ndarray:
+        """The convex corners of :attr:`smooth_free` (the smoothing's visibility nodes)."""
+        return self._current.corners
 
     def with_new_localiser(self, rng: np.random.Generator) -> NavigationStack:
         """The same map, cost map and planner with a fresh localiser (for another run).
@@ -62,7 +100,7 @@ class NavigationStack:
         stack = copy.copy(self)
         stack.rng = rng
         stack.localiser = Localiser(self.grid, rng)
-        stack.costmap, stack.planner, stack.smooth_free, stack.corners = self._static
+        stack._planned = self._static
         stack.layer = ObstacleLayer(self.grid, self.obstacles)
         stack.revision = 0
         return stack
@@ -100,7 +138,7 @@ class NavigationStack:
         return new
 
     def _rebuild(self) -> None:
-        self._plan_on(self.layer.combined())
+        self._planned = None
         self.revision += 1
 
     def blocked_ahead(self, points_xy: np.ndarray, from_xy: tuple[float, float],
