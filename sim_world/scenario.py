@@ -39,6 +39,7 @@ and what is allowed.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -50,6 +51,7 @@ import numpy as np
 
 from sim_world.fruit import VARIANTS, nominal_footprint_radius_m
 from sim_world.house import DEFAULT_HOUSE, Furniture, HouseLayout, Room
+from sim_world.house_file import clearance_grid, reachable_cells
 from sim_world.toml_reader import TomlReader, read_toml
 
 ROBOT_RADIUS_M = 0.2
@@ -57,6 +59,8 @@ OUTCOMES = ("fetched", "delivered", "not_found", "out_of_reach", "failed")
 SUPPORTS = ("floor", "table")
 _WALL_MARGIN_M = 0.12  # fruit centre to wall centre line, at least
 _STOP_CLEARANCE_M = (1.0, 0.6, 1.2)
+_FLOOR_REACH_M = 0.4  # a random floor fruit this near a pose driveable from the start
+_REACH_GRID_M = 0.05
 """A randomly placed floor fruit keeps this far from the room's stored goal, its corner search
 points and the doorways' centres (m). The robot stops at those points and drives through the
 doorways; a fruit there would be driven round once the laser marks it, but the suites keep
@@ -624,10 +628,35 @@ def _random_position(r: _Reader, key: str, where: _Placement, rng: np.random.Gen
     """A drawn position that passes every check (floor fruit also keep clear of the stops)."""
     for _ in range(2000):
         x, y = where.draw(rng)
-        if where.problem(x, y) is None and (where.spec.support == "table" or _clear_of_stops(
-                where.layout, where.room, x, y)):
+        if where.problem(x, y) is None and (where.spec.support == "table" or (
+                _clear_of_stops(where.layout, where.room, x, y)
+                and _in_reach_of_driveable(where.layout, where.robot_start, x, y))):
             return x, y
     return r.fail(key, f"found no free spot for it in the {where.spec.room}; give a position")
+
+
+def _in_reach_of_driveable(layout: HouseLayout, start: tuple[float, float, float], x: float,
+                           y: float) -> bool:
+    """Whether a free pose the robot can drive to from its start lies near a floor position.
+
+    A pocket the furniture closes off (a bed and a wardrobe a few centimetres apart) is floor
+    no robot reaches; a fruit drawn there would be a search for what cannot be fetched.
+    """
+    xs, ys = _driveable(layout, start)
+    return xs.size == 0 or bool(np.min(np.hypot(xs - x, ys - y)) <= _FLOOR_REACH_M)
+
+
+@functools.lru_cache(maxsize=32)
+def _driveable(layout: HouseLayout, start: tuple[float, float, float]
+               ) -> tuple[np.ndarray, np.ndarray]:
+    """The centres of the free cells connected to the start (none if the start is not free)."""
+    res, e = _REACH_GRID_M, layout.extent
+    clear = clearance_grid(e, layout.walls, layout.furniture, res)
+    free = clear.distance >= ROBOT_RADIUS_M
+    row = min(max(int((start[1] - e.y_min_m) / res), 0), free.shape[0] - 1)
+    col = min(max(int((start[0] - e.x_min_m) / res), 0), free.shape[1] - 1)
+    reach = reachable_cells(free, (row, col))
+    return clear.xs[reach], clear.ys[reach]
 
 
 def _clear_of_stops(layout: HouseLayout, room: Room, x: float, y: float) -> bool:

@@ -188,3 +188,21 @@ def test_random_floor_fruit_keep_clear_of_the_robot_s_stops_and_the_doorways():
                 assert all(math.dist(xy, c) >= 0.6 for c in room.corners_xy_m)
                 assert all(math.dist(xy, d.opening.centre) >= 1.2
                            for d in DEFAULT_HOUSE.doorways)
+
+
+def test_random_floor_fruit_are_never_drawn_where_no_driveable_pose_reaches():
+    """Generated house 1003's bed and wardrobe close off the bedroom's corner by the south
+    wall: floor there is free, but no robot reaches it (seed 204 drew all three fruit in it)."""
+    from sim_world.house_gen import generate_house
+
+    house = generate_house(1003)
+    pocket = (12.8, 13.9, 0.0, 0.68)  # x, x, y, y: between the bed, the wardrobe and the wall
+    for seed in range(200, 230):
+        scenario = scenario_from_dict({
+            "name": "pocket", "seed": seed,
+            "objects": [{"kind": k, "variant": v, "room": "bedroom"} for k, v in
+                        (("apple", "green"), ("orange", "fresh"), ("banana", "yellow"))],
+            "command": {"text": "get me a green apple from the bedroom"}}, layout=house)
+        for obj in scenario.placed:
+            assert not (pocket[0] < obj.x_m < pocket[1] and pocket[2] < obj.y_m < pocket[3]), (
+                seed, obj.x_m, obj.y_m)
