@@ -123,7 +123,7 @@ class NavigationStack:
         """
         if not self.layer.update(lidar_pose, ranges_m, angles_rad):
             return False
-        self._rebuild()
+        self._layer_changed()
         return True
 
     def mark_obstacles(self, points_xy: np.ndarray) -> int:
@@ -134,11 +134,11 @@ class NavigationStack:
         """
         new = self.layer.mark_points(points_xy)
         if new:
-            self._rebuild()
+            self._layer_changed()
         return new
 
-    def _rebuild(self) -> None:
-        self._planned = None
+    def _layer_changed(self) -> None:
+        self._planned = None  # rebuilt by the next use
         self.revision += 1
 
     def blocked_ahead(self, points_xy: np.ndarray, from_xy: tuple[float, float],

@@ -415,6 +415,13 @@ class Clearance:
             d = np.minimum(d, np.hypot(dx, dy))
         return np.asarray(d)
 
+    def reachable_from(self, xy: tuple[float, float], clear_m: float) -> NDArray[np.bool_]:
+        """The grid points at least ``clear_m`` clear that connect to ``xy``'s (a flood fill)."""
+        e, res = self.extent, self.resolution_m
+        row = min(max(int((xy[1] - e.y_min_m) / res), 0), self.distance.shape[0] - 1)
+        col = min(max(int((xy[0] - e.x_min_m) / res), 0), self.distance.shape[1] - 1)
+        return reachable_cells(self.distance >= clear_m, (row, col))
+
     def at(self, x_m: float, y_m: float) -> float:
         """The clearance of one point."""
         return float(self._distances(np.array([x_m]), np.array([y_m]))[0])
@@ -455,8 +462,7 @@ def _start(r: _Reader, data: Mapping[str, Any], rooms: Sequence[Room],
 def _check_reachable(r: _Reader, layout: HouseLayout, clearance: Clearance) -> None:
     """Every room's stored points are reachable from the start, over the free space."""
     res = clearance.resolution_m
-    sx, sy, _ = layout.default_start
-    reach = reachable_cells(clearance.distance >= 0.25, (int(sy / res), int(sx / res)))
+    reach = clearance.reachable_from(layout.default_start[:2], 0.25)
     for i, room in enumerate(layout.rooms):
         for x, y in (room.goal_xy_m, *room.corners_xy_m):
             if not reach[int(y / res), int(x / res)]:

@@ -51,7 +51,7 @@ import numpy as np
 
 from sim_world.fruit import VARIANTS, nominal_footprint_radius_m
 from sim_world.house import DEFAULT_HOUSE, Furniture, HouseLayout, Room
-from sim_world.house_file import clearance_grid, reachable_cells
+from sim_world.house_file import clearance_grid
 from sim_world.toml_reader import TomlReader, read_toml
 
 ROBOT_RADIUS_M = 0.2
@@ -59,13 +59,14 @@ OUTCOMES = ("fetched", "delivered", "not_found", "out_of_reach", "failed")
 SUPPORTS = ("floor", "table")
 _WALL_MARGIN_M = 0.12  # fruit centre to wall centre line, at least
 _STOP_CLEARANCE_M = (1.0, 0.6, 1.2)
-_FLOOR_REACH_M = 0.4  # a random floor fruit this near a pose driveable from the start
-_REACH_GRID_M = 0.05
 """A randomly placed floor fruit keeps this far from the room's stored goal, its corner search
 points and the doorways' centres (m). The robot stops at those points and drives through the
 doorways; a fruit there would be driven round once the laser marks it, but the suites keep
 their fruit where the search looks, not where it drives. A position given in the file is taken
 as given."""
+_FLOOR_REACH_M = 0.4
+"""A randomly placed floor fruit lies this near a pose the robot can drive to from its start."""
+_REACH_GRID_M = 0.05
 PERSON_CLEARANCE_M = 0.15
 """A person stands at least this far from walls and furniture (half a person's width)."""
 _TOP_KEYS = ("name", "seed", "house", "robot", "person", "objects", "command", "expect",
@@ -626,36 +627,35 @@ def _place(
 def _random_position(r: _Reader, key: str, where: _Placement, rng: np.random.Generator
                      ) -> tuple[float, float]:
     """A drawn position that passes every check (floor fruit also keep clear of the stops)."""
+    floor = where.spec.support != "table"
+    driveable = _driveable(where.layout, where.robot_start) if floor else None
     for _ in range(2000):
         x, y = where.draw(rng)
-        if where.problem(x, y) is None and (where.spec.support == "table" or (
+        if where.problem(x, y) is None and (not floor or (
                 _clear_of_stops(where.layout, where.room, x, y)
-                and _in_reach_of_driveable(where.layout, where.robot_start, x, y))):
+                and _in_reach_of(driveable, x, y))):
             return x, y
     return r.fail(key, f"found no free spot for it in the {where.spec.room}; give a position")
 
 
-def _in_reach_of_driveable(layout: HouseLayout, start: tuple[float, float, float], x: float,
-                           y: float) -> bool:
-    """Whether a free pose the robot can drive to from its start lies near a floor position.
+def _in_reach_of(driveable: tuple[np.ndarray, np.ndarray] | None, x: float, y: float) -> bool:
+    """Whether one of the driveable points (:func:`_driveable`) lies near a floor position.
 
     A pocket the furniture closes off (a bed and a wardrobe a few centimetres apart) is floor
     no robot reaches; a fruit drawn there would be a search for what cannot be fetched.
     """
-    xs, ys = _driveable(layout, start)
-    return xs.size == 0 or bool(np.min(np.hypot(xs - x, ys - y)) <= _FLOOR_REACH_M)
+    if driveable is None or driveable[0].size == 0:
+        return True
+    xs, ys = driveable
+    return bool(np.min(np.hypot(xs - x, ys - y)) <= _FLOOR_REACH_M)
 
 
 @functools.lru_cache(maxsize=32)
 def _driveable(layout: HouseLayout, start: tuple[float, float, float]
                ) -> tuple[np.ndarray, np.ndarray]:
-    """The centres of the free cells connected to the start (none if the start is not free)."""
-    res, e = _REACH_GRID_M, layout.extent
-    clear = clearance_grid(e, layout.walls, layout.furniture, res)
-    free = clear.distance >= ROBOT_RADIUS_M
-    row = min(max(int((start[1] - e.y_min_m) / res), 0), free.shape[0] - 1)
-    col = min(max(int((start[0] - e.x_min_m) / res), 0), free.shape[1] - 1)
-    reach = reachable_cells(free, (row, col))
+    """The free points connected to the start (none if the start is not free)."""
+    clear = clearance_grid(layout.extent, layout.walls, layout.furniture, _REACH_GRID_M)
+    reach = clear.reachable_from(start[:2], ROBOT_RADIUS_M)
     return clear.xs[reach], clear.ys[reach]
 
 

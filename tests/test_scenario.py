@@ -192,8 +192,7 @@ def test_random_floor_fruit_keep_clear_of_the_robot_s_stops_and_the_doorways():
 
 def test_random_floor_fruit_are_never_drawn_where_no_driveable_pose_reaches():
     """Generated house 1003's bed and wardrobe close off the bedroom's corner by the south
-    wall: floor there is free, but no robot reaches it (seed 204 drew the apple and the orange
-    in it)."""
+    wall: floor there is free, but no robot reaches it."""
     from sim_world.house_gen import generate_house
 
     house = generate_house(1003)
