@@ -709,7 +709,8 @@ def _add_evaluate_parser(sub: argparse._SubParsersAction[_Parser]) -> None:
                    help="add N to every scenario's seed (seeds the suites' tuning never saw)")
     p.add_argument("--houses", type=int, default=0, metavar="K",
                    help="also run every scenario in K generated houses (imagine house --seed "
-                        "1000 and on), its fruit at random in their rooms; reported apart")
+                        "1000 and on), its fruit at random in their rooms, each house on seeds "
+                        "of its own; reported apart")
     p.add_argument("--workers", type=int, help="worker processes (default: the cores)")
     p.add_argument("--detector", choices=(*DETECTORS, "both"),
                    default="both", help="which robot runs (default: both, side by side)")

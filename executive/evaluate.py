@@ -126,8 +126,11 @@ def plan(items: Sequence[str], seeds: int, detectors: Sequence[str], out_dir: Pa
 
     Each scenario runs under its file's seed plus ``seed_offset`` and the ``seeds - 1``
     seeds after it. An offset gives seeds that choosing settings on the suites never saw.
-    With ``houses``, each of those runs also runs in that many generated houses (seeds from
-    ``HOUSE_SEEDS``, which no setting was chosen on).
+    With ``houses``, each scenario also runs in that many generated houses (seeds from
+    ``HOUSE_SEEDS``, which no setting was chosen on), each house on seeds of its own: the
+    i-th house (from 0) on the same ``seeds`` seeds moved on by ``i * seeds``, so that the
+    houses do not all share one draw of the fruit (their variants' jitter, the imagined
+    pictures) and the first house shares the shipped house's.
     """
     from executive.tree import TreeConfig
     from sim_world.scenario import load_scenario
@@ -151,10 +154,11 @@ def plan(items: Sequence[str], seeds: int, detectors: Sequence[str], out_dir: Pa
             raise EvaluationError(f"--seed-offset {seed_offset}: {path}'s seed {scenario.seed} "
                                   "would become negative; give an offset of "
                                   f"{-scenario.seed} or more")
-        for k in range(seeds):
-            seed = scenario.seed + seed_offset + k
-            for detector, house in itertools.product(
-                    detectors, [None, *range(HOUSE_SEEDS, HOUSE_SEEDS + houses)]):
+        # (house seed, how far its seeds move on); None is the scenario's own house.
+        places = [(None, 0), *((HOUSE_SEEDS + i, i * seeds) for i in range(houses))]
+        for k, (house, shift) in itertools.product(range(seeds), places):
+            seed = scenario.seed + seed_offset + k + shift
+            for detector in detectors:
                 where = "" if house is None else f"-h{house}"
                 name = f"{suite}/{path.stem}-s{seed}{where}-{detector}"
                 runs.append(RunSpec(suite, path, seed, detector, out_dir / "runs" / name,

@@ -188,6 +188,12 @@ def test_houses_add_runs_in_generated_houses_reported_apart():
     runs = plan(["standard"], 1, ["imagination"], Path("/tmp/e"), houses=2)
     per_scenario = [r for r in runs if r.path.stem == "kitchen-orange"]
     assert [r.house_seed for r in per_scenario] == [None, HOUSE_SEEDS, HOUSE_SEEDS + 1]
+    # Each house draws its own fruit; the first shares the shipped house's draw.
+    assert [r.seed for r in per_scenario] == [201, 201, 202]
+    two = plan(["standard"], 2, ["imagination"], Path("/tmp/e"), houses=2)
+    assert sorted((r.house_seed or 0, r.seed) for r in two if r.path.stem == "kitchen-orange") == [
+        (0, 201), (0, 202), (HOUSE_SEEDS, 201), (HOUSE_SEEDS, 202),
+        (HOUSE_SEEDS + 1, 203), (HOUSE_SEEDS + 1, 204)]
     assert len({r.out_dir for r in runs}) == len(runs)
     assert suite_label("standard", "default-house-v1") == "standard"
     assert suite_label("standard", "generated-1003") == "standard, generated houses"
