@@ -461,7 +461,9 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     import signal
 
     stop = threading.Event()
-    previous = signal.signal(signal.SIGINT, _first_interrupt_sets(stop))
+    # A SIGTERM (kill, a job's time limit) stops as the first Ctrl-C does: rows kept.
+    previous = {sig: signal.signal(sig, _first_interrupt_sets(stop))
+                for sig in (signal.SIGINT, signal.SIGTERM)}
     bar, label = _progress_bar("evaluating")
     try:
         with bar:
@@ -476,7 +478,8 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     except EvaluationError as e:
         raise UsageError(f"imagine evaluate: {e}") from e
     finally:
-        signal.signal(signal.SIGINT, previous)
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
     out = Path(args.out)
     print(f"{len(rows)} runs; results: {out / 'results.csv'}; report: {out / 'report.md'}")
     _print_false_fetches(out)
@@ -498,12 +501,16 @@ def _print_false_fetches(out: Path) -> None:
 
 
 def _first_interrupt_sets(flag: threading.Event) -> Callable[[int, object], None]:
-    """A SIGINT handler: the first Ctrl-C sets ``flag``; a second one interrupts at once."""
+    """A handler of SIGINT and SIGTERM: the first signal sets ``flag``.
+
+    A second Ctrl-C then interrupts at once, a second SIGTERM ends the process.
+    """
     import signal
 
     def first(signum: int, frame: object) -> None:
         flag.set()
-        signal.signal(signal.SIGINT, signal.default_int_handler)
+        signal.signal(signum, signal.default_int_handler if signum == signal.SIGINT
+                      else signal.SIG_DFL)
 
     return first
 

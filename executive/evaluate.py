@@ -296,17 +296,20 @@ def _worker(conn: Connection, job: Job) -> None:
     """A worker process: runs specs it is sent until it is sent None.
 
     It ignores Ctrl-C, which reaches the whole process group: the parent decides what an
-    interrupt stops, and takes the results already sent.
+    interrupt stops, and takes the results already sent. With the parent gone (killed), it
+    ends quietly when it next talks to it.
     """
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    while True:
-        spec = conn.recv()
-        if spec is None:
-            return
-        try:
-            conn.send(("done", job(spec)))
-        except Exception as e:  # a run's error is recorded, the worker goes on
-            conn.send(("error", f"{type(e).__name__}: {e}"[:300]))
+    try:
+        while (spec := conn.recv()) is not None:
+            result: tuple[str, object]
+            try:
+                result = ("done", job(spec))
+            except Exception as e:  # a run's error is recorded, the worker goes on
+                result = ("error", f"{type(e).__name__}: {e}"[:300])
+            conn.send(result)
+    except (EOFError, BrokenPipeError, ConnectionResetError):
+        return
 
 
 @dataclass
@@ -363,6 +366,9 @@ def run_processes(runs: Sequence[RunSpec], workers: int, timeout_s: float, job: 
                     continue
                 slot.process.kill()
                 slot.process.join()
+                if stop():  # killed with the parent (a SIGTERM to the group): no row
+                    slot.spec = None
+                    continue
                 slots[i] = _start_slot(ctx, job)
                 yield _failed_row(spec, kind, payload), None
     finally:

@@ -1,19 +1,24 @@
 """Stand-in jobs for the evaluation's worker pool (module level, so spawned workers find them)."""
 
 import os
+import signal
 import time
 
 from executive.evaluate import COLUMNS
 
 
 def behave(spec):
-    """Do what the scenario's file name says before its first "-": ok, slow, raise, crash or
-    hang. A run that returns leaves a line in ``ran`` in its run folder."""
+    """Do what the scenario's file name says before its first "-": ok, slow, raise, crash,
+    killed or hang. A run that returns leaves a line in ``ran`` in its run folder; a killed
+    one leaves ``killed`` beside its run folder, then dies as a SIGTERM kills."""
     what = spec.path.stem.split("-")[0]
     if what == "raise":
         raise RuntimeError("scripted failure")
     if what == "crash":
         os._exit(3)
+    if what == "killed":
+        (spec.out_dir.parent / "killed").touch()
+        os._exit(128 + signal.SIGTERM)
     if what == "hang":
         time.sleep(60)
     if what == "slow":

@@ -3,6 +3,8 @@
 import csv
 import dataclasses
 import json
+import multiprocessing
+import signal
 from pathlib import Path
 
 import pytest
@@ -12,6 +14,7 @@ from executive.evaluate import (
     EvaluateOptions,
     EvaluationError,
     RunSpec,
+    _worker,
     evaluate,
     plan,
     plan_of,
@@ -86,6 +89,28 @@ def test_a_run_that_raises_crashes_or_hangs_is_recorded_and_the_others_go_on(tmp
     reasons = {row["scenario"]: row["reason"] for row, _ in out}
     assert "scripted failure" in reasons["raise"] and "exit code 3" in reasons["crash"]
     assert all(probe is None for row, probe in out if row["status"] != "ok")
+
+
+def test_runs_killed_with_a_stopping_evaluation_get_no_row_and_orphans_end_quietly(tmp_path):
+    # A SIGTERM to the process group stops the evaluation and kills its workers: the runs
+    # they had have no row (a resume reruns them), not a "crashed" one.
+    runs = [_spec(tmp_path, "killed"), _spec(tmp_path, "ok")]
+    out = list(run_processes(runs[:1], workers=1, timeout_s=8.0, job=behave,
+                             stop=(tmp_path / "killed").exists))
+    assert out == [] and (tmp_path / "killed").exists()
+    # A worker outliving its parent ends when it next talks to it, with no traceback.
+    before = signal.getsignal(signal.SIGINT)
+    try:
+        parent, child = multiprocessing.Pipe()
+        parent.close()
+        _worker(child, behave)
+        parent, child = multiprocessing.Pipe()
+        parent.send(runs[1])
+        parent.close()
+        _worker(child, behave)  # runs it, then cannot send the result
+        assert _lines(runs[1].out_dir / "ran") == ["ran"]
+    finally:
+        signal.signal(signal.SIGINT, before)
 
 
 def _lines(path):
