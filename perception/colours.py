@@ -65,10 +65,15 @@ def kmeans(points: NDArray[np.float32], k: int, rng: np.random.Generator, iterat
         d2 = np.minimum(d2, ((points - nxt) ** 2).sum(1))
     c = np.stack(centres)
     labels = np.zeros(n, dtype=np.int64)
-    for _ in range(iterations):
-        dist = ((points[:, None, :] - c[None, :, :]) ** 2).sum(-1)
+    columns = [points[:, i:i + 1] for i in range(points.shape[1])]
+    for step in range(iterations):
+        # Squared distances summed one coordinate at a time, in the order a sum over the
+        # last axis takes (the same floats), without an (N, k, D) array.
+        dist = (columns[0] - c[:, 0]) ** 2
+        for i in range(1, len(columns)):
+            dist += (columns[i] - c[:, i]) ** 2
         new = dist.argmin(1)
-        if np.array_equal(new, labels) and _ > 0:
+        if np.array_equal(new, labels) and step > 0:
             break
         labels = new
         for j in range(len(c)):

@@ -4,7 +4,7 @@ import cv2
 import numpy as np
 import pytest
 
-from perception.colours import dominant_colours
+from perception.colours import dominant_colours, kmeans
 from perception.proposals import (
     Box,
     ColourFilterConfig,
@@ -122,3 +122,14 @@ def test_colour_blobs_pass_the_size_filter_and_do_not_duplicate_edge_boxes():
     assert [b.iou(ORANGE_BOX) >= 0.7 for b in blobs] == [True]  # the disc, not the fleck
     # The edge proposals already hold the disc: nothing is added twice.
     assert len(coloured_proposals(frame, colours)) == len(propose_boxes(frame))
+
+
+def test_k_means_finds_separate_clusters_and_labels_each_point_with_its_nearest_centre():
+    rng = np.random.default_rng(3)
+    truth = np.array([[40.0, 120.0, 130.0], [200.0, 128.0, 128.0], [120.0, 170.0, 90.0]])
+    points = np.concatenate([c + rng.normal(0, 3, (300, 3)) for c in truth]).astype(np.float32)
+    centres, labels = kmeans(points, 3, np.random.default_rng(0))
+    found = sorted(map(tuple, np.round(centres, -1)))
+    assert found == sorted(map(tuple, np.round(truth, -1)))
+    nearest = ((points[:, None, :] - centres[None, :, :]) ** 2).sum(-1).argmin(1)
+    assert np.array_equal(labels, nearest) and len(np.unique(labels)) == 3
