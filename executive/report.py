@@ -267,14 +267,29 @@ def _load_probes(folder: Path) -> list[dict[str, Any]]:
             else [])
 
 
+def _summary_line(rows: list[dict[str, Any]], detectors: list[str]) -> str:
+    """How many runs of which scenarios, in which houses, on how many seeds."""
+    from sim_world.house import DEFAULT_HOUSE
+    from sim_world.house_gen import NAME_PREFIX
+
+    scenarios = {(str(r["suite"]).split(", ")[0], r["scenario"]) for r in rows}
+    houses = {str(r.get("house") or "") for r in rows}
+    generated = sum(h.startswith(NAME_PREFIX) for h in houses)
+    named = {DEFAULT_HOUSE.name: "the shipped house", "": "the scenarios' own houses"}
+    places = [*sorted(named.get(h, h) for h in houses if not h.startswith(NAME_PREFIX)),
+              *([f"{generated} generated houses"] if generated else [])]
+    per_place = {(r["scenario"], r.get("house"), r["seed"]) for r in rows}
+    seeds = len(per_place) / max(1, len({(s, h) for s, h, _ in per_place}))
+    return (f"{len(rows)} runs: {len(scenarios)} scenario{'' if len(scenarios) == 1 else 's'} of "
+            f"{', '.join(sorted({suite for suite, _ in scenarios}))} in "
+            f"{' and '.join(places)}, {seeds:g} seed{'' if seeds == 1 else 's'} each; "
+            f"detectors: {', '.join(detectors)}.")
+
+
 def _success_lines(rows: list[dict[str, Any]], detectors: list[str],
                    suites: list[str]) -> list[str]:
     """The report's title, its summary line and the success per suite."""
-    scenarios = {r["scenario"] for r in rows}
-    seeds = len({(r["scenario"], r["seed"]) for r in rows}) / max(1, len(scenarios))
-    lines = ["# Evaluation report", "",
-             f"{len(rows)} runs: {len(scenarios)} scenarios of {', '.join(suites)}, "
-             f"{seeds:g} seeds each; detectors: {', '.join(detectors)}.",
+    lines = ["# Evaluation report", "", _summary_line(rows, detectors),
              "", "## Success per suite", "",
              "Right: fetched and stopped at the commanded fruit; `out_of_reach` where no free "
              "pose has it in reach (ground truth); absent: `not_found`; or the outcome the "

@@ -266,6 +266,18 @@ def test_the_report_is_written_from_the_results(tmp_path):
         assert (tmp_path / name).stat().st_size > 1000
 
 
+def test_the_report_says_which_houses_and_how_many_seeds_per_house(tmp_path):
+    rows = [{**_row("standard", 0, "fetched", True, 0, house=house), "seed": seed}
+            for house, seed in (("default-house-v1", 201), ("generated-1000", 201),
+                                ("generated-1001", 202))]
+    with (tmp_path / "results.csv").open("w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=COLUMNS)
+        writer.writeheader()
+        writer.writerows(rows)
+    assert ("3 runs: 1 scenario of standard in the shipped house and 2 generated houses, "
+            "1 seed each; detectors: imagination.") in write_report(tmp_path).read_text()
+
+
 def _delivery(outcome, picked, held, delivered, expected=0, reached=True, spl=""):
     return _row("deliver", expected, outcome, reached, 0, deliver=True, picked=picked,
                 held_at_end=held, delivered_object=delivered, delivery_spl=spl,
