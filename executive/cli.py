@@ -780,6 +780,28 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_FAILED
 
 
+def console() -> None:
+    """The `imagine` console script: :func:`main`, then exit without tearing down.
+
+    By the time ``main`` returns every file it wrote is closed and its workers have ended;
+    what is left is the interpreter freeing torch, pybullet, numba and every array one by
+    one, which took 1.35 to 1.62 s of a fetch from ``summary.json`` to the process's end
+    (0.1 s without), and any drawing in the background that a mission ended before it
+    needed. Logging and the standard streams are flushed first.
+    """
+    import logging
+    import os
+
+    code = main()
+    logging.shutdown()
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):  # a closed pipe (| head): nothing more to say
+            pass
+    os._exit(code)
+
+
 def _silence_stdout() -> None:
     """Point stdout at /dev/null, so that flushing at exit does not raise again."""
     import os
@@ -798,4 +820,4 @@ def _report(message: object, debug: bool, exc: BaseException | None = None) -> N
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    console()
