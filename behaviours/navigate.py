@@ -17,6 +17,7 @@ from py_trees.common import Access, Status
 
 from behaviours import keys
 from behaviours.sensors import _DrivingBehaviour
+from navigation.astar import PlanError
 from navigation.goal_sampling import GoalSamplingError, sample_goal
 from navigation.particle_filter import SensorModel
 from navigation.pure_pursuit import FollowStatus, PurePursuit
@@ -98,10 +99,19 @@ class PlanPath(py_trees.behaviour.Behaviour):
         self.bb.set(keys.PATH, None, overwrite=False)
 
     def update(self) -> Status:
-        """SUCCESS with a path; FAILURE if the planner finds none."""
+        """SUCCESS with a path; FAILURE if the planner finds none or cannot start.
+
+        A pose estimate inside an obstacle (a lost localiser, cells the laser marked round
+        the robot) is a FAILURE with the planner's reason, as no path is.
+        """
         pose, goal = self.bb.get(keys.POSE), self.bb.get(keys.GOAL_ADJUSTED)
-        points = self.bb.get(keys.PLANNER).smoothed_path((float(pose[0]), float(pose[1])),
-                                                          goal)
+        try:
+            points = self.bb.get(keys.PLANNER).smoothed_path((float(pose[0]), float(pose[1])),
+                                                              goal)
+        except PlanError as e:
+            self.bb.set(keys.PATH, None)
+            self.feedback_message = f"no path: {e}"
+            return Status.FAILURE
         self.bb.set(keys.PATH, points)
         if points is None:
             self.feedback_message = f"no path to ({goal[0]:.2f}, {goal[1]:.2f})"
@@ -212,7 +222,10 @@ class FollowPath(_DrivingBehaviour):
         if path is None or not planner.blocked_ahead(path, here):
             return None
         goal = (float(path[-1][0]), float(path[-1][1]))
-        points = planner.smoothed_path(here, goal)
+        try:
+            points = planner.smoothed_path(here, goal)
+        except PlanError as e:
+            return f"no route to ({goal[0]:.2f}, {goal[1]:.2f}): {e}"
         if points is None:
             return (f"no route to ({goal[0]:.2f}, {goal[1]:.2f}) round the obstacles the laser "
                     f"found ({planner.marked} cells)")

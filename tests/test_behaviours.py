@@ -606,6 +606,38 @@ def test_follow_path_preempted_stops_the_wheels():
     assert follow.status == Status.INVALID and robot.commands[-1] == (0.0, 0.0)
 
 
+def test_a_pose_the_planner_cannot_start_from_fails_the_plan_instead_of_the_mission():
+    # A lost localiser's estimate inside a wall: the planner raises, the behaviours fail.
+    from behaviours.navigate import PlanPath
+    from navigation.astar import PlanError
+    from navigation.pure_pursuit import FollowerConfig
+
+    class Stack:
+        follower = FollowerConfig()
+        revision = 0
+
+        def smoothed_path(self, start, goal):
+            raise PlanError("start (4.04, 3.95) m is in an obstacle with no free cell within "
+                            "0.3 m")
+
+        def blocked_ahead(self, path, here):
+            return True
+
+    robot, bb, stack = FakeRobot(), _blackboard(), Stack()
+    bb.register_key(keys.GOAL_ADJUSTED, access=Access.WRITE)
+    bb.set(keys.GOAL_ADJUSTED, (3.0, 0.0))
+    bb.set(keys.PLANNER, stack)
+    bb.set(keys.PATH, np.array([[9.0, 9.0]]))
+    plan = PlanPath()
+    assert _tick(plan, robot, bb) == Status.FAILURE and bb.get(keys.PATH) is None
+    bb.set(keys.PATH, np.array([[0.0, 0.0], [3.0, 0.0]]))
+    follow = FollowPath()
+    follow.setup(robot=robot)
+    assert _tick(follow, robot, bb) == Status.RUNNING
+    stack.revision = 1  # the laser marked something on the rest of the path
+    assert _tick(follow, robot, bb) == Status.FAILURE and robot.commands[-1] == (0.0, 0.0)
+
+
 def test_the_tree_has_every_phase_once():
     root = create_root(DEFAULT_HOUSE, TreeConfig())
     names = [b.name for b in root.iterate()]
