@@ -13,7 +13,8 @@ process at a time, and prints, as one JSON object on its last line:
 - ``runs``: per run, those figures and the outcome.
 
 ``--imagine`` names the command to run (default: this checkout's), so that another checkout
-can be measured in the same session: ``--imagine "env PYTHONPATH=/tmp/base imagine"``.
+can be measured in the same session: ``--imagine "env PYTHONPATH=/tmp/base .venv/bin/python -m
+executive.cli"`` (this venv's ``imagine`` script imports this checkout's entry point).
 
     .venv/bin/python benchmarks/mission.py [--out DIR] [--imagine CMD] [--detector ...]
 """
