@@ -785,9 +785,9 @@ def console() -> None:
 
     By the time ``main`` returns every file it wrote is closed and its workers have ended;
     what is left is the interpreter freeing torch, pybullet, numba and every array one by
-    one, which took 1.35 to 1.62 s of a fetch from ``summary.json`` to the process's end
-    (0.1 s without), and any drawing in the background that a mission ended before it
-    needed. Logging and the standard streams are flushed first.
+    one (over a second of a fetch; docs/experiment-log.md, "mission speed"), and any
+    drawing in the background that a mission ended before it needed. Logging and the
+    standard streams are flushed first.
     """
     import logging
     import os
