@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from navigation.astar import CostMapPlanner
-from navigation.costmap import CostMap, inflate
+from navigation.costmap import INSCRIBED, CostMap, inflate
 from navigation.localiser import Localiser
 from navigation.obstacle_layer import ObstacleLayer, ObstacleLayerConfig
 from navigation.occupancy_grid import OccupancyGrid
@@ -146,20 +146,43 @@ class NavigationStack:
         """Whether the rest of a path crosses a cell the robot may not be in.
 
         The rest: from the path's point nearest ``from_xy`` on, less its first ``skip_m``
-        (the robot's own surroundings), on the current cost map.
+        (the robot's own surroundings), on the current cost map (tested without building it).
         """
         dense = densify(np.asarray(points_xy, dtype=np.float64).reshape(-1, 2),
-                        self.costmap.resolution_m / 2)
+                        self.grid.resolution_m / 2)
         nearest = int(np.argmin(np.hypot(*(dense - np.asarray(from_xy)).T)))
         ahead = dense[nearest:]
         travelled = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(ahead, axis=0).T))])
-        free = self.costmap.traversable
-        rows, cols = free.shape
-        for x, y in ahead[travelled >= skip_m]:
-            r, c = self.costmap.world_to_cell(float(x), float(y))
-            if 0 <= r < rows and 0 <= c < cols and not free[r, c]:
-                return True
-        return False
+        return bool(self.untraversable(ahead[travelled >= skip_m]).any())
+
+    def untraversable(self, points_xy: np.ndarray) -> np.ndarray:
+        """Per in-bounds point, whether the current cost map forbids the robot's centre there.
+
+        The same test as ``~costmap.traversable`` on the map with the layer's marks, got from
+        the static cost map and the distance to the nearest marked cell, so that checking a
+        path after each change of the layer does not inflate the whole map again.
+        """
+        static = self._static.costmap
+        rows, cols = static.shape
+        res, (ox, oy) = static.resolution_m, static.origin_xy_m
+        r = np.floor((points_xy[:, 1] - oy) / res).astype(np.int64)
+        c = np.floor((points_xy[:, 0] - ox) / res).astype(np.int64)
+        inside = (r >= 0) & (r < rows) & (c >= 0) & (c < cols)
+        r, c = r[inside], c[inside]
+        out = static.costs[r, c] >= INSCRIBED
+        marked = np.argwhere(self.layer.marked)
+        reach = int(np.ceil((static.robot_radius_m + res) / res)) + 1
+        if len(r) and len(marked):
+            near = ((marked[:, 0] >= r.min() - reach) & (marked[:, 0] <= r.max() + reach)
+                    & (marked[:, 1] >= c.min() - reach) & (marked[:, 1] <= c.max() + reach))
+            marked = marked[near]
+        if len(r) and len(marked):
+            squared = ((r[:, None] - marked[None, :, 0]) ** 2
+                       + (c[:, None] - marked[None, :, 1]) ** 2).min(axis=1)
+            # As inflate measures: cell centres' distance, less half a cell.
+            distance = np.maximum(np.sqrt(squared.astype(np.float64)) * res - res / 2, 0.0)
+            out |= distance <= static.robot_radius_m
+        return np.asarray(out)
 
     def smoothed_path(self, start_xy: tuple[float, float], goal_xy: tuple[float, float]
                       ) -> np.ndarray | None:

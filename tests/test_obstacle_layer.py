@@ -85,6 +85,24 @@ def test_the_stack_rebuilds_its_cost_map_from_what_is_marked():
     around = stack.smoothed_path((0.5, 1.0), (3.5, 1.0))
     assert around is not None and np.abs(around[:, 1] - 1.0).max() > 0.25
 
+def test_the_path_check_agrees_cell_for_cell_with_the_rebuilt_cost_map():
+    data = np.zeros((40, 80), np.int8)
+    data[0, :] = data[-1, :] = data[:, 0] = data[:, -1] = 100
+    data[10:14, 30:33] = 100
+    data[25:28, 5:9] = -1  # never observed: blocked as a wall is
+    stack = NavigationStack(OccupancyGrid(data, 0.05, (0.0, 0.0)), np.random.default_rng(0))
+    rng = np.random.default_rng(3)
+    rows, cols = np.mgrid[0:40, 0:80]
+    centres = np.column_stack([cols.ravel() * 0.05 + 0.025, rows.ravel() * 0.05 + 0.025])
+    for count in (0, 1, 7, 60):
+        stack.layer.marked[:] = False
+        stack.layer.marked.ravel()[rng.choice(data.size, count, replace=False)] = True
+        stack._layer_changed()
+        expected = ~stack.costmap.traversable.ravel()
+        assert np.array_equal(stack.untraversable(centres), expected)
+    assert stack.untraversable(np.array([[-1.0, 0.5], [9.0, 0.5]])).size == 0  # off the map
+
+
 
 def _drive(robot, stack, ticks=300):
     """MarkObstacles then FollowPath each tick, as the tree runs them; the follower returned."""
