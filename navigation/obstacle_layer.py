@@ -67,15 +67,18 @@ class ObstacleLayer:
         self.last_fit: float | None = None
         """The last scan's share of returns on the map's obstacles (None before any)."""
 
-    def _cells(self, xy: NDArray[np.float64], unique: bool = True) -> NDArray[np.int64]:
-        """Flat indexes of the in-bounds cells of (N, 2) points, no duplicates if ``unique``."""
+    def _cells(self, xy: NDArray[np.float64]) -> NDArray[np.int64]:
+        """Flat indexes of the in-bounds cells of (N, 2) points, without duplicates."""
+        return np.unique(self._flat_cells(xy[:, 0], xy[:, 1]))
+
+    def _flat_cells(self, x: NDArray[np.float64], y: NDArray[np.float64]) -> NDArray[np.int64]:
+        """Flat indexes of the in-bounds cells of points, one per point inside the grid."""
         res, (ox, oy) = self.grid.resolution_m, self.grid.origin_xy_m
         rows, cols = self.grid.shape
-        r = np.floor((xy[:, 1] - oy) / res).astype(np.int64)
-        c = np.floor((xy[:, 0] - ox) / res).astype(np.int64)
+        r = np.floor((y - oy) / res).astype(np.int64)
+        c = np.floor((x - ox) / res).astype(np.int64)
         inside = (r >= 0) & (r < rows) & (c >= 0) & (c < cols)
-        flat = r[inside] * cols + c[inside]
-        return np.unique(flat) if unique else flat
+        return r[inside] * cols + c[inside]
 
     def update(self, lidar_pose: tuple[float, float, float], ranges_m: NDArray[np.floating],
                angles_rad: NDArray[np.floating]) -> bool:
@@ -101,23 +104,25 @@ class ObstacleLayer:
         self.last_fit = float(near_map[end_cells].mean()) if end_cells.size else 0.0
         if self.last_fit < cfg.min_map_fit:
             return False
-        before = self.marked.copy()
         hits, marked = self.hits.ravel(), self.marked.ravel()
         # Clear along each beam, stopping a cell and a half short of where it ends.
         step = self.grid.resolution_m / 2
         reach = np.minimum(r, cfg.clear_range_m) - 1.5 * self.grid.resolution_m
         samples = np.arange(step, cfg.clear_range_m, step)
-        along = samples[None, :] < reach[:, None]
-        points = (np.asarray(lidar_xy) + direction[:, None, :] * samples[None, :, None])[along]
-        passed = self._cells(points, unique=False)
-        hits[passed] = 0
-        marked[passed] = False
+        beam, sample = np.nonzero(samples[None, :] < reach[:, None])
+        along = samples[sample]
+        passed = self._flat_cells(lidar_xy[0] + direction[beam, 0] * along,
+                                  lidar_xy[1] + direction[beam, 1] * along)
         close = ends[r <= cfg.mark_range_m]
         new = self._cells(close)
         new = new[~near_map[new]]
+        touched = np.concatenate([passed, new])
+        before = marked[touched]
+        hits[passed] = 0
+        marked[passed] = False
         hits[new] += 1
         marked[new[hits[new] >= cfg.hits_to_mark]] = True
-        return bool((self.marked != before).any())
+        return bool((marked[touched] != before).any())
 
     def mark_points(self, points_xy: NDArray[np.floating]) -> int:
         """Mark points outright (what blocked the robot); returns how many cells were new."""
