@@ -177,8 +177,10 @@ class RunRecorder:
                 self.out_dir / "imagined.png")
         self._map_picture(world, stack, path, "picked" in summary).save(self.out_dir / "map.png")
         if self.frames:
-            self.frames[0].save(self.out_dir / "camera.gif", save_all=True,
-                                append_images=self.frames[1:], duration=100, loop=0)
+            # Octree palettes: a third of the time of PIL's default median cut, alike to the eye.
+            frames = [f.quantize(256, method=Image.Quantize.FASTOCTREE) for f in self.frames]
+            frames[0].save(self.out_dir / "camera.gif", save_all=True, append_images=frames[1:],
+                           duration=100, loop=0)
         (self.out_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
 
     def _map_base(self, grid: Any, marked: np.ndarray | None = None) -> Image.Image:
