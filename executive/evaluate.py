@@ -46,7 +46,8 @@ COLUMNS = ("suite", "scenario", "seed", "detector", "status", "outcome", "reason
            "expected_variant", "match_score", "wall_time_s", "sim_time_s", *PHASE_KEYS,
            "run_dir", "expected_outcome", "expected_reason", "collisions", "path_length_m",
            "shortest_path_m", "spl", "house", "target_reachable", "claimed_object",
-           "deliver", "picked", "held_at_end", "delivered_object", "delivery_spl")
+           "deliver", "picked", "held_at_end", "delivered_object", "delivery_spl",
+           "pose_error_max_m")
 PROBE_HEADINGS = 12
 HOUSE_SEEDS = 1000
 """The first seed of ``--houses``' generated houses (seeds no setting was chosen on)."""
@@ -226,7 +227,7 @@ def run_one(spec: RunSpec) -> tuple[dict[str, Any], dict[str, Any]]:
         **{key: summary.get(key) for key in ("collisions", "path_length_m", "shortest_path_m",
                                              "spl", "target_reachable", "claimed_object",
                                              "picked", "held_at_end", "delivered_object",
-                                             "delivery_spl")},
+                                             "delivery_spl", "pose_error_max_m")},
         "house": scenario.layout.name, "deliver": spec.deliver,
     }
     probe = {"suite": spec.suite, "scenario": spec.path.stem, "seed": spec.seed,

@@ -27,6 +27,9 @@ from typing import Any
 
 from executive.evaluate import FETCH_PHASES, PHASE_KEYS
 
+LOST_M = 1.0
+"""A pose estimate this far from the truth has lost the robot (the report's ``lost``)."""
+
 
 def suite_label(suite: str, house: str | None) -> str:
     """A row's line in the report: its suite, apart for runs outside the shipped house.
@@ -68,7 +71,7 @@ def load_rows(folder: Path) -> list[dict[str, Any]]:
             typed["deliver"] = _truthy(row.get("deliver")) is True
             for key in ("wall_time_s", "sim_time_s", "match_score", *PHASE_KEYS,
                         "collisions", "path_length_m", "shortest_path_m", "spl",
-                        "delivery_spl"):
+                        "delivery_spl", "pose_error_max_m"):
                 typed[key] = float(row[key]) if row.get(key) not in (None, "", "None") else None
             rows.append(typed)
     return rows
@@ -118,13 +121,19 @@ def dropped(row: dict[str, Any]) -> bool:
 
 
 def honesty(rows: list[dict[str, Any]]) -> dict[str, float | None]:
-    """``false_fetch_rate``, mean ``spl`` (runs where success was possible), collisions median."""
+    """Honesty and path figures of some runs.
+
+    ``false_fetch_rate``, mean ``spl`` (runs where success was possible), collisions median,
+    and ``lost_rate``: the share of runs whose pose estimate was once over ``LOST_M`` off.
+    """
     spl = [r["spl"] for r in rows if r.get("spl") is not None]
     hits = sorted(r["collisions"] for r in rows if r.get("collisions") is not None)
+    errors = [r["pose_error_max_m"] for r in rows if r.get("pose_error_max_m") is not None]
     return {"false_fetch_rate": sum(map(false_fetch, rows)) / len(rows) if rows else None,
             "spl": sum(spl) / len(spl) if spl else None,
             "collisions_median": hits[len(hits) // 2] if hits else None,
-            "collisions_max": hits[-1] if hits else None}
+            "collisions_max": hits[-1] if hits else None,
+            "lost_rate": sum(e > LOST_M for e in errors) / len(errors) if errors else None}
 
 
 def confusion(row: dict[str, Any]) -> str:
@@ -309,10 +318,12 @@ def _success_lines(rows: list[dict[str, Any]], detectors: list[str],
               "where a fetch was possible. Collisions: separate contacts of the robot with "
               "walls, furniture or obstacles. Reachable reached: of the runs whose commanded "
               "fruit some free pose has in reach, those that reached it; out of reach, right: "
-              "of the runs where none has, those that said `out_of_reach` about it.", "",
+              "of the runs where none has, those that said `out_of_reach` about it. Lost: "
+              f"share of runs whose pose estimate was once over {LOST_M:g} m from the truth "
+              "(a kidnap in the faults suite is one, until the robot finds itself).", "",
               "| suite | detector | false fetch rate | SPL | collisions, median (max) | "
-              "reachable reached | out of reach, right |",
-              "| --- | --- | --- | --- | --- | --- | --- |"]
+              "reachable reached | out of reach, right | lost |",
+              "| --- | --- | --- | --- | --- | --- | --- | --- |"]
     for s in suites:
         for d in detectors:
             sel = [r for r in rows if r["detector"] == d and r["suite"] == s]
@@ -325,7 +336,7 @@ def _success_lines(rows: list[dict[str, Any]], detectors: list[str],
                          + _share([r for r in sel if r.get("target_reachable") is True],
                                   lambda r: bool(r["target_reached"])) + " | "
                          + _share([r for r in sel if r.get("target_reachable") is False],
-                                  success) + " |")
+                                  success) + f" | {_fmt(h['lost_rate'])} |")
     lines.append("")
     return lines
 

@@ -21,6 +21,7 @@ so that the web view (executive.view) can show the run live and replay it. At th
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 from typing import Any
 
@@ -73,6 +74,8 @@ class RunRecorder:
         self._poses = 0
         self.estimated: list[tuple[float, float]] = []
         self.true: list[tuple[float, float]] = []
+        self.pose_error_max_m: float | None = None
+        """The largest distance yet between the pose estimate and the truth (scoring only)."""
 
     def start(self, root: py_trees.behaviour.Behaviour, world: Any, stack: Any) -> None:
         """Write the tree's shape and the map with its rooms and fruit, for the web view."""
@@ -103,6 +106,8 @@ class RunRecorder:
         """One tick's estimated and true poses (logged every few ticks, with particles)."""
         if estimated is not None:
             self.estimated.append((float(estimated[0]), float(estimated[1])))
+            error = math.dist(self.estimated[-1], true[:2])
+            self.pose_error_max_m = max(error, self.pose_error_max_m or 0.0)
         self.true.append((true[0], true[1]))
         self._poses += 1
         if (self._poses - 1) % POSE_EVERY == 0:

@@ -337,6 +337,8 @@ def _summary(bb: py_trees.blackboard.Client, world: World, options: FetchOptions
         "seed": scenario.seed,
         "detector": options.tree.detector,
         "first_motion_unix_s": record.first_motion_unix_s,
+        "pose_error_max_m": (None if record.recorder.pose_error_max_m is None
+                             else round(record.recorder.pose_error_max_m, 3)),
     }
     on = _get(bb, keys.SUPPORT)
     claimed = on.xy if on is not None else match.position_xy if match is not None else None

@@ -153,7 +153,7 @@ def test_an_interrupt_keeps_the_finished_rows_and_the_report(tmp_path):
 
 
 def _row(suite, expected, outcome, reached, chosen, detector="imagination", **extra):
-    row = dict.fromkeys(COLUMNS, "")
+    row = dict.fromkeys(COLUMNS, "") | {"pose_error_max_m": None}  # as read_rows types it
     row.update(suite=suite, scenario=f"{suite}-x", seed=1, detector=detector, status="ok",
                outcome=outcome, reason="r", target_reached=reached, chosen_object=chosen,
                expected_target=expected, wall_time_s=10.0, sim_time_s=100.0,
@@ -204,6 +204,16 @@ def test_false_fetches_spl_and_collisions_per_suite():
     assert standard["spl"] == pytest.approx(0.8 / 3)
     assert (standard["collisions_median"], standard["collisions_max"]) == (1, 2)
     assert honesty(rows[3:])["spl"] is None and honesty([])["false_fetch_rate"] is None
+
+
+def test_a_run_whose_pose_estimate_was_once_over_a_metre_off_counts_as_lost():
+    typed = {"spl": None, "collisions": None}
+    rows = [_row("standard", 0, "fetched", True, 0, pose_error_max_m=0.08, **typed),
+            _row("standard", 0, "not_found", False, None, pose_error_max_m=5.5, **typed),
+            _row("standard", 0, "fetched", True, 0, pose_error_max_m=1.0, **typed),
+            _row("standard", 0, "failed", False, None, **typed)]  # an older row: empty cell
+    assert honesty(rows)["lost_rate"] == pytest.approx(1 / 3)
+    assert honesty(rows[3:])["lost_rate"] is None
 
 
 def test_houses_add_runs_in_generated_houses_reported_apart():

@@ -20,6 +20,7 @@ def test_the_default_mission_fetches_the_orange(tmp_path, capsys):
     assert code == 0 and summary["outcome"] == "fetched"
     assert summary["target_reached"] is True and summary["chosen_object"] == 0
     assert summary["wall_time_s"] < 60
+    assert 0 <= summary["pose_error_max_m"] < 0.3
     for name in ("events.jsonl", "summary.json", "snapshot.txt", "imagined.png", "map.png",
                  "camera.gif"):
         assert (out / name).is_file(), name
