@@ -15,6 +15,11 @@ Prints, as one JSON object on its last line:
   simulated seconds until the error stays under 20 cm and 0.2 rad (median over seeds; the
   worst is ``kidnap_recovery_max_s``).
 - ``global_convergence_s``: the same from a uniform global initialisation.
+- ``blocked_view_lost``: of the scenes where a box the map lacks stands 0.5 m before the
+  robot (each room's stored goal, facing east and west), the share where the estimate went
+  over 0.5 m from the truth while the robot stood 3 s and then turned once in place (the
+  evaluations' "lost" runs, reproduced; ``blocked_view_error_max_m`` is the worst, and
+  ``clear_view_error_max_m`` the worst of the same scenes without the box).
 
     .venv/bin/python benchmarks/navigation.py [--pairs N] [--seeds N]
 """
@@ -22,6 +27,7 @@ Prints, as one JSON object on its last line:
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 import statistics
@@ -41,7 +47,7 @@ from executive.navigate import drive_to, localise_tick  # noqa: E402
 from navigation.astar import GridPlanner  # noqa: E402
 from navigation.smoothing import shortest_any_angle, smooth  # noqa: E402
 from navigation.stack import NavigationStack  # noqa: E402
-from sim_world.scenario import load_scenario  # noqa: E402
+from sim_world.scenario import ObstacleSpec, load_scenario  # noqa: E402
 from sim_world.world import World  # noqa: E402
 
 KIDNAP_POSES = [((7.0, 2.0, 1.0), (2.5, 5.8, -2.0)), ((3.2, 5.8, 0.5), (7.5, 2.0, 2.5)),
@@ -185,6 +191,41 @@ def localisation_figures(seeds: int) -> dict:
     }
 
 
+def _view_errors(box_ahead: bool) -> list[float]:
+    """Per scene, the estimate's largest error while standing 3 s and turning once."""
+    scenario = load_scenario()
+    grid = cached_house_map(scenario)
+    worst: list[float] = []
+    for i, room in enumerate(scenario.layout.rooms):
+        for heading in (0.0, math.pi):
+            x, y = room.goal_xy_m
+            box = ObstacleSpec((0.2, 1.0, 0.5), x + math.cos(heading) * 0.62,
+                               y + math.sin(heading) * 0.62, math.degrees(heading))
+            scene = dataclasses.replace(scenario.with_seed(i),
+                                        obstacles=(box,) if box_ahead else ())
+            with World(scene) as world:
+                world.set_robot_pose(x, y, heading)
+                stack = NavigationStack(grid, np.random.default_rng(i))
+                stack.localiser.start_at(x, y, heading)
+                error = 0.0
+                for tick in range(int((3.0 + 2 * math.pi / 0.5) * 10)):
+                    world.robot.drive(0.0, 0.0 if tick < 30 else 0.5)
+                    world.step_seconds(0.1)
+                    localise_tick(world.robot, stack)
+                    error = max(error, _error(world, stack)[0])
+                worst.append(error)
+    return worst
+
+
+def blocked_view_figures() -> dict:
+    """The estimate beside a box the map lacks, right before the laser (see the docstring)."""
+    blocked, clear = _view_errors(True), _view_errors(False)
+    return {"blocked_view_lost": round(sum(e > 0.5 for e in blocked) / len(blocked), 3),
+            "blocked_view_error_max_m": round(max(blocked), 3),
+            "clear_view_error_max_m": round(max(clear), 3),
+            "blocked_view_scenes": len(blocked)}
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--pairs", type=int, default=30, help="planner start/goal pairs")
@@ -194,6 +235,7 @@ def main() -> None:
     stack = NavigationStack(cached_house_map(scenario), np.random.default_rng(0))
     result = planner_figures(stack, args.pairs, np.random.default_rng(1))
     result.update(localisation_figures(args.seeds))
+    result.update(blocked_view_figures())
     print(json.dumps(result))
 
 
