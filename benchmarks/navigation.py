@@ -45,9 +45,10 @@ sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__)
 from executive.mapping import cached_house_map  # noqa: E402
 from executive.navigate import drive_to, localise_tick  # noqa: E402
 from navigation.astar import GridPlanner  # noqa: E402
+from navigation.occupancy_grid import OccupancyGrid  # noqa: E402
 from navigation.smoothing import shortest_any_angle, smooth  # noqa: E402
 from navigation.stack import NavigationStack  # noqa: E402
-from sim_world.scenario import ObstacleSpec, load_scenario  # noqa: E402
+from sim_world.scenario import ObstacleSpec, Scenario, load_scenario  # noqa: E402
 from sim_world.world import World  # noqa: E402
 
 KIDNAP_POSES = [((7.0, 2.0, 1.0), (2.5, 5.8, -2.0)), ((3.2, 5.8, 0.5), (7.5, 2.0, 2.5)),
@@ -191,10 +192,8 @@ def localisation_figures(seeds: int) -> dict:
     }
 
 
-def _view_errors(box_ahead: bool) -> list[float]:
+def _view_errors(scenario: Scenario, grid: OccupancyGrid, box_ahead: bool) -> list[float]:
     """Per scene, the estimate's largest error while standing 3 s and turning once."""
-    scenario = load_scenario()
-    grid = cached_house_map(scenario)
     worst: list[float] = []
     for i, room in enumerate(scenario.layout.rooms):
         for heading in (0.0, math.pi):
@@ -219,7 +218,9 @@ def _view_errors(box_ahead: bool) -> list[float]:
 
 def blocked_view_figures() -> dict:
     """The estimate beside a box the map lacks, right before the laser (see the docstring)."""
-    blocked, clear = _view_errors(True), _view_errors(False)
+    scenario = load_scenario()
+    grid = cached_house_map(scenario)
+    blocked, clear = (_view_errors(scenario, grid, box) for box in (True, False))
     return {"blocked_view_lost": round(sum(e > 0.5 for e in blocked) / len(blocked), 3),
             "blocked_view_error_max_m": round(max(blocked), 3),
             "clear_view_error_max_m": round(max(clear), 3),

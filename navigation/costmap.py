@@ -54,6 +54,15 @@ class CostMap(GridGeometry):
         return np.where(self.traversable, w, np.inf).astype(np.float32)
 
 
+def edge_distance_m(cells: NDArray[np.floating], resolution_m: float) -> NDArray[np.float64]:
+    """Metres to an obstacle's edge from distances in cells between cell centres.
+
+    A cell's centre is within half a cell of its boundary, so half a cell comes off.
+    """
+    return np.maximum(np.asarray(cells, dtype=np.float64) * resolution_m - resolution_m / 2,
+                      0.0)
+
+
 def inflate(
     grid: OccupancyGrid,
     robot_radius_m: float = 0.22,
@@ -82,11 +91,10 @@ def inflate(
                          f"{inflation_radius_m}")
     blocked = grid.occupied | (grid.unknown if unknown_is_obstacle else False)
     if blocked.any():
-        distance = ndimage.distance_transform_edt(~blocked) * grid.resolution_m
+        distance = ndimage.distance_transform_edt(~blocked)
     else:
         distance = np.full(grid.shape, np.inf)
-    # A cell's centre is within half a cell of its boundary: measure to the obstacle's edge.
-    distance = np.maximum(distance - grid.resolution_m / 2, 0.0)
+    distance = edge_distance_m(distance, grid.resolution_m)
     cost = MAX_NON_LETHAL * np.exp(-cost_scaling * (distance - robot_radius_m))
     costs = np.where(distance > inflation_radius_m, 0.0, np.minimum(cost, MAX_NON_LETHAL))
     costs = np.where(distance <= robot_radius_m, INSCRIBED, costs)

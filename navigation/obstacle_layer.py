@@ -73,12 +73,8 @@ class ObstacleLayer:
 
     def _flat_cells(self, x: NDArray[np.float64], y: NDArray[np.float64]) -> NDArray[np.int64]:
         """Flat indexes of the in-bounds cells of points, one per point inside the grid."""
-        res, (ox, oy) = self.grid.resolution_m, self.grid.origin_xy_m
-        rows, cols = self.grid.shape
-        r = np.floor((y - oy) / res).astype(np.int64)
-        c = np.floor((x - ox) / res).astype(np.int64)
-        inside = (r >= 0) & (r < rows) & (c >= 0) & (c < cols)
-        return r[inside] * cols + c[inside]
+        r, c = self.grid.cells_inside(x, y)
+        return r * self.grid.shape[1] + c
 
     def update(self, lidar_pose: tuple[float, float, float], ranges_m: NDArray[np.floating],
                angles_rad: NDArray[np.floating]) -> bool:

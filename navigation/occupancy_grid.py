@@ -58,6 +58,16 @@ class GridGeometry:
         return np.stack([ox + (c[:, 1] + 0.5) * self.resolution_m,
                          oy + (c[:, 0] + 0.5) * self.resolution_m], axis=1)
 
+    def cells_inside(self, x_m: NDArray[np.floating], y_m: NDArray[np.floating]
+                     ) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+        """Rows and columns of the cells containing map-frame points, those in the grid only."""
+        ox, oy = self.origin_xy_m
+        rows, cols = self.shape
+        r = np.floor((y_m - oy) / self.resolution_m).astype(np.int64)
+        c = np.floor((x_m - ox) / self.resolution_m).astype(np.int64)
+        inside = (r >= 0) & (r < rows) & (c >= 0) & (c < cols)
+        return r[inside], c[inside]
+
     def in_bounds(self, row: int, col: int) -> bool:
         """True if the cell is inside the grid."""
         rows, cols = self.shape

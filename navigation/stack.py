@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from navigation.astar import CostMapPlanner
-from navigation.costmap import INSCRIBED, CostMap, inflate
+from navigation.costmap import INSCRIBED, CostMap, edge_distance_m, inflate
 from navigation.localiser import Localiser
 from navigation.obstacle_layer import ObstacleLayer, ObstacleLayerConfig
 from navigation.occupancy_grid import OccupancyGrid
@@ -163,12 +163,8 @@ class NavigationStack:
         path after each change of the layer does not inflate the whole map again.
         """
         static = self._static.costmap
-        rows, cols = static.shape
-        res, (ox, oy) = static.resolution_m, static.origin_xy_m
-        r = np.floor((points_xy[:, 1] - oy) / res).astype(np.int64)
-        c = np.floor((points_xy[:, 0] - ox) / res).astype(np.int64)
-        inside = (r >= 0) & (r < rows) & (c >= 0) & (c < cols)
-        r, c = r[inside], c[inside]
+        res = static.resolution_m
+        r, c = static.cells_inside(points_xy[:, 0], points_xy[:, 1])
         out = static.costs[r, c] >= INSCRIBED
         marked = np.argwhere(self.layer.marked)
         reach = int(np.ceil((static.robot_radius_m + res) / res)) + 1
@@ -179,8 +175,7 @@ class NavigationStack:
         if len(r) and len(marked):
             squared = ((r[:, None] - marked[None, :, 0]) ** 2
                        + (c[:, None] - marked[None, :, 1]) ** 2).min(axis=1)
-            # As inflate measures: cell centres' distance, less half a cell.
-            distance = np.maximum(np.sqrt(squared.astype(np.float64)) * res - res / 2, 0.0)
+            distance = edge_distance_m(np.sqrt(squared.astype(np.float64)), res)
             out |= distance <= static.robot_radius_m
         return np.asarray(out)
 

@@ -85,6 +85,7 @@ def test_the_stack_rebuilds_its_cost_map_from_what_is_marked():
     around = stack.smoothed_path((0.5, 1.0), (3.5, 1.0))
     assert around is not None and np.abs(around[:, 1] - 1.0).max() > 0.25
 
+
 def test_the_path_check_agrees_cell_for_cell_with_the_rebuilt_cost_map():
     data = np.zeros((40, 80), np.int8)
     data[0, :] = data[-1, :] = data[:, 0] = data[:, -1] = 100
@@ -101,7 +102,6 @@ def test_the_path_check_agrees_cell_for_cell_with_the_rebuilt_cost_map():
         expected = ~stack.costmap.traversable.ravel()
         assert np.array_equal(stack.untraversable(centres), expected)
     assert stack.untraversable(np.array([[-1.0, 0.5], [9.0, 0.5]])).size == 0  # off the map
-
 
 
 def _drive(robot, stack, ticks=300):
