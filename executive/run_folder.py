@@ -182,7 +182,7 @@ class RunRecorder:
                 self.out_dir / "imagined.png")
         self._map_picture(world, stack, path, "picked" in summary).save(self.out_dir / "map.png")
         if self.frames:
-            # Octree palettes: a third of the time of PIL's default median cut, alike to the eye.
+            # Octree palettes: far quicker than PIL's default median cut, and alike to the eye.
             frames = [f.quantize(256, method=Image.Quantize.FASTOCTREE) for f in self.frames]
             frames[0].save(self.out_dir / "camera.gif", save_all=True, append_images=frames[1:],
                            duration=100, loop=0)
