@@ -15,8 +15,13 @@ process at a time, and prints, as one JSON object on its last line:
 ``--imagine`` names the command to run (default: this checkout's), so that another checkout
 can be measured in the same session: ``--imagine "env PYTHONPATH=/tmp/base .venv/bin/python -m
 executive.cli"`` (this venv's ``imagine`` script imports this checkout's entry point).
+``--reference CMD`` measures a second command too, each scenario run by the two in turn (the
+order swapped every other scenario), so that a machine whose speed drifts over the minutes
+slows both alike; its figures come under ``reference``, with ``ratio``: ours over its, per
+figure (over 1: ours is quicker in ``real_time_factor``, slower in the others).
 
-    .venv/bin/python benchmarks/mission.py [--out DIR] [--imagine CMD] [--detector ...]
+    .venv/bin/python benchmarks/mission.py [--out DIR] [--imagine CMD] [--reference CMD]
+        [--detector ...]
 """
 
 from __future__ import annotations
@@ -63,26 +68,8 @@ def _median(runs: list[dict[str, object]], key: str) -> float | None:
     return round(statistics.median(values), 3) if values else None
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--out", type=Path, default=None,
-                        help="where the run folders go (default: a temporary folder)")
-    parser.add_argument("--imagine", default=str(Path(sys.executable).with_name("imagine")),
-                        help="the command that runs imagine (default: this checkout's)")
-    parser.add_argument("--detector", choices=("imagination", "closed-set", "both"),
-                        default="both")
-    args = parser.parse_args()
-    imagine = shlex.split(args.imagine)
-    detectors = ["imagination", "closed-set"] if args.detector == "both" else [args.detector]
-    out = args.out or Path(tempfile.mkdtemp(prefix="mission-bench-"))
-    runs = []
-    with Progress() as progress:
-        task = progress.add_task("missions", total=len(SCENARIOS) * len(detectors))
-        for detector in detectors:
-            for scenario in SCENARIOS:
-                folder = out / f"{scenario.stem}-{detector}"
-                runs.append(run_one(imagine, scenario, detector, folder))
-                progress.advance(task)
+def figures_of(runs: list[dict[str, object]], detectors: list[str]) -> dict[str, object]:
+    """The medians over each detector's runs, the closed-set's keys prefixed."""
     figures: dict[str, object] = {}
     for detector in detectors:
         prefix = "" if detector == "imagination" else "closed_set_"
@@ -90,7 +77,41 @@ def main() -> None:
         for key in ("real_time_factor", "first_motion_wall_s", "search_tick_ms_p50",
                     "search_tick_ms_p95"):
             figures[prefix + key] = _median(mine, key)
-    figures["runs"] = runs
+    return figures
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", type=Path, default=None,
+                        help="where the run folders go (default: a temporary folder)")
+    parser.add_argument("--imagine", default=str(Path(sys.executable).with_name("imagine")),
+                        help="the command that runs imagine (default: this checkout's)")
+    parser.add_argument("--reference", default=None,
+                        help="a second command, run in turn with the first on each scenario")
+    parser.add_argument("--detector", choices=("imagination", "closed-set", "both"),
+                        default="both")
+    args = parser.parse_args()
+    commands = {"ours": shlex.split(args.imagine)}
+    if args.reference is not None:
+        commands["reference"] = shlex.split(args.reference)
+    detectors = ["imagination", "closed-set"] if args.detector == "both" else [args.detector]
+    out = args.out or Path(tempfile.mkdtemp(prefix="mission-bench-"))
+    runs: dict[str, list[dict[str, object]]] = {name: [] for name in commands}
+    plan = [(d, s) for d in detectors for s in SCENARIOS]
+    with Progress() as progress:
+        task = progress.add_task("missions", total=len(plan) * len(commands))
+        for i, (detector, scenario) in enumerate(plan):
+            for name in sorted(commands, reverse=i % 2 == 1):
+                folder = out / name / f"{scenario.stem}-{detector}"
+                runs[name].append(run_one(commands[name], scenario, detector, folder))
+                progress.advance(task)
+    figures = figures_of(runs["ours"], detectors) | {"runs": runs["ours"]}
+    if "reference" in runs:
+        theirs = figures_of(runs["reference"], detectors)
+        figures["reference"] = theirs | {"runs": runs["reference"]}
+        figures["ratio"] = {key: round(float(value) / float(theirs[key]), 3)  # type: ignore[arg-type]
+                            for key, value in figures.items()
+                            if key in theirs and value is not None and theirs[key]}
     print(json.dumps(figures))
 
 
