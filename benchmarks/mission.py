@@ -14,7 +14,8 @@ process at a time, and prints, as one JSON object on its last line:
 
 ``--imagine`` names the command to run (default: this checkout's), so that another checkout
 can be measured in the same session: ``--imagine "env PYTHONPATH=/tmp/base .venv/bin/python -m
-executive.cli"`` (this venv's ``imagine`` script imports this checkout's entry point).
+executive.cli"`` (this venv's ``imagine`` script imports this checkout's entry point; each
+command runs in the run folders' folder, so that no checkout's root is on its path first).
 ``--reference CMD`` measures a second command too, each scenario run by the two in turn (the
 order swapped every other scenario), so that a machine whose speed drifts over the minutes
 slows both alike; its figures come under ``reference``, with ``ratio``: ours over its, per
@@ -44,10 +45,14 @@ SCENARIOS = sorted((ROOT / "sim_world" / "scenarios" / "suites" / "standard").gl
 
 def run_one(imagine: list[str], scenario: Path, detector: str, out: Path) -> dict[str, object]:
     """One `imagine fetch` process; its figures from the wall clock and its summary."""
+    out = out.resolve()
+    out.parent.mkdir(parents=True, exist_ok=True)
     started = time.time()
+    # Run from the run folder's parent: from a checkout's root, `python -m` would put that
+    # checkout ahead of the command's PYTHONPATH and measure it instead.
     done = subprocess.run([*imagine, "fetch", "--scenario", str(scenario), "--detector",
                            detector, "--snapshots", "none", "--out", str(out), "--force"],
-                          capture_output=True, text=True, check=False)
+                          capture_output=True, text=True, check=False, cwd=out.parent)
     wall_s = time.time() - started
     if not (out / "summary.json").is_file():  # a mission that ends failed still writes one
         raise SystemExit(f"mission.py: {scenario.name} ({detector}) exited {done.returncode} "
