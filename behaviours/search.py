@@ -94,11 +94,8 @@ class RotateScan(_DrivingBehaviour):
             the first (False).
         heading_tolerance_rad: How close to the best match's heading the return must come.
         confirm_frames: Frames scored at that heading before giving up on seeing the match
-            again (a FAILURE).
-        confirm_ratio: At that heading a box is taken at this share of the threshold: it
-            passed the threshold from within a few degrees of there moments before, and a
-            score just over the threshold can fall just under it from a slightly different
-            view (the proposals' edges move with every pixel).
+            again (a FAILURE). A box is taken there only at the full threshold: taken at a
+            share of it, near misses of another fruit were (docs/experiment-log.md).
         rooms: Each room's bounds by its canonical name (the map's room dictionary). When
             given, boxes placed over ``room_margin_m`` outside the commanded room are not
             matched, unless the pose estimate is itself outside it: the command asks for
@@ -123,7 +120,7 @@ class RotateScan(_DrivingBehaviour):
     def __init__(self, zoom: float = 1.0, angular_radps: float = 0.5,
                  config: MatchConfig | None = None, frame_every: int = 3,
                  whole_turn: bool = True, heading_tolerance_rad: float = 0.03,
-                 confirm_frames: int = 3, confirm_ratio: float = 0.9,
+                 confirm_frames: int = 3,
                  rooms: Mapping[str, Box2D] | None = None,
                  room_margin_m: float = ROOM_MARGIN_M, name: str = "RotateScan") -> None:
         super().__init__(name)
@@ -134,7 +131,6 @@ class RotateScan(_DrivingBehaviour):
         self.whole_turn = whole_turn
         self.heading_tolerance_rad = heading_tolerance_rad
         self.confirm_frames = confirm_frames
-        self.confirm_ratio = confirm_ratio
         self.best: tuple[float, float] | None = None  # (score, heading) of the best match
         self.best_place: tuple[float, float] | None = None  # where the best match lay
         self.confirming = 0
@@ -191,12 +187,12 @@ class RotateScan(_DrivingBehaviour):
         x, y, yaw = (float(v) for v in self.bb.get(keys.POSE))
         return x, y, yaw
 
-    def _score(self, frame: Frame, share: float = 1.0) -> Candidate | None:
-        """The frame's best box if it reaches ``share`` of the threshold (None if not)."""
+    def _score(self, frame: Frame) -> Candidate | None:
+        """The frame's best box if it reaches the threshold (None if not)."""
         reference = self.bb.get(keys.REFERENCE)
         candidates = score_frame(frame.rgb, reference, self.config,
                                  extents_in(frame.intrinsics, self.bb.get(keys.SCAN)))
-        threshold = share * threshold_of(reference, self.config)
+        threshold = threshold_of(reference, self.config)
         kept, elsewhere = in_room(candidates, frame, self._pose(), self.bb.get(keys.REJECTED),
                                   None if self.rooms is None
                                   else room_bounds(self.rooms, self.bb.get(keys.ROOM)),
@@ -218,7 +214,7 @@ class RotateScan(_DrivingBehaviour):
         self._drive(0.0, 0.0)
         frame = self.bb.get(keys.CAMERA) if self.confirming else None
         if frame is not None:
-            match = self._score(frame, self.confirm_ratio)
+            match = self._score(frame)
             if match is not None:
                 return self._accept(match, frame)
             if self.confirming >= self.confirm_frames:

@@ -347,10 +347,18 @@ def test_the_search_queue_starts_here_then_tours_the_corners_and_stops_at_a_matc
     assert nxt.status == Status.FAILURE and len(bb.get(keys.PLACES)) == 5
 
 
-def test_rotate_scan_takes_the_best_match_again_a_little_under_the_threshold(monkeypatch):
-    # From the way back on the strong fruit scores 0.9 * 0.52 = 0.47: 0.94 of the threshold.
+def test_rotate_scan_leaves_a_best_match_seen_again_under_the_threshold(monkeypatch):
+    # From the way back on the strong fruit scores 0.9 * 0.52 = 0.47: 0.94 of the threshold,
+    # a near miss; it is left as a sighting, not taken.
     scan, _, bb = _turn_then_score_with(monkeypatch, lambda scores: [
         dataclasses.replace(c, score=0.52 * c.score) for c in scores])
+    assert scan.status == Status.FAILURE and bb.get(keys.MATCH) is None
+    assert bb.get(keys.SIGHTING) is not None
+
+
+def test_rotate_scan_takes_the_best_match_again_at_the_threshold(monkeypatch):
+    scan, _, bb = _turn_then_score_with(monkeypatch, lambda scores: [
+        dataclasses.replace(c, score=0.6 * c.score) for c in scores])  # 0.52 to 0.54
     assert scan.status == Status.SUCCESS and bb.get(keys.MATCH).candidate.colour_ratio == STRONG
 
 
