@@ -150,9 +150,9 @@ class LikelihoodField:
         occupied = grid.occupied
         dist = ndimage.distance_transform_edt(~occupied) * grid.resolution_m
         uniform = sensor.z_rand / sensor.max_range_m
+        # Every cell by its distance to the nearest obstacle, never-observed ones too (as in
+        # AMCL): a beam that ends just inside a table's unseen inside hit the table.
         p = sensor.z_hit * np.exp(-0.5 * (dist / sensor.sigma_hit_m) ** 2) + uniform
-        # Never-observed cells (inside furniture, outside the house) score as misses.
-        p = np.where(grid.unknown, uniform, p)
         self.log_p = np.log(p).astype(np.float32).reshape(-1)
         self.log_p_outside = float(np.log(uniform))
         self.rows, self.cols = grid.shape

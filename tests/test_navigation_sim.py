@@ -85,3 +85,21 @@ def test_localisation_recovers_from_a_kidnap_and_from_nothing(house):
         fresh = NavigationStack(grid, np.random.default_rng(2))
         fresh.localiser.start_global()
         assert _settle_time(world, fresh, 17.0) < 15.0
+
+
+@pytest.mark.parametrize("seed", [0, 2])
+def test_the_estimate_stays_put_beside_a_table(house, seed):
+    # Nose to the bedroom table: beams end on its outline, some a centimetre inside the
+    # never-observed cells within; those are hits, or look-alike places win the cloud.
+    scenario, grid = house
+    pose = (2.082, 7.381, 1.344)
+    with World(scenario) as world:
+        world.set_robot_pose(*pose)
+        stack = NavigationStack(grid, np.random.default_rng(seed))
+        stack.localiser.start_at(*pose)
+        worst = 0.0
+        for _ in range(50):
+            world.step_seconds(0.1)
+            localise_tick(world.robot, stack)
+            worst = max(worst, _error(world, stack)[0])
+    assert worst < 0.1

@@ -6,9 +6,12 @@ from filterpy.monte_carlo import resampling as filterpy_resampling
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from navigation.occupancy_grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
 from navigation.particle_filter import (
     FilterConfig,
+    LikelihoodField,
     ParticleFilter,
+    SensorModel,
     effective_sample_size,
     systematic_resample,
 )
@@ -51,6 +54,18 @@ def test_resampler_matches_filterpy_and_survives_round_off(monkeypatch):
         filterpy_resampling.systematic_resample(bad)
     idx = systematic_resample(bad, type("R", (), {"random": lambda self: 1 - 1e-14})())
     assert idx.max() == 9
+
+
+def test_a_beam_ending_just_inside_unseen_furniture_is_a_hit():
+    # A table as the lidar maps it: its outline occupied, its inside never observed.
+    data = np.full((40, 40), FREE, dtype=np.int8)
+    data[10:30, 10:30] = OCCUPIED
+    data[11:29, 11:29] = UNKNOWN
+    grid = OccupancyGrid(data, 0.05, (0.0, 0.0))
+    field = LikelihoodField(grid, SensorModel())
+    log_p = field.log_p.reshape(grid.shape)
+    assert log_p[20, 11] == pytest.approx(log_p[20, 9])  # a cell inside, a cell short
+    assert log_p[20, 11] > np.log(0.5) > np.log(0.01) > log_p[20, 20]  # deep inside: a miss
 
 
 def test_effective_sample_size():
