@@ -101,6 +101,9 @@ class RotateScan(_DrivingBehaviour):
             matched, unless the pose estimate is itself outside it: the command asks for
             the object in that room.
         room_margin_m: See :data:`ROOM_MARGIN_M`.
+        edge_margin_px: A box within this of the frame's border is not matched: cut by the
+            edge, it shows part of something, which a turn or another place shows whole
+            (docs/experiment-log.md: the closed-set's false fetches from such boxes).
 
     Blackboard variables:
         /sensors/camera [r], /sensors/scan [r], /localisation/pose [r]: the pose places
@@ -122,9 +125,11 @@ class RotateScan(_DrivingBehaviour):
                  whole_turn: bool = True, heading_tolerance_rad: float = 0.03,
                  confirm_frames: int = 3,
                  rooms: Mapping[str, Box2D] | None = None,
-                 room_margin_m: float = ROOM_MARGIN_M, name: str = "RotateScan") -> None:
+                 room_margin_m: float = ROOM_MARGIN_M, edge_margin_px: int = 1,
+                 name: str = "RotateScan") -> None:
         super().__init__(name)
         self.zoom = zoom
+        self.edge_margin_px = edge_margin_px
         self.rooms = dict(rooms) if rooms is not None else None
         self.room_margin_m = room_margin_m
         self.elsewhere = 0  # boxes over the threshold placed outside the room, this turn
@@ -199,7 +204,9 @@ class RotateScan(_DrivingBehaviour):
                                   self.room_margin_m, threshold)
         self.elsewhere += elsewhere
         self.bb.set(keys.CANDIDATES, kept)
-        return best_match(kept, threshold)
+        k = frame.intrinsics
+        return best_match([c for c in kept if c.box.within(k.width_px, k.height_px,
+                                                           self.edge_margin_px)], threshold)
 
     def _return_to_best(self, yaw: float, best_score: float, heading: float) -> Status:
         """Turn back to the best match's heading, then take it from a fresh frame."""

@@ -60,6 +60,12 @@ class Box:
         union = self.area + other.area - inter
         return inter / union if union else 0.0
 
+    def within(self, width_px: int, height_px: int, margin_px: int = 1) -> bool:
+        """Whether the box lies ``margin_px`` or more inside a frame of this size (uncut)."""
+        return (self.x >= margin_px and self.y >= margin_px
+                and self.x + self.w <= width_px - margin_px
+                and self.y + self.h <= height_px - margin_px)
+
     def crop(self, image: NDArray[np.uint8]) -> NDArray[np.uint8]:
         """The pixels of the box (a view)."""
         return image[self.y:self.y + self.h, self.x:self.x + self.w]

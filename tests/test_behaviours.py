@@ -287,6 +287,29 @@ def test_rotate_scan_fails_when_the_best_match_is_not_seen_again(monkeypatch):
     assert robot.commands[-1] == (0.0, 0.0)
 
 
+@pytest.mark.parametrize(("y", "matched"), [(100, True), (215, False)])
+def test_rotate_scan_matches_no_box_the_frame_s_border_cuts(monkeypatch, y, matched):
+    # One strong box at heading 1.0 rad; at y = 215 its 30 pixels reach the frame's bottom.
+    import behaviours.search as search
+
+    robot = FakeRobot()
+
+    def fake_score_frame(rgb, reference, config, extent_of):
+        off = math.remainder(1.0 - robot.yaw, math.tau)
+        if abs(off) >= 0.3:
+            return []
+        u = 160 - FX * math.tan(off)
+        return [Candidate(Box(round(u) - 15, y, 30, 30), 0.5, 0.9, extent=Extent(2.0, 0.1, 0.1))]
+
+    monkeypatch.setattr(search, "score_frame", fake_score_frame)
+    bb = _blackboard()
+    scan, camera = _rotate_scan(robot, bb, whole_turn=True)
+    statuses = [_tick(scan, robot, bb, camera) for _ in range(300)
+                if scan.status not in (Status.SUCCESS, Status.FAILURE)]
+    assert statuses[-1] == (Status.SUCCESS if matched else Status.FAILURE)
+    assert (bb.get(keys.MATCH) is not None) == matched
+
+
 def test_a_best_match_not_seen_again_is_left_as_a_sighting_in_the_map(monkeypatch):
     scan, _, bb = _turn_then_score_with(monkeypatch, lambda scores: [])  # gone on return
     assert scan.status == Status.FAILURE
