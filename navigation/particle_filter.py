@@ -8,6 +8,12 @@
   spaced subset of the beams; beams at the maximum range are skipped. Beams are not
   independent, so the summed log-likelihood is tempered (``temperature`` < 1), as AMCL
   tempers its own.
+- Beams the map cannot explain from where the robot is: a beam that reads ``short_gate_m`` or
+  more shorter than the map says along it, from a converged estimate, ended on something the
+  map lacks (a box, a fruit, a person) and is left out of the weighting, unless most beams
+  are (then the estimate itself is in doubt). Its likelihood-field score would favour poses
+  that put it on a mapped wall, and the cloud would move there (the idea of the beam model's
+  short readings, PR 6.3, decided once at the estimate instead of per particle).
 - Resampling: systematic (low variance), when the effective sample size falls under a
   share of the particles; the cumulative sum is guarded against round-off.
 - Recovery: augmented MCL (PR Table 8.3): short- and long-term averages of the measurement
@@ -70,6 +76,11 @@ class SensorModel:
             that settles on a look-alike place, which fits worse than the true pose, keeps
             injecting random particles until it finds the right one.
         lidar_offset_m: Lidar position in the robot frame (x forward, y left).
+        short_gate_m: A beam this much shorter than the map's range along it from the
+            estimate is left out of the weighting (0: never).
+        short_gate_share: ... unless more than this share of the beams are.
+        short_gate_spread_m: ... or the estimate's cluster spreads wider than this (its
+            position's standard deviation), as after a global initialisation.
     """
 
     beams: int = 60
@@ -80,6 +91,9 @@ class SensorModel:
     temperature: float = 0.25
     expected_fit: float = 0.6
     lidar_offset_m: tuple[float, float] = (0.17, 0.0)
+    short_gate_m: float = 0.3
+    short_gate_share: float = 0.8
+    short_gate_spread_m: float = 0.3
 
 
 @dataclass(frozen=True)
@@ -185,6 +199,28 @@ def _beam_log_likelihoods(particles: NDArray[np.float64], bx: NDArray[np.float64
             else:
                 total += log_p_outside
         out[i] = total
+    return out
+
+
+@njit(cache=True)
+def _expected_ranges(x: float, y: float, headings: NDArray[np.float64],
+                     occupied: NDArray[np.bool_], x0: float, y0: float, res: float,
+                     max_range: float) -> NDArray[np.float64]:
+    """The map's range along each heading from (x, y): the first occupied cell, half-cell steps."""
+    out = np.full(headings.shape[0], max_range)
+    rows, cols = occupied.shape
+    for k in range(headings.shape[0]):
+        c, s = math.cos(headings[k]), math.sin(headings[k])
+        t = res / 2
+        while t < max_range:
+            col = math.floor((x + c * t - x0) / res)
+            row = math.floor((y + s * t - y0) / res)
+            if row < 0 or row >= rows or col < 0 or col >= cols:
+                break
+            if occupied[row, col]:
+                out[k] = t
+                break
+            t += res / 2
     return out
 
 
@@ -322,9 +358,31 @@ class ParticleFilter:
         )
         return out, len(r)
 
+    def unexplained(self, ranges_m: NDArray[np.floating], angles_rad: NDArray[np.floating]
+                    ) -> NDArray[np.bool_]:
+        """The beams that end on something the map lacks, seen from the estimate (see above)."""
+        s = self.config.sensor
+        ranges = np.asarray(ranges_m, dtype=np.float64)
+        none = np.zeros(len(ranges), dtype=bool)
+        if s.short_gate_m <= 0 or len(ranges) == 0 or not np.isfinite(self.particles).all():
+            return none
+        (x, y, yaw), cov = self.estimate()
+        if math.sqrt(max(0.0, cov[0, 0] + cov[1, 1])) > s.short_gate_spread_m:
+            return none
+        ox, oy = s.lidar_offset_m
+        lx = x + math.cos(yaw) * ox - math.sin(yaw) * oy
+        ly = y + math.sin(yaw) * ox + math.cos(yaw) * oy
+        g = self.grid
+        expected = _expected_ranges(lx, ly, np.asarray(angles_rad, dtype=np.float64) + yaw,
+                                    g.occupied, g.origin_xy_m[0], g.origin_xy_m[1],
+                                    g.resolution_m, s.max_range_m)
+        short = np.isfinite(ranges) & (ranges < expected - s.short_gate_m)
+        return short if short.mean() <= s.short_gate_share else none
+
     def update(self, ranges_m: NDArray[np.floating], angles_rad: NDArray[np.floating]) -> None:
         """Weigh the particles by a scan, then resample if their weights have degenerated."""
         cfg = self.config
+        ranges_m = np.where(self.unexplained(ranges_m, angles_rad), np.inf, ranges_m)
         loglik, beams = self.log_likelihoods(ranges_m, angles_rad)
         if beams == 0:
             return

@@ -68,6 +68,24 @@ def test_a_beam_ending_just_inside_unseen_furniture_is_a_hit():
     assert log_p[20, 11] > np.log(0.5) > np.log(0.01) > log_p[20, 20]  # deep inside: a miss
 
 
+def test_a_box_the_map_lacks_before_the_laser_does_not_move_the_estimate():
+    # Standing 0.55 m before a box the map does not have, which hides most beams ahead.
+    world = box_room(boxes=((1.0, 1.0, 1.6, 1.5), (3.5, 2.5, 4.5, 3.2), (4.8, 0.4, 5.3, 1.2),
+                            (2.75, 1.2, 2.95, 2.6)))
+    grid, pose, rng = box_room(), (2.2, 1.9, 0.0), np.random.default_rng(11)
+    scans = [cast_scan(world, pose, ANGLES, noise_m=0.01, rng=rng) for _ in range(5)]
+    for gate_m in (0.3, 0.0):  # left out, as shipped; every beam weighed
+        worst = 0.0
+        for seed in range(2):
+            pf = ParticleFilter(grid, np.random.default_rng(seed),
+                                FilterConfig(sensor=SensorModel(short_gate_m=gate_m)))
+            pf.initialise_pose(*pose, std=(0.02, 0.02, 0.02))
+            for scan in scans:
+                pf.update(scan, ANGLES)
+                worst = max(worst, _error(pf, pose)[0])
+        assert (worst < 0.1) == (gate_m > 0), (gate_m, worst)
+
+
 def test_effective_sample_size():
     assert effective_sample_size(np.full(100, 0.01)) == pytest.approx(100)
     assert effective_sample_size(np.r_[1.0, np.zeros(99)]) == pytest.approx(1)
