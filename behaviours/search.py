@@ -101,9 +101,8 @@ class RotateScan(_DrivingBehaviour):
             matched, unless the pose estimate is itself outside it: the command asks for
             the object in that room.
         room_margin_m: See :data:`ROOM_MARGIN_M`.
-        edge_margin_px: A box within this of the frame's border is not matched: cut by the
-            edge, it shows part of something, which a turn or another place shows whole
-            (docs/experiment-log.md: the closed-set's false fetches from such boxes).
+        edge_margin_px: A box within this of the frame's border is not matched: cut, it shows
+            part of something, which a turn or another place shows whole.
 
     Blackboard variables:
         /sensors/camera [r], /sensors/scan [r], /localisation/pose [r]: the pose places
@@ -123,13 +122,11 @@ class RotateScan(_DrivingBehaviour):
     def __init__(self, zoom: float = 1.0, angular_radps: float = 0.5,
                  config: MatchConfig | None = None, frame_every: int = 3,
                  whole_turn: bool = True, heading_tolerance_rad: float = 0.03,
-                 confirm_frames: int = 3,
-                 rooms: Mapping[str, Box2D] | None = None,
+                 confirm_frames: int = 3, rooms: Mapping[str, Box2D] | None = None,
                  room_margin_m: float = ROOM_MARGIN_M, edge_margin_px: int = 1,
                  name: str = "RotateScan") -> None:
         super().__init__(name)
-        self.zoom = zoom
-        self.edge_margin_px = edge_margin_px
+        self.zoom, self.edge_margin_px = zoom, edge_margin_px
         self.rooms = dict(rooms) if rooms is not None else None
         self.room_margin_m = room_margin_m
         self.elsewhere = 0  # boxes over the threshold placed outside the room, this turn
@@ -204,9 +201,9 @@ class RotateScan(_DrivingBehaviour):
                                   self.room_margin_m, threshold)
         self.elsewhere += elsewhere
         self.bb.set(keys.CANDIDATES, kept)
-        k = frame.intrinsics
-        return best_match([c for c in kept if c.box.within(k.width_px, k.height_px,
-                                                           self.edge_margin_px)], threshold)
+        k, margin = frame.intrinsics, self.edge_margin_px
+        return best_match([c for c in kept if c.box.within(k.width_px, k.height_px, margin)],
+                          threshold)
 
     def _return_to_best(self, yaw: float, best_score: float, heading: float) -> Status:
         """Turn back to the best match's heading, then take it from a fresh frame."""
