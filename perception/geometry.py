@@ -239,8 +239,7 @@ def object_beyond_stop(tracked: Box, matched: Box | None, frame_wh_px: tuple[int
         x, y = matched.centre
         inside = tracked.x <= x <= tracked.x + tracked.w and tracked.y <= y <= tracked.y + tracked.h
         matched = matched if inside else None
-    at_edge = (tracked.x <= 1 or tracked.y <= 1 or tracked.x + tracked.w >= w - 1
-               or tracked.y + tracked.h >= h - 1)
+    at_edge = not tracked.within(w, h, margin_px=2)
     estimates = []
     if matched is not None and not at_edge:
         least = test.smallest_m * k.fx_px / max(matched.w, matched.h)
