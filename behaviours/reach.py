@@ -21,7 +21,7 @@ from numpy.typing import NDArray
 from py_trees.common import Access, Status
 
 from behaviours import keys
-from behaviours.approach import ApproachConfig, _Approaching
+from behaviours.approach import ApproachConfig, Stop, _Approaching
 from behaviours.outcome import Outcome, record
 from behaviours.track import Sighting
 from navigation.costmap import LETHAL, CostMap
@@ -53,10 +53,10 @@ class CheckReach(_Approaching):
         declare: A FAILURE records ``out_of_reach`` (the last check, after going round).
 
     Blackboard variables:
-        /localisation/pose [r]; /approach/support [w]: the table and the object's place on
-        it, or None on the floor; /outcome [w] (``declare``); /search/lead [w]: where an
-        object beyond what the laser stopped at meets the floor, for the next search to go
-        round to; the rest as _Approaching.
+        /localisation/pose [r], /approach/stop [r]; /approach/support [w]: the table and the
+        object's place on it, or None on the floor; /outcome [w] (``declare``); /search/lead
+        [w]: where an object beyond what the laser stopped at meets the floor, for the next
+        search to go round to; the rest as _Approaching.
     """
 
     moved_m = 0.25
@@ -67,7 +67,8 @@ class CheckReach(_Approaching):
         self.supports, self.declare = tuple(supports), declare
         self.reach, self.mount = self.config.reach, self.config.mount
         self.size = self.config.match.size
-        self.bb.register_key(keys.POSE, access=Access.READ)
+        for key in (keys.POSE, keys.STOP):
+            self.bb.register_key(key, access=Access.READ)
         for key in (keys.SUPPORT, keys.OUTCOME, keys.LEAD):
             self.bb.register_key(key, access=Access.WRITE)
             self.bb.set(key, None, overwrite=False)
@@ -121,8 +122,9 @@ class CheckReach(_Approaching):
                   ) -> Status:
         """A fruit on the floor: in reach where it lies ahead and near.
 
-        Near: within ``floor_reach_m`` by the laser, or, where the laser's range in its box
-        makes the box no fruit's size (a tracker's box that slid), at the approach's stop.
+        Near: within ``floor_reach_m`` by the laser, and not ``beyond_stop_m`` beyond what the
+        approach stopped at (another fruit in front of it); or, where the laser's range in its
+        box makes the box no fruit's size (a tracker's box that slid), at the approach's stop.
         """
         k, box = sight.intrinsics, sight.box
         off = math.remainder(sight.pose[2] + math.atan2(k.cx_px - box.centre[0], k.fx_px)
@@ -136,7 +138,18 @@ class CheckReach(_Approaching):
             return Status.SUCCESS
         d = math.dist(pose[:2], seen.floor_xy)
         size_m = max(box.w, box.h) * sight.laser_range_m / k.fx_px
-        if d <= self.reach.floor_reach_m or not self.size.min_m <= size_m <= self.size.max_m:
+        if not self.size.min_m <= size_m <= self.size.max_m:
+            self.feedback_message = "on the floor, ahead at the laser's stop: in reach"
+            return Status.SUCCESS
+        stop: Stop | None = self.bb.get(keys.STOP)
+        lidar = (pose[0] + self.mount.lidar_forward_m * math.cos(pose[2]),
+                 pose[1] + self.mount.lidar_forward_m * math.sin(pose[2]))
+        if stop is not None and (math.dist(lidar, seen.floor_xy) - stop.range_m
+                                 > self.reach.beyond_stop_m):
+            self.feedback_message = (f"on the floor, {d:.2f} m ahead, beyond what stopped the "
+                                     f"approach {stop.range_m:.2f} m ahead: not in reach")
+            return Status.FAILURE
+        if d <= self.reach.floor_reach_m:
             self.feedback_message = f"on the floor, {d:.2f} m ahead: in reach"
             return Status.SUCCESS
         self.feedback_message = f"on the floor, {d:.2f} m ahead: not in reach"

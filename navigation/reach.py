@@ -33,7 +33,9 @@ class ReachConfig:
             (ground truth's is 0.5 m; the margin is the estimate's error).
         floor_reach_m: A fruit on the floor, placed by the laser (its centre taken a fruit's
             half width beyond the return, which a banana lying end on exceeds by up to 5
-            cm), is in reach within this.
+            cm), is in reach within this ...
+        beyond_stop_m: ... unless it lies this much beyond the return the approach stopped
+            at, from the lidar: then something nearer stopped it.
         facing_deg: In reach only within this of straight ahead.
         standoff_m: The robot's centre from the table's edge at the stop: the base, low
             enough to pass under the top, stops 3 cm short of the pedestal, which stands 3 cm
@@ -64,6 +66,7 @@ class ReachConfig:
 
     reach_m: float = 0.46
     floor_reach_m: float = 0.52
+    beyond_stop_m: float = 0.15
     facing_deg: float = 25.0
     standoff_m: float = 0.18
     approach_m: tuple[float, ...] = (0.55, 0.45, 0.35, 0.3)

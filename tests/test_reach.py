@@ -197,7 +197,7 @@ def _blackboard(pose, box, support=None):
     py_trees.blackboard.Blackboard.enable_activity_stream(100)
     bb = py_trees.blackboard.Client(name="test")
     for key in (keys.TRACK, keys.MATCH, keys.CAMERA, keys.SCAN, keys.ODOMETRY, keys.POSE,
-                keys.REFERENCE, keys.SUPPORT, keys.OUTCOME, keys.PLANNER, keys.FAULT):
+                keys.REFERENCE, keys.SUPPORT, keys.OUTCOME, keys.PLANNER, keys.FAULT, keys.STOP):
         bb.register_key(key, access=Access.WRITE)
     ranges = np.full(181, 5.0, np.float32)
     ranges[80:101] = laser_range_to(2.03, pose)
@@ -211,6 +211,7 @@ def _blackboard(pose, box, support=None):
     bb.set(keys.SUPPORT, support)
     bb.set(keys.OUTCOME, None)
     bb.set(keys.FAULT, None)
+    bb.set(keys.STOP, None)
     return bb
 
 
@@ -278,6 +279,25 @@ def test_check_reach_judges_a_fruit_lost_close_up_where_it_was_last_followed():
     slid = Sighting(Box(140, 100, 40, 40), CameraIntrinsics(320, 240, 80.0), pose, 4.1)
     bb.set(keys.TRACK, _Track(None, slid))
     bb.set(keys.POSE, np.array([0.2, 0.0, 0.0]))
+    assert _tick(CheckReach([TABLE])) is Status.SUCCESS
+
+
+def test_check_reach_fails_where_something_nearer_stopped_the_approach():
+    from behaviours.approach import Stop, StopReason
+    from behaviours.track import Sighting
+
+    # Followed last 0.5 m ahead, lost close up; the last stretch stopped 0.03 m from the
+    # lidar at another fruit beside the line: the followed one is not what the robot is at.
+    pose = (0.0, 0.0, 0.0)
+    last = Sighting(fruit_box((0.5, 0.0, 0.04), pose), CameraIntrinsics(320, 240, 80.0), pose,
+                    0.5 - MOUNT.lidar_forward_m - 0.04)
+    bb = _blackboard(pose, None)
+    bb.set(keys.TRACK, _Track(None, last))
+    bb.set(keys.STOP, Stop(StopReason.BY_LASER, 0.03))
+    assert _tick(CheckReach([TABLE])) is Status.FAILURE
+    assert bb.get(keys.SUPPORT) is None and bb.get(keys.OUTCOME) is None
+    # The same stop at the followed fruit's near side: in reach.
+    bb.set(keys.STOP, Stop(StopReason.BY_LASER, 0.5 - MOUNT.lidar_forward_m - 0.04))
     assert _tick(CheckReach([TABLE])) is Status.SUCCESS
 
 
