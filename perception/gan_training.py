@@ -171,6 +171,8 @@ class TrainConfig:
             separate a rotten apple from a fresh one.
         shape_from: The factorised generator's shape stage: a trained ``sentence+colour``
             TI-GAN export (:mod:`perception.gan_factorised_training`).
+        standing_batches: Each export's BatchNorm statistics are averaged over this many
+            batches of 64 (:func:`recalibrate_batchnorm`).
     """
 
     spec: GanSpec = field(default_factory=GanSpec)
@@ -195,6 +197,7 @@ class TrainConfig:
     ema_decay: float = 0.999
     hard_negatives: float = 0.5
     shape_from: Path | None = None
+    standing_batches: int = 16
 
     def aux_classes(self, data: CaptionedImages) -> int:
         """Size of the discriminator's class head for this data (0: no head)."""
@@ -820,7 +823,8 @@ def _sample_and_export(run: _Run, step: int) -> None:
     # Sample and export from a copy with standing BatchNorm statistics; training
     # goes on with the running ones.
     frozen = copy.deepcopy(nets.average if nets.average is not None else nets.generator)
-    recalibrate_batchnorm(frozen, run.feed.embeddings.flatten(0, 1), seed=config.seed)
+    recalibrate_batchnorm(frozen, run.feed.embeddings.flatten(0, 1), config.standing_batches,
+                          seed=config.seed)
     grid = sample_grid(frozen, run.feed.grid_texts, 8, config.seed)
     Image.fromarray(grid).save(samples_dir / f"step{step:06d}.png")
     export_generator(run.out, frozen, _info(run, step))

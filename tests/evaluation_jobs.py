@@ -9,9 +9,14 @@ from executive.evaluate import COLUMNS
 
 def behave(spec):
     """Do what the scenario's file name says before its first "-": ok, slow, raise, crash,
-    killed or hang. A run that returns leaves a line in ``ran`` in its run folder; a killed
-    one leaves ``killed`` beside its run folder, then dies as a SIGTERM kills."""
+    killed, hang, or real (the evaluation's own job, on that spec). A run that returns leaves
+    a line in ``ran`` in its run folder; a killed one leaves ``killed`` beside its run folder,
+    then dies as a SIGTERM kills."""
     what = spec.path.stem.split("-")[0]
+    if what == "real":
+        from executive.evaluate import run_one
+
+        return run_one(spec)
     if what == "raise":
         raise RuntimeError("scripted failure")
     if what == "crash":

@@ -321,19 +321,19 @@ def test_the_ray_backend_records_results_and_errors_on_a_local_cluster(tmp_path)
     pytest.importorskip("ray")
     from executive.evaluate import run_ray
 
-    runs = [_spec(tmp_path, w) for w in ("ok", "raise")]
+    # "real": the evaluation's own job in a Ray worker, on a scenario file that is not there.
+    runs = [_spec(tmp_path, w) for w in ("ok", "raise", "real")]
     out = sorted((row["scenario"], row["status"], row["reason"])
                  for row, _ in run_ray(runs, None, timeout_s=120.0, job=behave))
     assert out[0] == ("ok", "ok", "ok")
     assert out[1][:2] == ("raise", "error") and "scripted failure" in out[1][2]
+    assert out[2][:2] == ("real", "error") and "real.toml" in out[2][2], out[2]
 
 
 @pytest.mark.e2e
 @pytest.mark.sim
-@pytest.mark.parametrize("backend", ["process", "ray"])
-def test_a_small_suite_is_evaluated_end_to_end(tmp_path, backend):
-    if backend == "ray":
-        pytest.importorskip("ray")
+def test_a_small_suite_is_evaluated_end_to_end(tmp_path):
+    # On the process pool; Ray runs the same job in the Ray backend's test above.
     from executive.cli import main
     from executive.evaluate import SUITES_DIR
 
@@ -342,13 +342,12 @@ def test_a_small_suite_is_evaluated_end_to_end(tmp_path, backend):
     (suite / "kitchen-orange.toml").write_text(
         (SUITES_DIR / "standard" / "kitchen-orange.toml").read_text())
     out = tmp_path / "eval"
-    detectors = ["--detector", "both"] if backend == "process" else ["--detector", "closed-set"]
-    code = main(["evaluate", str(suite), "--workers", "2", "--backend", backend, *detectors,
+    code = main(["evaluate", str(suite), "--workers", "2", "--detector", "both",
                  "--out", str(out)])
     assert code == 0
     with (out / "results.csv").open() as f:
         rows = list(csv.DictReader(f))
-    assert len(rows) == (2 if backend == "process" else 1)
+    assert len(rows) == 2
     assert {r["status"] for r in rows} == {"ok"}, [r["reason"] for r in rows]
     assert all(Path(r["run_dir"], "summary.json").is_file() for r in rows)
     probes = [json.loads(line) for line in (out / "probe.jsonl").open()]

@@ -1,21 +1,39 @@
 """Whole missions in the simulator (slow: marked e2e and sim)."""
 
+import contextlib
+import io
 import json
 
 import pytest
 
 from executive.cli import main
 from executive.runner import FetchOptions, run_fetch
-from sim_world.scenario import load_scenario, scenario_from_dict
+from sim_world.scenario import scenario_from_dict
 
 pytestmark = [pytest.mark.e2e, pytest.mark.sim]
 
 
-def test_the_default_mission_fetches_the_orange(tmp_path, capsys):
-    out = tmp_path / "run"
-    code = main(["fetch", "get me a fresh ripe orange from the kitchen", "--snapshots", "final",
-                 "--out", str(out)])
-    printed = capsys.readouterr().out.strip().splitlines()
+DEFAULT = ["fetch", "get me a fresh ripe orange from the kitchen", "--snapshots", "final"]
+
+
+def _fetch(out):
+    """``imagine fetch`` on the default mission into ``out``: (exit code, printed lines)."""
+    printed = io.StringIO()
+    with contextlib.redirect_stdout(printed):
+        code = main([*DEFAULT, "--out", str(out)])
+    return code, printed.getvalue().strip().splitlines()
+
+
+@pytest.fixture(scope="module")
+def default_run(tmp_path_factory):
+    """The default mission, run once for the tests that read it."""
+    out = tmp_path_factory.mktemp("default") / "run"
+    code, printed = _fetch(out)
+    return out, code, printed
+
+
+def test_the_default_mission_fetches_the_orange(default_run):
+    out, code, printed = default_run
     summary = json.loads(printed[-1])
     assert code == 0 and summary["outcome"] == "fetched"
     assert summary["target_reached"] is True and summary["chosen_object"] == 0
@@ -63,13 +81,10 @@ def test_an_absent_object_ends_not_found_after_the_corner_tour(tmp_path):
     assert any("corner 4" in p for p in places)  # the whole tour was done
 
 
-def test_the_same_seed_gives_the_same_events(tmp_path):
-    scenario = load_scenario()
-    runs = []
-    for i in range(2):
-        run_fetch(FetchOptions(scenario, tmp_path / f"run{i}", snapshots="none"))
-        runs.append((tmp_path / f"run{i}" / "events.jsonl").read_text())
-    assert runs[0] == runs[1]
+def test_the_same_seed_gives_the_same_events(default_run, tmp_path):
+    _fetch(tmp_path / "again")
+    first = (default_run[0] / "events.jsonl").read_text()
+    assert (tmp_path / "again" / "events.jsonl").read_text() == first
 
 
 def test_an_object_behind_the_robot_on_arrival_is_found_by_the_rotation(tmp_path):

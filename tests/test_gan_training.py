@@ -40,7 +40,7 @@ def tiny_data(tmp_path_factory):
 
 def _config(steps):
     return TrainConfig(spec=GanSpec("tigan", width=0.0625), steps=steps, batch=4,
-                       sample_every=2, checkpoint_every=2)
+                       sample_every=2, checkpoint_every=2, standing_batches=1)
 
 
 def test_training_exports_a_loadable_generator_with_its_story(tiny_data, tmp_path):
@@ -210,7 +210,8 @@ def shape_stage(masked_data, tmp_path_factory):
     out = tmp_path_factory.mktemp("shape") / "tigan.safetensors"
     spec = GanSpec("tigan", width=0.0625, text_code="sentence+colour",
                    text_dim=text_dim("sentence+colour"))
-    train(masked_data, out, TrainConfig(spec=spec, steps=2, batch=4, bf16=False))
+    train(masked_data, out, TrainConfig(spec=spec, steps=2, batch=4, bf16=False,
+                                        standing_batches=1))
     return out
 
 
@@ -218,7 +219,8 @@ def _factorised_config(steps, shape_from):
     from perception.gan_factorised_training import factorised_spec
 
     return TrainConfig(spec=factorised_spec(shape_from), steps=steps, batch=4, sample_every=2,
-                       checkpoint_every=2, bf16=False, shape_from=shape_from)
+                       checkpoint_every=2, bf16=False, shape_from=shape_from,
+                       standing_batches=1)
 
 
 def test_masks_are_read_beside_their_images(masked_data, tiny_data):
