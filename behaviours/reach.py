@@ -26,7 +26,7 @@ from behaviours.outcome import Outcome, record
 from behaviours.track import Sighting
 from navigation.costmap import LETHAL, CostMap
 from navigation.reach import Occupied, ReachConfig, in_reach, nearest_side_m, reach_poses
-from perception.support import OnSupport, Place, Placement, Support, place_object
+from perception.support import OnSupport, Place, Placement, Support, lidar_xy, place_object
 
 
 def _pose(bb: py_trees.blackboard.Client) -> tuple[float, float, float]:
@@ -142,10 +142,8 @@ class CheckReach(_Approaching):
             self.feedback_message = "on the floor, ahead at the laser's stop: in reach"
             return Status.SUCCESS
         stop: Stop | None = self.bb.get(keys.STOP)
-        lidar = (pose[0] + self.mount.lidar_forward_m * math.cos(pose[2]),
-                 pose[1] + self.mount.lidar_forward_m * math.sin(pose[2]))
-        if stop is not None and (math.dist(lidar, seen.floor_xy) - stop.range_m
-                                 > self.reach.beyond_stop_m):
+        if stop is not None and (math.dist(lidar_xy(pose, self.mount), seen.floor_xy)
+                                 - stop.range_m > self.reach.beyond_stop_m):
             self.feedback_message = (f"on the floor, {d:.2f} m ahead, beyond what stopped the "
                                      f"approach {stop.range_m:.2f} m ahead: not in reach")
             return Status.FAILURE

@@ -162,13 +162,18 @@ class Placement:
     floor_xy: tuple[float, float] | None = None
 
 
+def lidar_xy(pose: tuple[float, float, float], mount: CameraMount) -> tuple[float, float]:
+    """The map-frame position of the lidar on a robot at ``pose``."""
+    x, y, yaw = pose
+    return (x + mount.lidar_forward_m * math.cos(yaw), y + mount.lidar_forward_m * math.sin(yaw))
+
+
 def _laser_point(pose: tuple[float, float, float], range_m: float, bearing_rad: float,
                  mount: CameraMount) -> tuple[float, float]:
     """The map-frame point of a laser return."""
-    x, y, yaw = pose
-    ahead = mount.lidar_forward_m
-    return (x + ahead * math.cos(yaw) + range_m * math.cos(yaw + bearing_rad),
-            y + ahead * math.sin(yaw) + range_m * math.sin(yaw + bearing_rad))
+    lx, ly = lidar_xy(pose, mount)
+    return (lx + range_m * math.cos(pose[2] + bearing_rad),
+            ly + range_m * math.sin(pose[2] + bearing_rad))
 
 
 def place_object(box: Box, k: Pinhole, mount: CameraMount, pose: tuple[float, float, float],
