@@ -133,14 +133,13 @@ class CheckReach(_Approaching):
             self.feedback_message = (f"on the floor, {math.degrees(off):+.0f} deg off ahead: "
                                      "not in reach")
             return Status.FAILURE
-        if seen.floor_xy is None or sight.laser_range_m is None:
+        size_m = (None if sight.laser_range_m is None
+                  else max(box.w, box.h) * sight.laser_range_m / k.fx_px)
+        if seen.floor_xy is None or size_m is None or not (self.size.min_m <= size_m
+                                                           <= self.size.max_m):
             self.feedback_message = "on the floor, ahead at the laser's stop: in reach"
             return Status.SUCCESS
         d = math.dist(pose[:2], seen.floor_xy)
-        size_m = max(box.w, box.h) * sight.laser_range_m / k.fx_px
-        if not self.size.min_m <= size_m <= self.size.max_m:
-            self.feedback_message = "on the floor, ahead at the laser's stop: in reach"
-            return Status.SUCCESS
         stop: Stop | None = self.bb.get(keys.STOP)
         if stop is not None and (math.dist(lidar_xy(pose, self.mount), seen.floor_xy)
                                  - stop.range_m > self.reach.beyond_stop_m):
